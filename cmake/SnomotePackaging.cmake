@@ -1,0 +1,15 @@
+# CPack: a .deb with the daemon, /etc/snomote/snomoted.toml (a conffile), the systemd unit and
+# the snomote system user (sysusers.d).
+set(CPACK_GENERATOR "DEB")
+set(CPACK_PACKAGE_NAME "snomote")
+set(CPACK_PACKAGE_CONTACT "snomote engineers <snomote@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
+set(CPACK_PACKAGING_INSTALL_PREFIX "/usr")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64")
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE "arm64")
+elseif(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "arm")
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE "armhf")
+endif()
+include(CPack)

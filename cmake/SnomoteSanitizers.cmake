@@ -1,0 +1,12 @@
+# SNOMOTE_SANITIZE="address;undefined" builds everything with ASan + UBSan (the asan preset).
+if(SNOMOTE_SANITIZE)
+  foreach(s IN LISTS SNOMOTE_SANITIZE)
+    if(NOT s MATCHES "^(address|undefined|thread|leak)$")
+      message(FATAL_ERROR "SNOMOTE_SANITIZE: unknown sanitizer '${s}'")
+    endif()
+  endforeach()
+  list(JOIN SNOMOTE_SANITIZE "," _san)
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=${_san})
+  add_compile_definitions(SNOMOTE_SANITIZED=1)
+endif()

@@ -1,0 +1,30 @@
+#!/bin/sh
+# Installs everything snomote needs from Debian 12's own packages. Idempotent: run it as often
+# as you like; it only calls apt-get when a package is missing.
+#   cmake/setup-debian.sh          native build, tests, benchmarks
+#   cmake/setup-debian.sh --cross  also the arm64 cross toolchain, qemu-user and mmdebstrap
+set -eu
+
+packages="build-essential cmake ninja-build pkg-config git ca-certificates
+  libopencv-dev libeigen3-dev libgeographiclib-dev libgpiod-dev libsystemd-dev
+  libtomlplusplus-dev libcpp-httplib-dev libgtest-dev libgmock-dev libbenchmark-dev
+  systemd libxml2-utils valgrind"
+if [ "${1:-}" = "--cross" ]; then
+  packages="$packages crossbuild-essential-arm64 crossbuild-essential-armhf qemu-user mmdebstrap dpkg-dev"
+fi
+
+missing=""
+for p in $packages; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  if [ "$(id -u)" != 0 ]; then
+    echo "setup-debian: missing packages:$missing; run as root" >&2
+    exit 1
+  fi
+  echo "setup-debian: installing$missing" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  # shellcheck disable=SC2086
+  apt-get install -y -qq --no-install-recommends $missing
+fi

@@ -1,0 +1,1 @@
+# Linux implementations of the hardware interfaces in include/snomote/hal/.

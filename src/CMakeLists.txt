@@ -1,0 +1,3 @@
+# Modules in dependency order: algorithms first (they know no hardware), the daemon last.
+add_subdirectory(core)
+add_subdirectory(daemon)

@@ -1,0 +1,13 @@
+configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/snomote/version.h @ONLY)
+
+# Everything of the daemon but main(), so tests can drive it.
+snomote_add_module(daemon
+  SOURCES options.cpp signals.cpp notify.cpp daemon.cpp safe_stop.cpp
+  PUBLIC_DEPS snomote::core
+  PRIVATE_DEPS PkgConfig::LIBSYSTEMD)
+target_include_directories(snomote_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                                                 ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+add_executable(snomoted main.cpp)
+target_link_libraries(snomoted PRIVATE snomote::daemon snomote_warnings)
+install(TARGETS snomoted DESTINATION ${CMAKE_INSTALL_BINDIR})

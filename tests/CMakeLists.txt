@@ -1,0 +1,6 @@
+if(SNOMOTE_BUILD_TESTS)
+  add_subdirectory(unit)
+endif()
+if(SNOMOTE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

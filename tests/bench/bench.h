@@ -1,0 +1,15 @@
+#pragma once
+// The subcommands of snomote-bench. Each parses its own options from args (after the
+// subcommand name), prints JSON lines on stdout and progress on stderr, and returns 0 when it
+// ran (whatever the figures) or non-zero when it could not run.
+
+#include <string>
+#include <vector>
+
+namespace snomote::bench {
+
+using Args = std::vector<std::string>;
+
+int benchScheduler(const Args& args);
+
+}  // namespace snomote::bench

@@ -1,0 +1,39 @@
+// snomote-bench SUBCOMMAND [options]: the benchmark program (../shared/BENCH.md).
+#include <cstdio>
+#include <cstring>
+
+#include "bench.h"
+
+namespace {
+
+struct Subcommand {
+    const char* name;
+    int (*run)(const snomote::bench::Args&);
+    const char* help;
+};
+
+// One row per benchmark.
+const Subcommand kSubcommands[] = {
+    {"scheduler", snomote::bench::benchScheduler,
+     "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
+};
+
+void usage() {
+    std::fprintf(stderr, "usage: snomote-bench SUBCOMMAND [options]\n");
+    for (const Subcommand& s : kSubcommands) std::fprintf(stderr, "  %-10s %s\n", s.name, s.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        usage();
+        return 2;
+    }
+    for (const Subcommand& s : kSubcommands) {
+        if (std::strcmp(argv[1], s.name) == 0) return s.run(snomote::bench::Args(argv + 2, argv + argc));
+    }
+    std::fprintf(stderr, "snomote-bench: unknown subcommand '%s'\n", argv[1]);
+    usage();
+    return 2;
+}

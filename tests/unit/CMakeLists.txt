@@ -1,0 +1,4 @@
+# One test binary per unit, named after it (STYLE.md 14). LABELS core = also run under qemu
+# in the aarch64 CI job.
+snomote_add_test(scheduler_test SOURCES core/scheduler_test.cpp DEPS snomote::core LABELS core)
+snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core snomote::tomlpp LABELS core)
