@@ -2,6 +2,7 @@
 
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 
 #include <cerrno>
 #include <cstring>
@@ -12,6 +13,9 @@ namespace snomote::core {
 
 RealtimeResult applyRealtime(int priority, bool lock_memory) {
     RealtimeResult r;
+    // The default 50 us timer slack lets the kernel defer our absolute-deadline wake-ups;
+    // 1 ns asks for wake-ups as close to the deadline as the hardware allows.
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
     if (priority > 0) {
         sched_param p{};
         p.sched_priority = priority;

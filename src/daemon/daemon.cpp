@@ -61,22 +61,37 @@ void Daemon::betweenTicks() {
     }
 }
 
-int Daemon::run() {
+void Daemon::start() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
     scheduler_ = std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages());
+    between_ticks_ = [this] { betweenTicks(); };
+    SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock", cfg_.loop.rate_hz,
+                 cfg_.loop.clock.c_str());
+    notifier_.ready();
+}
+
+bool Daemon::runTicks(uint64_t ticks) {
+    scheduler_->run(flags_.stop, ticks, between_ticks_);
+    return !flags_.stop.load();
+}
+
+int Daemon::finish() {
+    notifier_.stopping();
+    SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,
+                 flags_.stop.load() ? " (signal)" : "");
+    scheduler_->logStatistics();
+    return kExitOk;
+}
+
+int Daemon::run() {
+    start();
     const uint64_t max_ticks =
         options_.duration_s > 0.0
             ? static_cast<uint64_t>(std::llround(options_.duration_s * cfg_.loop.rate_hz))
             : 0;
-    SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock%s", cfg_.loop.rate_hz,
-                 cfg_.loop.clock.c_str(), max_ticks ? " for a fixed duration" : "");
-    notifier_.ready();
-    scheduler_->run(flags_.stop, max_ticks, [this] { betweenTicks(); });
-    notifier_.stopping();
-    SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks", scheduler_->totals().ticks_run);
-    scheduler_->logStatistics();
-    return kExitOk;
+    runTicks(max_ticks);
+    return finish();
 }
 
 }  // namespace snomote::daemon

@@ -2,6 +2,7 @@
 // The composition root: reads the config, wires drivers or the simulator into the stages of
 // the loop, runs the loop, and ends with the outputs neutral.
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -18,8 +19,16 @@ class Daemon {
 public:
     Daemon(core::Config cfg, Options options, SignalFlags& flags);
     ~Daemon();
-    // Runs until stopped; returns the process exit code.
+    // Runs until stopped (signal, --duration); returns the process exit code.
+    // Same as start(), runTicks(duration or forever), finish().
     int run();
+
+    // The steps of run(), separate so tests can look at a running loop (no allocation per tick).
+    void start();
+    // Runs up to `ticks` ticks (0 = until stopped); returns false when stopped by a signal.
+    bool runTicks(uint64_t ticks);
+    int finish();
+    const core::Scheduler& scheduler() const { return *scheduler_; }
 
     const core::Config& config() const { return cfg_; }
 
@@ -36,6 +45,7 @@ private:
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
     int64_t next_stats_ns_ = 0;
+    std::function<void()> between_ticks_;
 };
 
 }  // namespace snomote::daemon

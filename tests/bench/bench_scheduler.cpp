@@ -9,6 +9,7 @@
 #include "bench.h"
 #include "json.h"
 #include "snomote/core/clock.h"
+#include "snomote/core/realtime.h"
 #include "snomote/core/scheduler.h"
 
 namespace snomote::bench {
@@ -71,6 +72,7 @@ int benchScheduler(const Args& args) {
         std::fprintf(stderr, "scheduler: need 0 < --rate-hz <= 10000 and --seconds > 0\n");
         return 2;
     }
+    core::applyRealtime(0, false);  // the daemon's timer-slack setting, no privileges needed
     if (rate > 0.0) {
         runOnce(rate, seconds);
     } else {

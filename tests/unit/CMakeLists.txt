@@ -1,4 +1,13 @@
 # One test binary per unit, named after it (STYLE.md 14). LABELS core = also run under qemu
 # in the aarch64 CI job.
 snomote_add_test(scheduler_test SOURCES core/scheduler_test.cpp DEPS snomote::core LABELS core)
+snomote_add_test(log_test SOURCES core/log_test.cpp DEPS snomote::core LABELS core)
 snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core snomote::tomlpp LABELS core)
+
+add_library(snomote_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(snomote_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+snomote_add_test(no_alloc_test SOURCES daemon/no_alloc_test.cpp
+                 DEPS snomote::daemon snomote_test_support)
+snomote_add_test(daemon_process_test SOURCES daemon/daemon_process_test.cpp DEPS snomote::core)
+add_dependencies(daemon_process_test snomoted)
