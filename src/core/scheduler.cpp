@@ -50,8 +50,11 @@ int64_t ExecStats::p99Ns() const {
     return *nth;
 }
 
-Scheduler::Scheduler(Clock& clock, int64_t period_ns, std::vector<StageSpec> stages)
-    : clock_(clock), period_ns_(period_ns), stages_(std::move(stages)), counters_(stages_.size()) {
+Scheduler::Scheduler(Clock& clock, int64_t period_ns, std::vector<StageSpec> stages,
+                     Clock* exec_clock)
+    : clock_(clock),
+      exec_clock_(exec_clock ? *exec_clock : clock),
+      period_ns_(period_ns), stages_(std::move(stages)), counters_(stages_.size()) {
     assert(period_ns_ > 0);
     for ([[maybe_unused]] const StageSpec& s : stages_) assert(s.rate_divisor >= 1 && s.run);
 }
@@ -99,11 +102,12 @@ void Scheduler::runTick(uint64_t tick, int64_t deadline_ns, int64_t start_ns) {
     }
     const TickInfo info{tick, deadline_ns, start_ns, period_ns_};
     totals_.lateness.add(start_ns - deadline_ns);
+    const int64_t tick_t0 = exec_clock_.nowNs();
     for (size_t i = 0; i < stages_.size(); ++i) {
         if (tick % stages_[i].rate_divisor != 0) continue;
-        const int64_t t0 = clock_.nowNs();
+        const int64_t t0 = exec_clock_.nowNs();
         stages_[i].run(info);
-        const int64_t dt = clock_.nowNs() - t0;
+        const int64_t dt = exec_clock_.nowNs() - t0;
         StageCounters& c = counters_[i];
         ++c.runs;
         c.exec.add(dt);
@@ -111,10 +115,9 @@ void Scheduler::runTick(uint64_t tick, int64_t deadline_ns, int64_t start_ns) {
         if (stages_[i].budget_us > 0 && dt > static_cast<int64_t>(stages_[i].budget_us) * 1000)
             ++c.overruns;
     }
-    const int64_t end = clock_.nowNs();
-    totals_.tick_exec.add(end - start_ns);
+    totals_.tick_exec.add(exec_clock_.nowNs() - tick_t0);
     ++totals_.ticks_run;
-    totals_.elapsed_ns = end - first_start_ns_;
+    totals_.elapsed_ns = clock_.nowNs() - first_start_ns_;
 }
 
 double Scheduler::loadPercent() const {

@@ -64,7 +64,8 @@ void Daemon::betweenTicks() {
 void Daemon::start() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
-    scheduler_ = std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages());
+    scheduler_ =
+        std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages(), &exec_clock_);
     between_ticks_ = [this] { betweenTicks(); };
     SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock", cfg_.loop.rate_hz,
                  cfg_.loop.clock.c_str());

@@ -41,7 +41,8 @@ private:
     core::Config cfg_;
     Options options_;
     SignalFlags& flags_;
-    std::unique_ptr<core::Clock> clock_;
+    std::unique_ptr<core::Clock> clock_;       // deadlines: monotonic, or simulated
+    core::MonotonicClock exec_clock_;          // stage execution times, always real
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
     int64_t next_stats_ns_ = 0;

@@ -75,7 +75,11 @@ struct SchedulerCounters {
 class Scheduler {
 public:
     // `period_ns` > 0; every stage's rate_divisor >= 1 (checked: a bug, not input).
-    Scheduler(Clock& clock, int64_t period_ns, std::vector<StageSpec> stages);
+    // Deadlines follow `clock`. Stage execution times are measured on `exec_clock` when given:
+    // on the simulated clock the daemon measures them on the real monotonic clock, so the
+    // statistics show what the stages really cost while the run stays deterministic.
+    Scheduler(Clock& clock, int64_t period_ns, std::vector<StageSpec> stages,
+              Clock* exec_clock = nullptr);
 
     // Runs ticks until `stop` becomes true, or `max_ticks` ticks have run (0 = unlimited).
     // `between_ticks`, when set, runs before each tick outside any stage's timing: the daemon
@@ -98,6 +102,7 @@ private:
     void countSkipped(uint64_t first_tick, uint64_t n);
 
     Clock& clock_;
+    Clock& exec_clock_;
     int64_t period_ns_;
     std::vector<StageSpec> stages_;
     std::vector<StageCounters> counters_;
