@@ -43,7 +43,5 @@ add_subdirectory(src)
 add_subdirectory(drivers)
 add_subdirectory(tests)
 
-install(FILES config/snomoted.toml DESTINATION /etc/snomote)
-install(FILES systemd/snomoted.service DESTINATION lib/systemd/system)
-install(FILES systemd/snomote.sysusers.conf DESTINATION lib/sysusers.d RENAME snomote.conf)
+# Install rules (config, unit, sysusers, udev) and the .deb: cmake/SnomotePackaging.cmake.
 include(SnomotePackaging)
