@@ -14,6 +14,11 @@ endfunction()
 # snomote_add_test(NAME SOURCES ... DEPS ... [LABELS ...])
 #   One GoogleTest binary; tests are discovered when ctest runs (so cross builds discover them
 #   under the emulator, not at build time). The label 'core' marks tests that CI runs under qemu.
+# snomote-core-tests builds just the tests labelled core (what the cross check runs under qemu).
+if(NOT TARGET snomote-core-tests)
+  add_custom_target(snomote-core-tests)
+endif()
+
 function(snomote_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
@@ -24,4 +29,7 @@ function(snomote_add_test name)
     SNOMOTE_BINARY_DIR="${CMAKE_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
     PROPERTIES LABELS "${T_LABELS}")
+  if("core" IN_LIST T_LABELS)
+    add_dependencies(snomote-core-tests ${name})
+  endif()
 endfunction()
