@@ -25,6 +25,11 @@ struct GpsFix {
     double speed_mps = 0.0;
     double course_deg = 0.0;  // true, clockwise from north
     int64_t receive_time_ns = 0;  // monotonic time the last sentence of this fix arrived
+    // Added by drivers/gps:
+    bool has_time = false;        // utc_time_of_day_s was received (0.0 is also midnight)
+    bool has_position = false;    // lat_deg/lon_deg were received in this fix
+    bool sigma_from_gst = false;  // sigma_*_m came from a GST sentence (else DOP x UERE, or 0)
+    bool has_course = false;      // course_deg is valid (receivers leave it empty when still)
 };
 
 }  // namespace snomote::msg

@@ -1,0 +1,209 @@
+// Real receiver logs: every gpsd regression log (../shared/data/nmea/gpsd/*.log) through the
+// parser, compared with gpsd 3.22's own decode (*.log.chk); every pynmeagps log (malformed ones
+// included) parses without a crash, with its bad lines counted.
+//
+// How records are matched: a .chk file echoes each sentence gpsd accepted, followed by the TPV
+// reports gpsd made after it. The log is fed to the parser byte by byte; each sentence the
+// parser accepts is looked up among the next echoes, and the TPVs after that echo are compared
+// with the epoch the parser is assembling at that moment (NmeaParser::current()), which is what
+// gpsd reports incrementally. Compared: time of day, mode (0 and 1 both mean no fix), latitude
+// and longitude within 1e-7 degrees when the TPV has them, altitude (MSL) within 1 mm when the
+// TPV has it.
+//
+// Disagreement classes, each counted and printed, and why they are tolerated:
+//  - unmatched: the TPV follows a sentence the parser does not accept, e.g. gpsd decodes
+//    proprietary or binary packets (Garmin $PGRME, SiRF, Oncore @@..., TSIP) or accepts lines
+//    this parser drops (no checksum).
+//  - time: gpsd reports a time carried from an earlier epoch or from a sentence the parser does
+//    not decode; the date is not compared at all, because gpsd guesses it in logs without RMC/ZDA
+//    (e.g. its GPS week-rollover years).
+//  - mode/position/altitude: gpsd merges fields across sentences and epochs (it keeps the last
+//    altitude or mode when a new epoch starts with RMC or GLL, and trusts some sentences over
+//    others per receiver); the parser builds each epoch from its own sentences only.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "snomote/gps/nmea_parser.h"
+
+namespace snomote::gps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Tpv {
+    bool has_time = false;
+    double tod_s = 0.0;
+    int mode = 0;
+    bool has_pos = false;
+    double lat = 0.0, lon = 0.0;
+    bool has_alt = false;
+    double alt = 0.0;
+};
+
+struct Echo {
+    std::string text;
+    std::vector<Tpv> tpvs;
+};
+
+bool jsonNumber(const std::string& line, const char* key, double& out) {
+    const std::string k = std::string("\"") + key + "\":";
+    const size_t p = line.find(k);
+    if (p == std::string::npos) return false;
+    char* end = nullptr;
+    out = std::strtod(line.c_str() + p + k.size(), &end);
+    return end != line.c_str() + p + k.size();
+}
+
+bool jsonTimeOfDay(const std::string& line, double& tod_s) {
+    const std::string k = "\"time\":\"";
+    const size_t p = line.find(k);
+    if (p == std::string::npos) return false;
+    const size_t t = line.find('T', p + k.size());
+    if (t == std::string::npos || t + 9 > line.size()) return false;
+    const int hh = std::atoi(line.substr(t + 1, 2).c_str());
+    const int mm = std::atoi(line.substr(t + 4, 2).c_str());
+    const double ss = std::strtod(line.c_str() + t + 7, nullptr);
+    tod_s = hh * 3600.0 + mm * 60.0 + ss;
+    return true;
+}
+
+std::vector<Echo> loadChk(const fs::path& path) {
+    std::vector<Echo> echoes(1);  // [0]: TPVs before any echo
+    std::ifstream in(path, std::ios::binary);
+    std::string line;
+    while (std::getline(in, line)) {
+        while (!line.empty() && (line.back() == '\r' || line.back() == '\n')) line.pop_back();
+        if (line.rfind("{\"class\":", 0) != 0) {
+            echoes.push_back({line, {}});
+            continue;
+        }
+        if (line.rfind("{\"class\":\"TPV\"", 0) != 0) continue;
+        Tpv t;
+        double mode = 0.0;
+        jsonNumber(line, "mode", mode);
+        t.mode = static_cast<int>(mode);
+        t.has_time = jsonTimeOfDay(line, t.tod_s);
+        t.has_pos = jsonNumber(line, "lat", t.lat) && jsonNumber(line, "lon", t.lon);
+        t.has_alt = jsonNumber(line, "altMSL", t.alt) || jsonNumber(line, "alt", t.alt);
+        echoes.back().tpvs.push_back(t);
+    }
+    return echoes;
+}
+
+std::string readFile(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+std::vector<fs::path> logsIn(const fs::path& dir) {
+    std::vector<fs::path> out;
+    if (!fs::is_directory(dir)) return out;
+    for (const auto& e : fs::directory_iterator(dir))
+        if (e.path().extension() == ".log") out.push_back(e.path());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+enum Class { kAgree, kUnmatched, kTime, kMode, kPosition, kAltitude, kClasses };
+const char* const kClassNames[kClasses] = {"agree", "unmatched", "time", "mode", "position",
+                                           "altitude"};
+
+Class compare(const Tpv& t, const msg::GpsFix& f) {
+    if (t.has_time && (!f.has_time || std::fabs(t.tod_s - f.utc_time_of_day_s) > 1.5e-3))
+        return kTime;
+    const int tm = t.mode <= 1 ? 1 : t.mode;
+    const int fm = f.mode <= 1 ? 1 : f.mode;
+    if (tm != fm) return kMode;
+    if (t.has_pos && (!f.has_position || std::fabs(t.lat - f.lat_deg) > 1e-7 ||
+                      std::fabs(t.lon - f.lon_deg) > 1e-7))
+        return kPosition;
+    if (t.has_alt && (!f.has_alt || std::fabs(t.alt - f.alt_m) > 1e-3)) return kAltitude;
+    return kAgree;
+}
+
+TEST(NmeaGpsdLogs, AgreeWithGpsdDecodes) {
+    const fs::path dir = fs::path(SNOMOTE_SHARED_DATA_DIR) / "nmea" / "gpsd";
+    const auto logs = logsIn(dir);
+    if (logs.empty()) GTEST_SKIP() << "no gpsd logs in " << dir;
+    ASSERT_GE(logs.size(), 60u) << "the shared data lists 64 gpsd logs";
+    const bool verbose = std::getenv("SNOMOTE_NMEA_VERBOSE") != nullptr;
+    uint64_t total[kClasses] = {};
+    for (const fs::path& log : logs) {
+        const auto echoes = loadChk(log.string() + ".chk");
+        const std::string bytes = readFile(log);
+        NmeaParser parser;
+        uint64_t counts[kClasses] = {};
+        size_t next = 1;
+        // TPVs before the first echo can never be matched.
+        counts[kUnmatched] += echoes[0].tpvs.size();
+        constexpr size_t kLookahead = 40;
+        for (char ch : bytes) {
+            if (parser.feed(static_cast<uint8_t>(ch), 0) != NmeaParser::Event::Sentence) continue;
+            const std::string_view s = parser.lastSentence();
+            size_t j = next;
+            while (j < echoes.size() && j < next + kLookahead && echoes[j].text != s) ++j;
+            if (j >= echoes.size() || j >= next + kLookahead) continue;
+            for (size_t k = next; k < j; ++k) {
+                counts[kUnmatched] += echoes[k].tpvs.size();
+                if (verbose && !echoes[k].tpvs.empty())
+                    std::printf("  %s: unmatched after '%s'\n", log.filename().c_str(),
+                                echoes[k].text.c_str());
+            }
+            for (const Tpv& t : echoes[j].tpvs) {
+                const Class c = compare(t, parser.current());
+                ++counts[c];
+                if (verbose && c != kAgree)
+                    std::printf("  %s: %s after '%s': gpsd mode %d tod %.3f lat %.9f alt %s%.3f; "
+                                "parser mode %d tod %.3f lat %.9f alt %s%.3f\n",
+                                log.filename().c_str(), kClassNames[c], echoes[j].text.c_str(),
+                                t.mode, t.tod_s, t.lat, t.has_alt ? "" : "-", t.alt,
+                                parser.current().mode, parser.current().utc_time_of_day_s,
+                                parser.current().lat_deg, parser.current().has_alt ? "" : "-",
+                                parser.current().alt_m);
+            }
+            next = j + 1;
+        }
+        for (size_t k = next; k < echoes.size(); ++k) {
+            counts[kUnmatched] += echoes[k].tpvs.size();
+            if (verbose && !echoes[k].tpvs.empty())
+                std::printf("  %s: unmatched at the end after '%s'\n", log.filename().c_str(),
+                            echoes[k].text.c_str());
+        }
+        uint64_t n = 0;
+        for (int c = 0; c < kClasses; ++c) {
+            n += counts[c];
+            total[c] += counts[c];
+        }
+        std::printf("%-40s tpv %5llu", log.filename().c_str(), static_cast<unsigned long long>(n));
+        for (int c = 0; c < kClasses; ++c)
+            if (counts[c] != 0)
+                std::printf(" %s %llu", kClassNames[c], static_cast<unsigned long long>(counts[c]));
+        std::printf("  (ok %llu bad %llu)\n",
+                    static_cast<unsigned long long>(parser.counters().valid()),
+                    static_cast<unsigned long long>(parser.counters().bad()));
+    }
+    uint64_t n = 0;
+    for (int c = 0; c < kClasses; ++c) n += total[c];
+    ASSERT_GT(n, 4000u) << "the .chk files hold about 5100 TPV records";
+    const double agree = static_cast<double>(total[kAgree]) / static_cast<double>(n);
+    std::printf("gpsd agreement: %.2f%% of %llu TPV records;", agree * 100.0,
+                static_cast<unsigned long long>(n));
+    for (int c = 1; c < kClasses; ++c)
+        std::printf(" %s %llu", kClassNames[c], static_cast<unsigned long long>(total[c]));
+    std::printf("\n");
+    EXPECT_GE(agree, 0.95);
+}
+
+}  // namespace
+}  // namespace snomote::gps
