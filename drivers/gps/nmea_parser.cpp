@@ -247,6 +247,11 @@ bool NmeaParser::dispatch() {
     const std::string_view addr = field(0);
     uint32_t type = 0;
     bool known = false;
+    // An address is upper-case letters and digits ("GPGGA", "PGRME", "AIVDM"); anything else is
+    // a corrupted header that happens to carry a matching checksum.
+    if (addr.size() < 2) return false;
+    for (char c : addr)
+        if (!((c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9'))) return false;
     if (line_[0] == '$' && addr.size() == 5 && addr[0] != 'P') {
         type = code3(addr.substr(2));
         known = type == kGga || type == kRmc || type == kGsa || type == kGst || type == kVtg ||

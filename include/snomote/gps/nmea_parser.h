@@ -38,7 +38,7 @@ struct NmeaCounters {
     uint64_t no_checksum = 0;      // no '*hh' (dropped when require_checksum)
     uint64_t too_long = 0;         // longer than kMaxSentenceBytes
     uint64_t truncated = 0;        // cut short by a new '$', a control or binary byte
-    uint64_t bad_fields = 0;       // checksum fine but a field unparseable or out of range
+    uint64_t bad_fields = 0;       // checksum fine but the address or a field is malformed
     uint64_t comment_lines = 0;    // lines starting with '#'
     uint64_t junk_bytes = 0;       // bytes outside any sentence (binary protocols, noise)
     uint64_t fixes = 0;            // epochs published

@@ -205,5 +205,51 @@ TEST(NmeaGpsdLogs, AgreeWithGpsdDecodes) {
     EXPECT_GE(agree, 0.95);
 }
 
+// Every pynmeagps log, the deliberately malformed ones included, parses to the end without a
+// crash (ASan/UBSan builds check memory too), every byte is accounted for, and the bad lines of
+// the malformed logs are counted.
+TEST(NmeaPynmeagpsLogs, ParseWithBadLinesCounted) {
+    const fs::path dir = fs::path(SNOMOTE_SHARED_DATA_DIR) / "nmea" / "pynmeagps";
+    const auto logs = logsIn(dir);
+    if (logs.empty()) GTEST_SKIP() << "no pynmeagps logs in " << dir;
+    ASSERT_GE(logs.size(), 25u) << "the shared data lists 29 pynmeagps logs";
+    uint64_t valid = 0, bad = 0;
+    for (const fs::path& log : logs) {
+        const std::string bytes = readFile(log);
+        NmeaParser parser;
+        // Byte by byte and in one call must agree.
+        for (char ch : bytes) parser.feed(static_cast<uint8_t>(ch), 0);
+        NmeaParser whole;
+        whole.feed(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), 0);
+        const NmeaCounters& c = parser.counters();
+        const std::string name = log.filename().string();
+        EXPECT_EQ(c.bytes, bytes.size()) << name;
+        EXPECT_EQ(whole.counters().valid(), c.valid()) << name;
+        EXPECT_EQ(whole.counters().bad(), c.bad()) << name;
+        EXPECT_GT(c.valid(), 0u) << name << ": every log holds some good sentences";
+        if (name.find("badck") != std::string::npos) {
+            EXPECT_GT(c.bad_checksum, 0u) << name;
+        }
+        if (name.find("BADHDR") != std::string::npos) {
+            EXPECT_GT(c.bad(), 0u) << name;
+        }
+        if (name.find("mixed") != std::string::npos) {
+            EXPECT_GT(c.junk_bytes, 100u) << name;
+        }
+        if (name.find("nmeafoo") != std::string::npos) {
+            EXPECT_GT(c.unknown_type, 0u) << name;
+        }
+        std::printf("%-40s valid %4llu (decoded %llu) bad %llu fixes %llu\n", name.c_str(),
+                    static_cast<unsigned long long>(c.valid()),
+                    static_cast<unsigned long long>(c.sentences_ok),
+                    static_cast<unsigned long long>(c.bad()),
+                    static_cast<unsigned long long>(c.fixes));
+        valid += c.valid();
+        bad += c.bad();
+    }
+    EXPECT_GT(valid, 500u);
+    EXPECT_GT(bad, 3u);
+}
+
 }  // namespace
 }  // namespace snomote::gps
