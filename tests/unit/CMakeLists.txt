@@ -12,3 +12,7 @@ snomote_add_test(no_alloc_test SOURCES daemon/no_alloc_test.cpp
 snomote_add_test(daemon_process_test SOURCES daemon/daemon_process_test.cpp DEPS snomote::core)
 add_dependencies(daemon_process_test snomoted)
 snomote_add_test(mission_test SOURCES mission/mission_test.cpp DEPS snomote::mission LABELS core)
+snomote_add_test(nmea_real_logs_test SOURCES gps/nmea_real_logs_test.cpp DEPS snomote::gps)
+snomote_add_test(nmea_parser_test SOURCES gps/nmea_parser_test.cpp DEPS snomote::gps LABELS core)
+snomote_add_test(gps_receiver_test SOURCES gps/gps_receiver_test.cpp DEPS snomote::gps LABELS core)
+snomote_add_test(termios_serial_port_test SOURCES gps/termios_serial_port_test.cpp DEPS snomote::gps)
