@@ -25,6 +25,10 @@ const char* Daemon::stateName() const { return "running"; }
 
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
+    // Outputs (PWM, GPIO, CAN heartbeat). Failsafe inputs arrive when the estimator stages do.
+    stages.push_back({"actuate", 1, 2000, [this](const core::TickInfo& t) {
+                          actuate_->tick(t.start_ns, command_, nullptr);
+                      }});
     // Last in the tick: tell systemd the loop is alive (WATCHDOG=1) and what it is doing.
     stages.push_back({"notify", 1, 200, [this](const core::TickInfo& t) {
                           notifier_.tick(t.start_ns, stateName(), scheduler_->loadPercent());
@@ -64,6 +68,11 @@ void Daemon::betweenTicks() {
 int Daemon::run() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
+    std::string error;
+    if (!(actuate_ = ActuateStage::create(cfg_, period_ns, error))) {
+        SNOMOTE_ERROR(kLog, "%s", error.c_str());
+        return kExitHardware;
+    }
     scheduler_ = std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages());
     const uint64_t max_ticks =
         options_.duration_s > 0.0
@@ -72,8 +81,10 @@ int Daemon::run() {
     SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock%s", cfg_.loop.rate_hz,
                  cfg_.loop.clock.c_str(), max_ticks ? " for a fixed duration" : "");
     notifier_.ready();
+    actuate_->start();
     scheduler_->run(flags_.stop, max_ticks, [this] { betweenTicks(); });
     notifier_.stopping();
+    actuate_->shutdown();  // SIGTERM, SIGINT and --duration all end here: neutral, disarmed
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks", scheduler_->totals().ticks_run);
     scheduler_->logStatistics();
     return kExitOk;

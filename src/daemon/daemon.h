@@ -5,12 +5,14 @@
 #include <memory>
 #include <vector>
 
+#include "actuate.h"
 #include "notify.h"
 #include "options.h"
 #include "signals.h"
 #include "snomote/core/clock.h"
 #include "snomote/core/config.h"
 #include "snomote/core/scheduler.h"
+#include "snomote/msg/command.h"
 
 namespace snomote::daemon {
 
@@ -35,6 +37,8 @@ private:
     std::unique_ptr<core::Clock> clock_;
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
+    std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
+    msg::DriveCommand command_;              // written by the control stage, read by actuate
     int64_t next_stats_ns_ = 0;
 };
 
