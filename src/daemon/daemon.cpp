@@ -25,6 +25,10 @@ const char* Daemon::stateName() const { return "running"; }
 
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
+    // Outputs (PWM, GPIO, CAN heartbeat). Failsafe inputs arrive when the estimator stages do.
+    stages.push_back({"actuate", 1, 2000, [this](const core::TickInfo& t) {
+                          actuate_->tick(t.start_ns, command_, nullptr);
+                      }});
     // Last in the tick: tell systemd the loop is alive (WATCHDOG=1) and what it is doing.
     stages.push_back({"notify", 1, 200, [this](const core::TickInfo& t) {
                           notifier_.tick(t.start_ns, stateName(), scheduler_->loadPercent());
@@ -61,15 +65,22 @@ void Daemon::betweenTicks() {
     }
 }
 
-void Daemon::start() {
+bool Daemon::start() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
+    std::string error;
+    if (!(actuate_ = ActuateStage::create(cfg_, period_ns, error))) {
+        SNOMOTE_ERROR(kLog, "%s", error.c_str());
+        return false;
+    }
     scheduler_ =
         std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages(), &exec_clock_);
     between_ticks_ = [this] { betweenTicks(); };
     SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock", cfg_.loop.rate_hz,
                  cfg_.loop.clock.c_str());
     notifier_.ready();
+    actuate_->start();
+    return true;
 }
 
 bool Daemon::runTicks(uint64_t ticks) {
@@ -79,6 +90,7 @@ bool Daemon::runTicks(uint64_t ticks) {
 
 int Daemon::finish() {
     notifier_.stopping();
+    actuate_->shutdown();  // SIGTERM, SIGINT and --duration all end here: neutral, disarmed
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,
                  flags_.stop.load() ? " (signal)" : "");
     scheduler_->logStatistics();
@@ -86,7 +98,7 @@ int Daemon::finish() {
 }
 
 int Daemon::run() {
-    start();
+    if (!start()) return kExitHardware;
     const uint64_t max_ticks =
         options_.duration_s > 0.0
             ? static_cast<uint64_t>(std::llround(options_.duration_s * cfg_.loop.rate_hz))

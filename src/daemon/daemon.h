@@ -6,12 +6,14 @@
 #include <memory>
 #include <vector>
 
+#include "actuate.h"
 #include "notify.h"
 #include "options.h"
 #include "signals.h"
 #include "snomote/core/clock.h"
 #include "snomote/core/config.h"
 #include "snomote/core/scheduler.h"
+#include "snomote/msg/command.h"
 
 namespace snomote::daemon {
 
@@ -24,7 +26,8 @@ public:
     int run();
 
     // The steps of run(), separate so tests can look at a running loop (no allocation per tick).
-    void start();
+    // False when a required device could not be opened (logged): exit with kExitHardware.
+    bool start();
     // Runs up to `ticks` ticks (0 = until stopped); returns false when stopped by a signal.
     bool runTicks(uint64_t ticks);
     int finish();
@@ -45,6 +48,8 @@ private:
     core::MonotonicClock exec_clock_;          // stage execution times, always real
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
+    std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
+    msg::DriveCommand command_;              // written by the control stage, read by actuate
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;
 };

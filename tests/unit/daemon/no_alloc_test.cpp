@@ -30,7 +30,7 @@ TEST(NoAllocTest, SteadyStateTicksDoNotAllocate) {
     daemon::SignalFlags flags;
     daemon::Options opt;
     daemon::Daemon d(cfg, opt, flags);
-    d.start();
+    ASSERT_TRUE(d.start());
     ASSERT_TRUE(d.runTicks(50));  // warm-up: first frames, first fixes, lazily sized buffers
     uint64_t allocations = 0, largest = 0;
     {
