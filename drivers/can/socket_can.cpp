@@ -89,7 +89,8 @@ bool SocketCan::send(const hal::CanFrame& f) {
     k.can_id = f.extended ? ((f.id & CAN_EFF_MASK) | CAN_EFF_FLAG) : (f.id & CAN_SFF_MASK);
     k.len = std::min<uint8_t>(f.len, CAN_MAX_DLEN);
     std::memcpy(k.data, f.data, k.len);
-    if (::write(fd_, &k, sizeof k) != static_cast<ssize_t>(sizeof k)) {
+    // MSG_NOSIGNAL: a vanished peer (socketpair) must be an error, not SIGPIPE.
+    if (::send(fd_, &k, sizeof k, MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof k)) {
         ++counters_.tx_dropped;
         return false;
     }
@@ -160,7 +161,7 @@ bool CanSensorBoard::handle(const hal::CanFrame& f, int64_t now_ns) {
     last_seq_ = seq;
     for (int i = 0; i < 3; ++i) {
         const auto v = static_cast<uint16_t>(f.data[2 + 2 * i] | (f.data[3 + 2 * i] << 8));
-        if (v == 0xFFFF) continue;  // channel absent on the board
+        if ((v & 0x7FFF) == 0x7FFF) continue;  // channel absent on the board
         Slot& s = slots_[f.data[1] + i];
         s.time_ns = now_ns;
         s.code = v & 0x7FFF;
@@ -212,8 +213,9 @@ hal::CanFrame CanSensorBoard::encode(uint32_t board_id, uint8_t sequence, uint8_
     f.data[0] = sequence;
     f.data[1] = first;
     for (int i = 0; i < 3; ++i) {
+        // Codes are 0..0x7FFE: 0xFFFF (all ones, saturated or not) means "absent".
         const uint16_t v = codes[i] == 0xFFFF ? 0xFFFF
-                                              : static_cast<uint16_t>((codes[i] & 0x7FFF) |
+                                              : static_cast<uint16_t>(std::min<uint16_t>(codes[i], 0x7FFE) |
                                                                       (saturated[i] ? 0x8000 : 0));
         f.data[2 + 2 * i] = static_cast<uint8_t>(v & 0xFF);
         f.data[3 + 2 * i] = static_cast<uint8_t>(v >> 8);

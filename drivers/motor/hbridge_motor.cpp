@@ -100,6 +100,7 @@ bool HBridgeMotor::update(double cmd, bool brake_cmd, int64_t now_ns, double sca
 bool HBridgeMotor::coast() {
     applied_ = 0.0;
     brake_until_ns_ = -1;
+    last_ns_ = -1;  // the next ramp starts from scratch
     line_known_ = false;  // rewrite the lines: this is also the recovery path
     return write(Mode::Coast, 0.0);
 }
