@@ -2,3 +2,4 @@
 # in the aarch64 CI job.
 snomote_add_test(scheduler_test SOURCES core/scheduler_test.cpp DEPS snomote::core LABELS core)
 snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core snomote::tomlpp LABELS core)
+snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::vision snomote::core)
