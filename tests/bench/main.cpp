@@ -16,6 +16,9 @@ struct Subcommand {
 const Subcommand kSubcommands[] = {
     {"scheduler", snomote::bench::benchScheduler,
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
+    {"horizon", snomote::bench::benchHorizon,
+     "[--images DIR --masks DIR] [--data-root DIR] [--methods HL,AHT,AHT-S,RG] [--limit N]\n"
+     "             [--width W --height H] [--dump DIR]  ground segmentation error vs masks"},
 };
 
 void usage() {

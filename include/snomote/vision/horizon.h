@@ -1,0 +1,116 @@
+#pragma once
+// Horizon-line extraction (thesis 3.1.4): cuts the traversable foreground from sky, clouds and
+// mountains. Seed statistics from a fixed trapezoid at the bottom of the image, Canny edges,
+// RDP line segments, five weights per segment (eq. 11-16), the best segment as seed and a
+// greedy extension to both image edges. Output: the horizon row of every column and the
+// ground mask below it.
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
+
+#include "snomote/vision/horizon_cues.h"
+
+namespace snomote::core {
+struct Config;
+}
+
+namespace snomote::vision {
+
+struct HorizonParams {
+    // Working resolution: frames wider than this are reduced (cv::INTER_AREA) first.
+    int work_width_px = 320;
+    // Seed trapezoid S, in fractions of the image size, centred horizontally.
+    double seed_top_frac = 0.78;           // top edge row / height
+    double seed_bottom_frac = 0.98;        // bottom edge row / height
+    double seed_top_width_frac = 0.30;     // top edge width / width
+    double seed_bottom_width_frac = 0.50;  // bottom edge width / width
+    double blur_sigma_px = 1.2;            // Gaussian blur before Canny (working pixels)
+    double canny_low = 12.0;               // Canny hysteresis thresholds (Sobel 3x3 units)
+    double canny_high = 36.0;
+    double rdp_epsilon_px = 1.5;           // RDP tolerance
+    double min_segment_px = 10.0;          // minimum candidate length
+    double max_segment_slope = 1.6;        // |dy/dx| of a candidate; the horizon is y(x)
+    int max_segments = 2048;               // candidates per frame; the rest are counted
+    // Sigma of the eq. 16 kernel around the predicted horizon, as a fraction of the height;
+    // wide when the pose is uncertain or unknown.
+    double predicted_sigma_frac = 0.35;
+    CueParams cues;  // eq. 12-16; cues.sigma_px is set from predicted_sigma_frac
+    ExtendParams extend;
+    // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
+    double min_confidence = 0.002;
+};
+
+// The [horizon] section of the configuration.
+HorizonParams horizonParamsFromConfig(const core::Config& cfg);
+
+// The horizon predicted for a camera over flat ground: the image of the plane through the
+// camera centre perpendicular to gravity (the vanishing line). pitch_rad > 0 = camera tilted
+// up (horizon moves down), roll_rad > 0 = camera rolled right side down (horizon rises on the
+// right). Intrinsics in pixels. Returns a line in the same pixel frame as fx..cy.
+HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px,
+                                     double fy_px, double cx_px, double cy_px);
+
+struct HorizonResult {
+    std::vector<float> rows;  // horizon row per image column (may lie outside [0, height))
+    cv::Mat ground_mask;      // CV_8UC1, 255 = ground (pixel centre below the horizon)
+    double confidence = 0.0;  // combined weight of the seed segment (0 = none)
+    bool fallback = false;    // true: no credible segment, rows = predicted horizon
+    int candidates = 0;       // segments that passed the length and slope tests
+    int joined = 0;           // candidates joined to the seed
+    int dropped = 0;          // segments beyond max_segments
+};
+
+// Owns every buffer of the extraction; one instance per camera. Not thread-safe.
+class HorizonDetector {
+public:
+    // `frame_size`: the size of the frames detect() will see.
+    HorizonDetector(const HorizonParams& params, cv::Size frame_size);
+    ~HorizonDetector();
+    HorizonDetector(const HorizonDetector&) = delete;
+    HorizonDetector& operator=(const HorizonDetector&) = delete;
+
+    // Hot path. Extracts the horizon of `gray` (CV_8UC1, the constructor's size) into
+    // result(). `predicted` is the flat-ground horizon for the current pose in frame pixels
+    // (predictHorizonFlatGround). Returns false, leaving result() unchanged, on a wrong frame.
+    bool detect(const cv::Mat& gray, const HorizonLine& predicted);
+
+    const HorizonResult& result() const { return result_; }
+    // The candidates of the last frame with their weights, in working-resolution pixels.
+    const std::vector<Segment>& candidates() const { return segments_; }
+    // The seed region, in frame pixels.
+    const Trapezoid& seedRegion() const { return seed_full_; }
+    double workScale() const { return scale_; }  // working pixels per frame pixel
+    const HorizonParams& params() const { return params_; }
+
+private:
+    void buildSegments();
+    void fillRows(const std::vector<cv::Point2f>& path_work);
+    void fillRowsFromLine(const HorizonLine& line);
+    void fillMask();
+
+    HorizonParams params_;
+    cv::Size size_;
+    cv::Size work_size_;
+    double scale_ = 1.0;
+    Trapezoid seed_full_;
+    Trapezoid seed_work_;
+    cv::Mat small_;
+    cv::Mat blurred_;
+    cv::Mat edges_;
+    std::unique_ptr<SegmentScorer> scorer_;
+    std::vector<cv::Point> chain_points_;
+    std::vector<int> chain_end_;
+    std::vector<int> keep_;
+    std::vector<std::pair<int, int>> rdp_stack_;
+    std::vector<Segment> segments_;
+    std::vector<cv::Point2f> path_;
+    std::vector<uint8_t> used_;
+    std::vector<int> first_ground_;
+    HorizonResult result_;
+};
+
+}  // namespace snomote::vision

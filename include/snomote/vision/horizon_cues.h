@@ -1,0 +1,149 @@
+#pragma once
+// Building blocks of the horizon-line extraction (thesis 3.1.4), public so that each step can
+// be tested on its own: seed-region statistics, edge chains and their Ramer-Douglas-Peucker
+// simplification, the five per-segment weights of equations 11-16, and the greedy extension.
+// HorizonDetector (snomote/vision/horizon.h) strings them together. All functions here work in
+// the detector's working resolution and never allocate once their output vectors have the
+// capacity they need.
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
+
+namespace snomote::vision {
+
+// y = row0_px + slope * x in pixel coordinates (x right, y down, origin at the top-left pixel
+// centre). Horizon rows of the predicted and of the extracted horizon.
+struct HorizonLine {
+    double row0_px = 0.0;
+    double slope = 0.0;
+    double rowAt(double x_px) const { return row0_px + slope * x_px; }
+};
+
+using Histogram = std::array<uint32_t, 256>;
+
+// Quartile boundary intensities Q = (Q(1), Q(2), Q(3)) of a pixel set: 25%, 50% (median) and
+// 75%. The "center 50% range" of eq. 14 is (q1, q3).
+struct Quartiles {
+    float q1 = 0.0F;
+    float q2 = 0.0F;
+    float q3 = 0.0F;
+};
+
+// Quartiles from a 256-bin histogram (nearest rank). Returns false for an empty histogram.
+bool quartilesFromHistogram(const Histogram& hist, Quartiles& out);
+
+// Euclidean distance ||Q_a - Q_b|| between two quartile vectors, in gray levels.
+float quartileDistance(const Quartiles& a, const Quartiles& b);
+
+// The trapezoidal seed region S directly in front of the rover: rows [top_row, bottom_row]
+// (inclusive), spanning [centre - half width, centre + half width] with the half width
+// interpolated linearly from the top edge to the bottom edge.
+struct Trapezoid {
+    int top_row = 0;
+    int bottom_row = 0;
+    double centre_x = 0.0;
+    double top_half_width = 0.0;
+    double bottom_half_width = 0.0;
+    // Column span [x0, x1] of row y, clipped to [0, width - 1]; false when empty.
+    bool rowSpan(int y, int width, int& x0, int& x1) const;
+};
+
+// Intensity histogram of `gray` (CV_8UC1) inside the trapezoid.
+void trapezoidHistogram(const cv::Mat& gray, const Trapezoid& s, Histogram& hist);
+
+// A candidate horizon segment with end points a (left, a.x <= b.x) and b, and its weights.
+struct Segment {
+    cv::Point2f a;
+    cv::Point2f b;
+    float w_len = 0.0F;     // eq. 11
+    float w_below = 0.0F;   // eq. 12
+    float w_above = 0.0F;   // eq. 13
+    float w_column = 0.0F;  // eq. 14-15
+    float w_dist = 0.0F;    // eq. 16
+    float weight = 0.0F;    // their product
+    float length() const;
+    float slope() const;               // dy/dx
+    float rowAt(float x_px) const;     // y on the segment's line at column x
+};
+
+// Walks the 8-connected pixels of a binary edge map (non-zero = edge, e.g. cv::Canny's output)
+// into chains, each an ordered list of pixels. `edges` is consumed (set to zero). `points`
+// receives every chain's pixels back to back and `chain_end[i]` the end index (exclusive) of
+// chain i in `points`. Chains shorter than `min_points` are dropped. Branches end a chain.
+// Returns false if `points` or `chain_end` would have to grow beyond their capacity (the rest
+// of the map is then skipped).
+bool traceEdgeChains(cv::Mat& edges, int min_points, std::vector<cv::Point>& points,
+                     std::vector<int>& chain_end);
+
+// Ramer-Douglas-Peucker simplification of the polyline pts[0..n): sets `keep` to the indices
+// of the kept vertices, in order (the first and last always), so that every dropped point lies
+// within `epsilon_px` of the simplified polyline. `stack` is scratch space. Both vectors need
+// capacity n to avoid allocation.
+void simplifyRdp(const cv::Point* pts, int n, double epsilon_px, std::vector<int>& keep,
+                 std::vector<std::pair<int, int>>& stack);
+
+struct CueParams {
+    int band_gap_px = 2;          // rows skipped next to the segment (edge blur)
+    int band_height_px = 6;       // height of the areas B (below) and A (above)
+    double alpha_below = 1.0 / 48.0;  // normalisation of eq. 12, per gray level
+    double alpha_above = 1.0 / 48.0;  // normalisation of eq. 13, per gray level
+    double column_margin = 2.0;   // widening of (Q_S(1), Q_S(3)) in eq. 14, gray levels
+    double weight_floor = 0.02;   // lower bound of every weight, so no single cue vetoes
+    double sigma_px = 80.0;       // sigma of the Gaussian kernel of eq. 16
+};
+
+// Per-frame state of the weights: the seed statistics, the image the colour cues read and
+// the per-column counts of seed-coloured pixels that make eq. 15 a sum over columns.
+class SegmentScorer {
+public:
+    // Allocates for frames of `size`.
+    explicit SegmentScorer(cv::Size size);
+
+    // Hot path. Prepares a frame: `gray` (CV_8UC1, the constructor's size) and the seed
+    // statistics Q_S. Returns false on a wrong frame.
+    bool setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params);
+
+    // Fills the five weights of `s` and their product. `predicted` is the horizon predicted
+    // from the camera pose. Hot path.
+    void score(Segment& s, const HorizonLine& predicted) const;
+
+    // Individual cues (eq. 11-16), exposed for tests.
+    float weightLength(const Segment& s) const;                               // eq. 11
+    float weightBelow(const Segment& s) const;                                // eq. 12
+    float weightAbove(const Segment& s) const;                                // eq. 13
+    float weightColumn(const Segment& s) const;                               // eq. 14-15
+    float weightDistance(const Segment& s, const HorizonLine& predicted) const;  // eq. 16
+    // Quartiles of the band below (below = true) or above the segment; false when the band
+    // lies outside the image.
+    bool bandQuartiles(const Segment& s, bool below, Quartiles& out) const;
+
+private:
+    cv::Size size_;
+    cv::Mat gray_;        // header onto the caller's frame
+    cv::Mat col_count_;   // CV_32S (rows+1) x cols: seed-coloured pixels from row y down
+    Quartiles seed_;
+    CueParams params_;
+};
+
+struct ExtendParams {
+    double jump_penalty = 2.0;  // cost per pixel of vertical deviation from the trajectory
+    double support_gain = 1.0;  // how much a candidate's (relative) weight lowers its cost
+    double max_slope = 1.6;     // |dy/dx| allowed for an inferred extension
+};
+
+// The greedy search of 3.1.4: starting from the end points of candidates[seed], repeatedly
+// compares, for every candidate ahead, the cost of connecting to it minus its weight against
+// the cost of extending the current trajectory to the candidate's far end point, and takes
+// the cheapest connection that beats extension; when none does, extends the trajectory to
+// the image edge. `path` receives the horizon polyline from x = 0 to x = width - 1 with
+// non-decreasing x. `used` is scratch (capacity candidates.size()). Returns the number of
+// candidates joined besides the seed.
+int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
+                  const ExtendParams& params, std::vector<cv::Point2f>& path,
+                  std::vector<uint8_t>& used);
+
+}  // namespace snomote::vision

@@ -1,0 +1,49 @@
+// The vision module's parameters from the daemon's configuration ([enhance], [horizon]).
+#include "snomote/core/config.h"
+#include "snomote/vision/baselines.h"
+#include "snomote/vision/horizon.h"
+
+namespace snomote::vision {
+
+HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
+    const auto& h = cfg.horizon;
+    HorizonParams p;
+    p.work_width_px = static_cast<int>(h.work_width_px);
+    p.seed_top_frac = h.seed_top_frac;
+    p.seed_bottom_frac = h.seed_bottom_frac;
+    p.seed_top_width_frac = h.seed_top_width_frac;
+    p.seed_bottom_width_frac = h.seed_bottom_width_frac;
+    p.blur_sigma_px = h.blur_sigma_px;
+    p.canny_low = h.canny_low;
+    p.canny_high = h.canny_high;
+    p.rdp_epsilon_px = h.rdp_epsilon_px;
+    p.min_segment_px = h.min_segment_px;
+    p.max_segment_slope = h.max_segment_slope;
+    p.max_segments = static_cast<int>(h.max_segments);
+    p.cues.band_gap_px = static_cast<int>(h.band_gap_px);
+    p.cues.band_height_px = static_cast<int>(h.band_height_px);
+    p.cues.alpha_below = h.alpha_below_per_level;
+    p.cues.alpha_above = h.alpha_above_per_level;
+    p.cues.column_margin = h.column_margin_levels;
+    p.cues.weight_floor = h.weight_floor;
+    p.predicted_sigma_frac = h.predicted_sigma_frac;
+    p.extend.jump_penalty = h.jump_penalty;
+    p.extend.support_gain = h.support_gain;
+    p.extend.max_slope = h.max_segment_slope;
+    p.min_confidence = h.min_confidence;
+    return p;
+}
+
+BaselineParams baselineParamsFromConfig(const core::Config& cfg) {
+    const auto& h = cfg.horizon;
+    BaselineParams p;
+    p.seed_top_frac = h.seed_top_frac;
+    p.seed_bottom_frac = h.seed_bottom_frac;
+    p.seed_top_width_frac = h.seed_top_width_frac;
+    p.seed_bottom_width_frac = h.seed_bottom_width_frac;
+    p.aht_peak_frac = h.aht_peak_frac;
+    p.rg_k_sigma = h.rg_k_sigma;
+    return p;
+}
+
+}  // namespace snomote::vision

@@ -1,0 +1,197 @@
+#include "snomote/vision/horizon.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+namespace snomote::vision {
+
+HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px,
+                                     double fy_px, double cx_px, double cy_px) {
+    // Camera axes (x right, y down, z forward) in the level camera frame: pitch about x, then
+    // roll about the pitched z. The horizon is the set of image points whose ray is
+    // perpendicular to "up": n . K^-1 [u v 1]^T = 0 with n = up in camera coordinates.
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+    const Eigen::Vector3d n = r.transpose() * Eigen::Vector3d(0.0, -1.0, 0.0);
+    HorizonLine line;
+    if (std::abs(n.y()) < 1e-9) {  // horizon vertical in the image: no y(x) form
+        line.row0_px = cy_px;
+        line.slope = 0.0;
+        return line;
+    }
+    // n.x (u - cx)/fx + n.y (v - cy)/fy + n.z = 0, solved for v.
+    line.slope = -fy_px * n.x() / (fx_px * n.y());
+    line.row0_px = cy_px - fy_px * (n.z() - n.x() * cx_px / fx_px) / n.y();
+    return line;
+}
+
+namespace {
+
+Trapezoid makeSeed(const HorizonParams& p, cv::Size size) {
+    Trapezoid t;
+    t.top_row = static_cast<int>(std::lround(p.seed_top_frac * size.height));
+    t.bottom_row = std::min(size.height - 1,
+                            static_cast<int>(std::lround(p.seed_bottom_frac * size.height)));
+    t.centre_x = 0.5 * (size.width - 1);
+    t.top_half_width = 0.5 * p.seed_top_width_frac * size.width;
+    t.bottom_half_width = 0.5 * p.seed_bottom_width_frac * size.width;
+    return t;
+}
+
+}  // namespace
+
+HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_size)
+    : params_(params), size_(frame_size) {
+    scale_ = frame_size.width > params.work_width_px
+                 ? static_cast<double>(params.work_width_px) / frame_size.width
+                 : 1.0;
+    work_size_ = cv::Size(std::max(8, static_cast<int>(std::lround(frame_size.width * scale_))),
+                          std::max(8, static_cast<int>(std::lround(frame_size.height * scale_))));
+    params_.cues.sigma_px = std::max(1.0, params.predicted_sigma_frac * work_size_.height);
+    seed_full_ = makeSeed(params_, size_);
+    seed_work_ = makeSeed(params_, work_size_);
+    small_.create(work_size_, CV_8UC1);
+    blurred_.create(work_size_, CV_8UC1);
+    edges_.create(work_size_, CV_8UC1);
+    scorer_ = std::make_unique<SegmentScorer>(work_size_);
+    const auto area = static_cast<size_t>(work_size_.area());
+    chain_points_.reserve(area);
+    chain_end_.reserve(area / 2);
+    keep_.reserve(area);
+    rdp_stack_.reserve(area);
+    const auto max_seg = static_cast<size_t>(std::max(1, params.max_segments));
+    segments_.reserve(max_seg);
+    path_.reserve(2 * max_seg + 8);
+    used_.reserve(max_seg);
+    result_.rows.assign(static_cast<size_t>(size_.width), 0.0F);
+    result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
+    first_ground_.assign(static_cast<size_t>(size_.width), 0);
+}
+
+HorizonDetector::~HorizonDetector() = default;
+
+void HorizonDetector::buildSegments() {
+    segments_.clear();
+    result_.dropped = 0;
+    const int min_points = std::max(2, static_cast<int>(params_.min_segment_px));
+    traceEdgeChains(edges_, min_points, chain_points_, chain_end_);
+    const auto min_len = static_cast<float>(params_.min_segment_px);
+    const auto max_slope = static_cast<float>(params_.max_segment_slope);
+    int begin = 0;
+    for (const int end : chain_end_) {
+        const cv::Point* pts = chain_points_.data() + begin;
+        const int n = end - begin;
+        begin = end;
+        simplifyRdp(pts, n, params_.rdp_epsilon_px, keep_, rdp_stack_);
+        for (size_t k = 1; k < keep_.size(); ++k) {
+            cv::Point2f p(pts[keep_[k - 1]]);
+            cv::Point2f q(pts[keep_[k]]);
+            if (q.x < p.x) std::swap(p, q);
+            const float dx = q.x - p.x;
+            const float dy = q.y - p.y;
+            if (dx * dx + dy * dy < min_len * min_len) continue;
+            if (std::abs(dy) > max_slope * dx) continue;
+            if (segments_.size() == segments_.capacity()) {
+                ++result_.dropped;
+                continue;
+            }
+            Segment s;
+            s.a = p;
+            s.b = q;
+            segments_.push_back(s);
+        }
+    }
+}
+
+bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) {
+    if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
+    const cv::Mat* src = &gray;
+    if (scale_ < 1.0) {
+        cv::resize(gray, small_, work_size_, 0.0, 0.0, cv::INTER_AREA);
+        src = &small_;
+    }
+    cv::GaussianBlur(*src, blurred_, cv::Size(0, 0), params_.blur_sigma_px);
+    cv::Canny(blurred_, edges_, params_.canny_low, params_.canny_high, 3, false);
+
+    // Seed statistics Q_S from the trapezoid's histogram.
+    Histogram hist;
+    trapezoidHistogram(blurred_, seed_work_, hist);
+    Quartiles q_s;
+    const HorizonLine pred_work{predicted.row0_px * scale_, predicted.slope};
+    result_.candidates = 0;
+    result_.joined = 0;
+    result_.confidence = 0.0;
+    if (!quartilesFromHistogram(hist, q_s)) {
+        result_.fallback = true;
+        fillRowsFromLine(predicted);
+        fillMask();
+        return true;
+    }
+    scorer_->setFrame(blurred_, q_s, params_.cues);
+    buildSegments();
+    int best = -1;
+    for (size_t i = 0; i < segments_.size(); ++i) {
+        scorer_->score(segments_[i], pred_work);
+        if (best < 0 || segments_[i].weight > segments_[static_cast<size_t>(best)].weight)
+            best = static_cast<int>(i);
+    }
+    result_.candidates = static_cast<int>(segments_.size());
+    result_.confidence = best >= 0 ? static_cast<double>(segments_[static_cast<size_t>(best)].weight) : 0.0;
+    if (best < 0 || result_.confidence < params_.min_confidence) {
+        // Nothing credible (full whiteout): say so and keep the predicted horizon.
+        result_.fallback = true;
+        fillRowsFromLine(predicted);
+    } else {
+        result_.fallback = false;
+        result_.joined =
+            extendHorizon(segments_, best, work_size_.width, params_.extend, path_, used_);
+        fillRows(path_);
+    }
+    fillMask();
+    return true;
+}
+
+void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {
+    // Piecewise-linear interpolation of the (x-sorted) path at every frame column, mapping
+    // pixel centres between the two resolutions.
+    const auto s = static_cast<float>(scale_);
+    size_t k = 0;
+    for (int x = 0; x < size_.width; ++x) {
+        const float xw = (static_cast<float>(x) + 0.5F) * s - 0.5F;
+        while (k + 2 < path_work.size() && path_work[k + 1].x < xw) ++k;
+        float yw = path_work.empty() ? 0.0F : path_work[k].y;
+        if (path_work.size() >= 2) {
+            const cv::Point2f& p = path_work[k];
+            const cv::Point2f& q = path_work[k + 1];
+            const float dx = q.x - p.x;
+            const float t = dx > 1e-6F ? std::clamp((xw - p.x) / dx, 0.0F, 1.0F) : 1.0F;
+            yw = p.y + t * (q.y - p.y);
+        }
+        result_.rows[static_cast<size_t>(x)] = (yw + 0.5F) / s - 0.5F;
+    }
+}
+
+void HorizonDetector::fillRowsFromLine(const HorizonLine& line) {
+    for (int x = 0; x < size_.width; ++x)
+        result_.rows[static_cast<size_t>(x)] = static_cast<float>(line.rowAt(x));
+}
+
+void HorizonDetector::fillMask() {
+    // Ground = pixel centre strictly below the horizon row.
+    for (int x = 0; x < size_.width; ++x) {
+        const float r = result_.rows[static_cast<size_t>(x)];
+        const float f = std::floor(std::clamp(r, -1.0F, static_cast<float>(size_.height)));
+        first_ground_[static_cast<size_t>(x)] = static_cast<int>(f) + 1;
+    }
+    const int* g = first_ground_.data();
+    for (int y = 0; y < size_.height; ++y) {
+        uint8_t* m = result_.ground_mask.ptr<uint8_t>(y);
+        for (int x = 0; x < size_.width; ++x) m[x] = y >= g[x] ? 255 : 0;
+    }
+}
+
+}  // namespace snomote::vision

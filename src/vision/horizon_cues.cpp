@@ -1,0 +1,373 @@
+#include <algorithm>
+#include <cmath>
+
+#include "snomote/vision/horizon_cues.h"
+
+namespace snomote::vision {
+
+bool quartilesFromHistogram(const Histogram& hist, Quartiles& out) {
+    uint64_t total = 0;
+    for (uint32_t c : hist) total += c;
+    if (total == 0) return false;
+    // Nearest rank: the smallest intensity whose cumulative count reaches p * total.
+    const uint64_t r1 = std::max<uint64_t>(1, (total + 3) / 4);
+    const uint64_t r2 = std::max<uint64_t>(1, (total + 1) / 2);
+    const uint64_t r3 = std::max<uint64_t>(1, (3 * total + 3) / 4);
+    uint64_t cum = 0;
+    int i = 0;
+    float* dst[3] = {&out.q1, &out.q2, &out.q3};
+    const uint64_t ranks[3] = {r1, r2, r3};
+    for (int k = 0; k < 3; ++k) {
+        while (cum + hist[static_cast<size_t>(i)] < ranks[k]) cum += hist[static_cast<size_t>(i++)];
+        *dst[k] = static_cast<float>(i);
+    }
+    return true;
+}
+
+float quartileDistance(const Quartiles& a, const Quartiles& b) {
+    const float d1 = a.q1 - b.q1;
+    const float d2 = a.q2 - b.q2;
+    const float d3 = a.q3 - b.q3;
+    return std::sqrt(d1 * d1 + d2 * d2 + d3 * d3);
+}
+
+bool Trapezoid::rowSpan(int y, int width, int& x0, int& x1) const {
+    if (y < top_row || y > bottom_row) return false;
+    const double t = bottom_row > top_row
+                         ? static_cast<double>(y - top_row) / (bottom_row - top_row)
+                         : 0.0;
+    const double half = top_half_width + t * (bottom_half_width - top_half_width);
+    x0 = std::max(0, static_cast<int>(std::lround(centre_x - half)));
+    x1 = std::min(width - 1, static_cast<int>(std::lround(centre_x + half)));
+    return x0 <= x1;
+}
+
+void trapezoidHistogram(const cv::Mat& gray, const Trapezoid& s, Histogram& hist) {
+    hist.fill(0);
+    const int y0 = std::max(0, s.top_row);
+    const int y1 = std::min(gray.rows - 1, s.bottom_row);
+    for (int y = y0; y <= y1; ++y) {
+        int x0 = 0;
+        int x1 = 0;
+        if (!s.rowSpan(y, gray.cols, x0, x1)) continue;
+        const uint8_t* row = gray.ptr<uint8_t>(y);
+        for (int x = x0; x <= x1; ++x) ++hist[row[x]];
+    }
+}
+
+float Segment::length() const { return std::hypot(b.x - a.x, b.y - a.y); }
+
+float Segment::slope() const {
+    const float dx = b.x - a.x;
+    return dx > 1e-6F ? (b.y - a.y) / dx : 0.0F;
+}
+
+float Segment::rowAt(float x_px) const { return a.y + slope() * (x_px - a.x); }
+
+namespace {
+
+// 4-neighbours first, so a staircase edge is followed pixel by pixel instead of leaving its
+// corner pixels behind as stray one-pixel chains.
+constexpr int kDx[8] = {1, 0, -1, 0, 1, -1, -1, 1};
+constexpr int kDy[8] = {0, 1, 0, -1, 1, 1, -1, -1};
+
+// Follows unvisited edge pixels from (x, y), appending them. Returns false when out of capacity.
+bool walk(cv::Mat& edges, int x, int y, std::vector<cv::Point>& points) {
+    for (;;) {
+        int k = 0;
+        for (; k < 8; ++k) {
+            uint8_t& p = edges.at<uint8_t>(y + kDy[k], x + kDx[k]);
+            if (p != 0) {
+                p = 0;
+                break;
+            }
+        }
+        if (k == 8) return true;
+        if (points.size() == points.capacity()) return false;
+        x += kDx[k];
+        y += kDy[k];
+        points.emplace_back(x, y);
+    }
+}
+
+}  // namespace
+
+bool traceEdgeChains(cv::Mat& edges, int min_points, std::vector<cv::Point>& points,
+                     std::vector<int>& chain_end) {
+    points.clear();
+    chain_end.clear();
+    const int w = edges.cols;
+    const int h = edges.rows;
+    if (w < 3 || h < 3) return true;
+    // A zero border lets walk() look at all 8 neighbours without bounds checks.
+    edges.row(0).setTo(0);
+    edges.row(h - 1).setTo(0);
+    edges.col(0).setTo(0);
+    edges.col(w - 1).setTo(0);
+    for (int y = 1; y < h - 1; ++y) {
+        uint8_t* row = edges.ptr<uint8_t>(y);
+        for (int x = 1; x < w - 1; ++x) {
+            if (row[x] == 0) continue;
+            if (points.size() == points.capacity()) return false;
+            row[x] = 0;
+            const auto start = static_cast<std::ptrdiff_t>(points.size());
+            // One direction, reversed, then the other: the chain runs end to end.
+            bool ok = walk(edges, x, y, points);
+            std::reverse(points.begin() + start, points.end());
+            if (ok && points.size() < points.capacity()) {
+                points.emplace_back(x, y);
+                ok = walk(edges, x, y, points);
+            } else {
+                ok = false;
+            }
+            if (!ok) return false;
+            if (static_cast<int>(points.size() - static_cast<size_t>(start)) < min_points) {
+                points.resize(static_cast<size_t>(start));
+                continue;
+            }
+            if (chain_end.size() == chain_end.capacity()) return false;
+            chain_end.push_back(static_cast<int>(points.size()));
+        }
+    }
+    return true;
+}
+
+void simplifyRdp(const cv::Point* pts, int n, double epsilon_px, std::vector<int>& keep,
+                 std::vector<std::pair<int, int>>& stack) {
+    keep.clear();
+    stack.clear();
+    if (n <= 0) return;
+    if (n == 1) {
+        keep.push_back(0);
+        return;
+    }
+    // Depth first, left range first, so the kept vertices come out in order.
+    stack.emplace_back(0, n - 1);
+    while (!stack.empty()) {
+        const auto [first, last] = stack.back();
+        stack.pop_back();
+        const double ax = pts[first].x;
+        const double ay = pts[first].y;
+        const double dx = pts[last].x - ax;
+        const double dy = pts[last].y - ay;
+        const double len = std::hypot(dx, dy);
+        double dmax = -1.0;
+        int imax = -1;
+        for (int i = first + 1; i < last; ++i) {
+            const double px = pts[i].x - ax;
+            const double py = pts[i].y - ay;
+            const double d = len > 0.0 ? std::abs(dx * py - dy * px) / len : std::hypot(px, py);
+            if (d > dmax) {
+                dmax = d;
+                imax = i;
+            }
+        }
+        if (imax >= 0 && dmax > epsilon_px) {
+            stack.emplace_back(imax, last);
+            stack.emplace_back(first, imax);
+        } else {
+            keep.push_back(first);
+        }
+    }
+    keep.push_back(n - 1);
+}
+
+SegmentScorer::SegmentScorer(cv::Size size)
+    : size_(size), col_count_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
+
+bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params) {
+    if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
+    gray_ = gray;
+    seed_ = seed;
+    params_ = params;
+    // Eq. 14: A(i, j) = 1 inside the centre 50% range of the seed, (Q_S(1), Q_S(3)), widened
+    // by a small margin so that an 8-bit quantised, very uniform seed keeps a usable range.
+    // col_count_(y, x) = sum of A over rows y..height-1 of column x, so eq. 15 costs one
+    // lookup per column of the segment.
+    const double lo = static_cast<double>(seed.q1) - params.column_margin;
+    const double hi = static_cast<double>(seed.q3) + params.column_margin;
+    const int w = size_.width;
+    int32_t* below = col_count_.ptr<int32_t>(size_.height);
+    std::fill(below, below + w, 0);
+    for (int y = size_.height - 1; y >= 0; --y) {
+        const uint8_t* g = gray.ptr<uint8_t>(y);
+        int32_t* c = col_count_.ptr<int32_t>(y);
+        for (int x = 0; x < w; ++x) c[x] = below[x] + static_cast<int32_t>(g[x] > lo && g[x] < hi);
+        below = c;
+    }
+    return true;
+}
+
+float SegmentScorer::weightLength(const Segment& s) const {
+    return s.length() / static_cast<float>(size_.width);  // eq. 11
+}
+
+bool SegmentScorer::bandQuartiles(const Segment& s, bool below, Quartiles& out) const {
+    Histogram hist;
+    hist.fill(0);
+    const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
+    const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
+    const int sign = below ? 1 : -1;
+    int count = 0;
+    for (int x = x0; x <= x1; ++x) {
+        const float yc = s.rowAt(static_cast<float>(x));
+        for (int d = params_.band_gap_px; d < params_.band_gap_px + params_.band_height_px; ++d) {
+            const auto y = static_cast<int>(std::lround(yc + static_cast<float>(sign * d)));
+            if (y < 0 || y >= size_.height) continue;
+            ++hist[gray_.ptr<uint8_t>(y)[x]];
+            ++count;
+        }
+    }
+    if (count < params_.band_height_px) return false;
+    return quartilesFromHistogram(hist, out);
+}
+
+namespace {
+float clampWeight(double w, double floor) {
+    return static_cast<float>(std::clamp(w, floor, 1.0));
+}
+}  // namespace
+
+float SegmentScorer::weightBelow(const Segment& s) const {
+    Quartiles qb;
+    if (!bandQuartiles(s, true, qb)) return static_cast<float>(params_.weight_floor);
+    // Eq. 12: W_below = 1 - alpha ||Q_B - Q_S||.
+    return clampWeight(1.0 - params_.alpha_below * static_cast<double>(quartileDistance(qb, seed_)),
+                       params_.weight_floor);
+}
+
+float SegmentScorer::weightAbove(const Segment& s) const {
+    Quartiles qa;
+    if (!bandQuartiles(s, false, qa)) return static_cast<float>(params_.weight_floor);
+    // Eq. 13: W_above = alpha ||Q_A - Q_S||.
+    return clampWeight(params_.alpha_above * static_cast<double>(quartileDistance(qa, seed_)), params_.weight_floor);
+}
+
+float SegmentScorer::weightColumn(const Segment& s) const {
+    const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
+    const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
+    int64_t in_range = 0;
+    int64_t total = 0;
+    for (int x = x0; x <= x1; ++x) {
+        // Rows strictly below the segment down to the bottom of the image (eq. 15).
+        const int y = std::clamp(static_cast<int>(std::floor(s.rowAt(static_cast<float>(x)))) + 1,
+                                 0, size_.height);
+        in_range += col_count_.ptr<int32_t>(y)[x];
+        total += size_.height - y;
+    }
+    if (total == 0) return static_cast<float>(params_.weight_floor);
+    return clampWeight(static_cast<double>(in_range) / static_cast<double>(total),
+                       params_.weight_floor);
+}
+
+float SegmentScorer::weightDistance(const Segment& s, const HorizonLine& predicted) const {
+    // Eq. 16: the mean over the segment's columns of a zero-mean Gaussian kernel (peak 1) of
+    // the distance between the predicted horizon and the segment.
+    const int x0 = static_cast<int>(std::ceil(s.a.x));
+    const int x1 = static_cast<int>(std::floor(s.b.x));
+    const double inv2s2 = 1.0 / (2.0 * params_.sigma_px * params_.sigma_px);
+    double sum = 0.0;
+    int n = 0;
+    for (int x = x0; x <= x1; ++x) {
+        const double d = predicted.rowAt(x) - static_cast<double>(s.rowAt(static_cast<float>(x)));
+        sum += std::exp(-d * d * inv2s2);
+        ++n;
+    }
+    if (n == 0) {
+        const double xm = 0.5 * static_cast<double>(s.a.x + s.b.x);
+        const double d = predicted.rowAt(xm) - static_cast<double>(s.rowAt(static_cast<float>(xm)));
+        sum = std::exp(-d * d * inv2s2);
+        n = 1;
+    }
+    return clampWeight(sum / n, params_.weight_floor);
+}
+
+void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
+    s.w_len = weightLength(s);
+    s.w_below = weightBelow(s);
+    s.w_above = weightAbove(s);
+    s.w_column = weightColumn(s);
+    s.w_dist = weightDistance(s, predicted);
+    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist;
+}
+
+namespace {
+
+// One direction of the greedy search. dir = +1 walks right from the segment's b, -1 walks
+// left from its a. Appends the path points it adds (in walking order) to `path`.
+int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const ExtendParams& p,
+                 int dir, std::vector<cv::Point2f>& path, std::vector<uint8_t>& used) {
+    const float w_seed = std::max(cands[static_cast<size_t>(seed)].weight, 1e-12F);
+    const auto inv_w = 1.0F / static_cast<float>(width);
+    const float edge_x = dir > 0 ? static_cast<float>(width - 1) : 0.0F;
+    const auto max_slope = static_cast<float>(p.max_slope);
+    cv::Point2f pos = dir > 0 ? cands[static_cast<size_t>(seed)].b : cands[static_cast<size_t>(seed)].a;
+    float slope = std::clamp(cands[static_cast<size_t>(seed)].slope(), -max_slope, max_slope);
+    int joined = 0;
+    constexpr float kOverlapPx = 1.0F;
+    while ((edge_x - pos.x) * static_cast<float>(dir) > 0.5F) {
+        int best = -1;
+        float best_cost = 0.0F;
+        for (size_t i = 0; i < cands.size(); ++i) {
+            if (used[i] != 0) continue;
+            const Segment& c = cands[i];
+            const cv::Point2f near = dir > 0 ? c.a : c.b;
+            const cv::Point2f far = dir > 0 ? c.b : c.a;
+            // Only candidates ahead of the current end point.
+            if ((near.x - pos.x) * static_cast<float>(dir) < -kOverlapPx) continue;
+            if ((far.x - pos.x) * static_cast<float>(dir) < 1.0F) continue;
+            const float traj_y = pos.y + slope * (near.x - pos.x);
+            const float conn = std::hypot(near.x - pos.x, near.y - pos.y);
+            const float jump = std::abs(near.y - traj_y);
+            // Connecting: the unsupported link plus its deviation from the trajectory, minus
+            // the candidate's weight relative to the seed's.
+            const float cost_connect =
+                (conn + static_cast<float>(p.jump_penalty) * jump) * inv_w -
+                static_cast<float>(p.support_gain) * std::min(1.0F, c.weight / w_seed);
+            // Extending the trajectory, unsupported, to the candidate's far end point.
+            const float cost_extend =
+                std::abs(far.x - pos.x) * std::sqrt(1.0F + slope * slope) * inv_w;
+            if (cost_connect >= cost_extend) continue;
+            if (best < 0 || cost_connect < best_cost) {
+                best = static_cast<int>(i);
+                best_cost = cost_connect;
+            }
+        }
+        if (best < 0) {
+            path.emplace_back(edge_x, pos.y + slope * (edge_x - pos.x));
+            break;
+        }
+        const Segment& c = cands[static_cast<size_t>(best)];
+        used[static_cast<size_t>(best)] = 1;
+        ++joined;
+        const cv::Point2f near = dir > 0 ? c.a : c.b;
+        const cv::Point2f far = dir > 0 ? c.b : c.a;
+        // A slight overlap is cut at the current end point so x never goes backwards.
+        if ((near.x - pos.x) * static_cast<float>(dir) > 0.0F) path.push_back(near);
+        path.push_back(far);
+        pos = far;
+        slope = std::clamp(c.slope(), -max_slope, max_slope);
+    }
+    return joined;
+}
+
+}  // namespace
+
+int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
+                  const ExtendParams& params, std::vector<cv::Point2f>& path,
+                  std::vector<uint8_t>& used) {
+    path.clear();
+    used.assign(candidates.size(), 0);
+    if (seed < 0 || static_cast<size_t>(seed) >= candidates.size() || width < 2) return 0;
+    used[static_cast<size_t>(seed)] = 1;
+    const Segment& s = candidates[static_cast<size_t>(seed)];
+    // Left part first (walking left), then reversed in place, then the seed and the right part.
+    int joined = extendOneWay(candidates, seed, width, params, -1, path, used);
+    std::reverse(path.begin(), path.end());
+    path.push_back(s.a);
+    path.push_back(s.b);
+    joined += extendOneWay(candidates, seed, width, params, +1, path, used);
+    return joined;
+}
+
+}  // namespace snomote::vision
