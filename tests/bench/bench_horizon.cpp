@@ -136,7 +136,8 @@ void writeOverlay(const fs::path& dir, const fs::path& name, const cv::Mat& gray
 }
 
 int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int limit,
-               cv::Size force_size, const std::string& dump_dir) {
+               cv::Size force_size, const std::string& dump_dir, const core::Config& cfg,
+               bool per_frame) {
     int missing = 0;
     std::vector<Frame> frames = listFrames(ds, missing);
     if (frames.empty()) {
@@ -147,9 +148,8 @@ int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int l
     if (limit > 0 && static_cast<int>(frames.size()) > limit) frames.resize(static_cast<size_t>(limit));
     std::fprintf(stderr, "horizon: %s: %zu frames%s\n", ds.name.c_str(), frames.size(),
                  missing ? " (some images without mask skipped)" : "");
-    const core::Config defaults;
-    const vision::HorizonParams hp = vision::horizonParamsFromConfig(defaults);
-    const vision::BaselineParams bp = vision::baselineParamsFromConfig(defaults);
+    const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
+    const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
     std::map<std::string, MethodStats> stats;
     Segmenters seg;
     int unreadable = 0;
@@ -197,6 +197,9 @@ int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int l
             s.seconds += std::chrono::duration<double>(t1 - t0).count();
             s.errors.push_back(errorPct(*pred, truth));
             if (m == "HL" && seg.hl->result().fallback) ++s.fallbacks;
+            if (per_frame)
+                std::fprintf(stderr, "frame %s %s %.2f\n", f.image.filename().string().c_str(),
+                             m.c_str(), s.errors.back());
             if (!dump_dir.empty() && m == "HL") writeOverlay(dump_dir, f.image.filename(), gray, *pred, truth);
         }
     }
@@ -262,9 +265,35 @@ int benchHorizon(const Args& args) {
     }
     if (!dump_dir.empty()) fs::create_directories(dump_dir);
     const cv::Size force(static_cast<int>(width), static_cast<int>(height));
+    // --set section.key=value overrides a config default, for exploring parameters; the
+    // figures of record use the defaults.
+    core::Config cfg;
+    std::map<std::string, std::string> by_section;
+    for (size_t i = 0; i + 1 < args.size(); ++i) {
+        if (args[i] != "--set") continue;
+        const std::string& kv = args[i + 1];
+        const size_t dot = kv.find('.');
+        const size_t eq = kv.find('=');
+        if (dot == std::string::npos || eq == std::string::npos || dot > eq) {
+            std::fprintf(stderr, "horizon: --set wants section.key=value, got '%s'\n", kv.c_str());
+            return 2;
+        }
+        by_section[kv.substr(0, dot)] += kv.substr(dot + 1) + "\n";
+    }
+    std::string overrides;
+    for (const auto& [section, lines] : by_section) overrides += "[" + section + "]\n" + lines;
+    if (!overrides.empty()) {
+        core::ConfigError err;
+        if (!core::parseConfig(overrides, "--set", cfg, err)) {
+            std::fprintf(stderr, "horizon: %s\n", err.message.c_str());
+            return 2;
+        }
+        std::fprintf(stderr, "horizon: overrides:\n%s", overrides.c_str());
+    }
+    const bool per_frame = hasFlag(args, "--per-frame");
     int rc = 0;
     for (const Dataset& ds : datasets)
-        rc |= runDataset(ds, methods, static_cast<int>(limit), force, dump_dir);
+        rc |= runDataset(ds, methods, static_cast<int>(limit), force, dump_dir, cfg, per_frame);
     return rc;
 }
 

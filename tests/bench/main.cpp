@@ -18,7 +18,8 @@ const Subcommand kSubcommands[] = {
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
     {"horizon", snomote::bench::benchHorizon,
      "[--images DIR --masks DIR] [--data-root DIR] [--methods HL,AHT,AHT-S,RG] [--limit N]\n"
-     "             [--width W --height H] [--dump DIR]  ground segmentation error vs masks"},
+     "             [--width W --height H] [--dump DIR] [--per-frame]\n"
+     "             [--set section.key=value]  ground segmentation error vs masks"},
 };
 
 void usage() {

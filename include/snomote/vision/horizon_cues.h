@@ -89,8 +89,8 @@ void simplifyRdp(const cv::Point* pts, int n, double epsilon_px, std::vector<int
 struct CueParams {
     int band_gap_px = 2;          // rows skipped next to the segment (edge blur)
     int band_height_px = 6;       // height of the areas B (below) and A (above)
-    double alpha_below = 1.0 / 48.0;  // normalisation of eq. 12, per gray level
-    double alpha_above = 1.0 / 48.0;  // normalisation of eq. 13, per gray level
+    double alpha_below = 0.00625;  // normalisation of eq. 12, per gray level
+    double alpha_above = 0.0033;   // normalisation of eq. 13, per gray level
     double column_margin = 2.0;   // widening of (Q_S(1), Q_S(3)) in eq. 14, gray levels
     double weight_floor = 0.02;   // lower bound of every weight, so no single cue vetoes
     double sigma_px = 80.0;       // sigma of the Gaussian kernel of eq. 16
