@@ -1,0 +1,231 @@
+#include "snomote/vision/horizon_cues.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "synthetic.h"
+
+namespace snomote::vision {
+namespace {
+
+Segment seg(float x0, float y0, float x1, float y1) {
+    Segment s;
+    s.a = {x0, y0};
+    s.b = {x1, y1};
+    return s;
+}
+
+TEST(Quartiles, FromHistogram) {
+    Histogram h;
+    h.fill(0);
+    for (int v = 1; v <= 100; ++v) h[static_cast<size_t>(v)] = 1;
+    Quartiles q;
+    ASSERT_TRUE(quartilesFromHistogram(h, q));
+    EXPECT_FLOAT_EQ(q.q1, 25.0F);
+    EXPECT_FLOAT_EQ(q.q2, 50.0F);
+    EXPECT_FLOAT_EQ(q.q3, 75.0F);
+    h.fill(0);
+    EXPECT_FALSE(quartilesFromHistogram(h, q));
+    h[7] = 3;
+    ASSERT_TRUE(quartilesFromHistogram(h, q));
+    EXPECT_FLOAT_EQ(q.q1, 7.0F);
+    EXPECT_FLOAT_EQ(q.q3, 7.0F);
+}
+
+TEST(Trapezoid, HistogramCountsOnlyItsPixels) {
+    cv::Mat img(100, 100, CV_8UC1, cv::Scalar(10));
+    img.rowRange(80, 100).setTo(200);
+    Trapezoid t;
+    t.top_row = 80;
+    t.bottom_row = 99;
+    t.centre_x = 49.5;
+    t.top_half_width = 10;
+    t.bottom_half_width = 20;
+    Histogram h;
+    trapezoidHistogram(img, t, h);
+    EXPECT_EQ(h[10], 0u);
+    EXPECT_GT(h[200], 20u * 21u);
+    int x0 = 0, x1 = 0;
+    ASSERT_TRUE(t.rowSpan(99, 100, x0, x1));
+    EXPECT_EQ(x1 - x0, 40);
+    EXPECT_FALSE(t.rowSpan(79, 100, x0, x1));
+}
+
+TEST(Rdp, KeepsTheCornerOfAnL) {
+    std::vector<cv::Point> pts;
+    for (int x = 0; x <= 10; ++x) pts.emplace_back(x, 0);
+    for (int y = 1; y <= 10; ++y) pts.emplace_back(10, y);
+    std::vector<int> keep;
+    std::vector<std::pair<int, int>> stack;
+    simplifyRdp(pts.data(), static_cast<int>(pts.size()), 0.5, keep, stack);
+    EXPECT_EQ(keep, (std::vector<int>{0, 10, 20}));
+}
+
+TEST(Rdp, DropsPointsWithinEpsilonOnly) {
+    // A zigzag of amplitude 1 along a line, and one outlier of 5 at index 30.
+    std::vector<cv::Point> pts;
+    for (int x = 0; x <= 60; ++x) pts.emplace_back(x, x == 30 ? 5 : (x % 2));
+    std::vector<int> keep;
+    std::vector<std::pair<int, int>> stack;
+    simplifyRdp(pts.data(), static_cast<int>(pts.size()), 1.5, keep, stack);
+    ASSERT_GE(keep.size(), 3u);
+    EXPECT_EQ(keep.front(), 0);
+    EXPECT_EQ(keep.back(), 60);
+    EXPECT_NE(std::find(keep.begin(), keep.end(), 30), keep.end());
+    EXPECT_TRUE(std::is_sorted(keep.begin(), keep.end()));
+    // Every dropped point is within epsilon of its simplified edge.
+    for (size_t k = 1; k < keep.size(); ++k) {
+        const cv::Point2d a = pts[static_cast<size_t>(keep[k - 1])];
+        const cv::Point2d b = pts[static_cast<size_t>(keep[k])];
+        for (int i = keep[k - 1] + 1; i < keep[k]; ++i) {
+            const cv::Point2d p = pts[static_cast<size_t>(i)];
+            const double d = std::abs((b - a).cross(p - a)) / cv::norm(b - a);
+            EXPECT_LE(d, 1.5) << i;
+        }
+    }
+    simplifyRdp(pts.data(), 1, 1.0, keep, stack);
+    EXPECT_EQ(keep, (std::vector<int>{0}));
+}
+
+TEST(EdgeChains, TracesADrawnLineEndToEnd) {
+    cv::Mat edges(60, 100, CV_8UC1, cv::Scalar(0));
+    cv::line(edges, {10, 20}, {80, 40}, cv::Scalar(255), 1, cv::LINE_8);
+    cv::line(edges, {10, 50}, {13, 50}, cv::Scalar(255));  // too short: dropped
+    std::vector<cv::Point> pts;
+    std::vector<int> ends;
+    pts.reserve(6000);
+    ends.reserve(100);
+    ASSERT_TRUE(traceEdgeChains(edges, 8, pts, ends));
+    ASSERT_EQ(ends.size(), 1u);
+    EXPECT_EQ(ends[0], 71);  // one pixel per column of a shallow LINE_8 line
+    const cv::Point first = pts.front();
+    const cv::Point last = pts[static_cast<size_t>(ends[0] - 1)];
+    EXPECT_EQ(std::min(first.x, last.x), 10);
+    EXPECT_EQ(std::max(first.x, last.x), 80);
+    EXPECT_EQ(cv::countNonZero(edges), 0);  // consumed
+    for (size_t i = 1; i < static_cast<size_t>(ends[0]); ++i) {
+        EXPECT_LE(std::abs(pts[i].x - pts[i - 1].x), 1);
+        EXPECT_LE(std::abs(pts[i].y - pts[i - 1].y), 1);
+    }
+}
+
+TEST(EdgeChains, StopsAtCapacity) {
+    cv::Mat edges(60, 100, CV_8UC1, cv::Scalar(0));
+    cv::line(edges, {10, 20}, {80, 20}, cv::Scalar(255));
+    std::vector<cv::Point> pts;
+    std::vector<int> ends;
+    pts.reserve(16);
+    ends.reserve(4);
+    EXPECT_FALSE(traceEdgeChains(edges, 2, pts, ends));
+    EXPECT_LE(pts.size(), 16u);
+}
+
+// Two regions: sky 200 above row 100, ground 120 below, no noise, so the weights can be
+// computed by hand.
+class WeightsTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        img_ = test::scene(size_, [](double) { return 99.5; }, 200, 0, 120, 0);
+        params_.sigma_px = 20.0;
+        seed_ = {120.0F, 120.0F, 120.0F};
+        ASSERT_TRUE(scorer_.setFrame(img_, seed_, params_));
+    }
+    cv::Size size_{320, 240};
+    cv::Mat img_;
+    CueParams params_;
+    Quartiles seed_;
+    SegmentScorer scorer_{size_};
+};
+
+TEST_F(WeightsTest, LengthIsLengthOverImageWidth) {  // eq. 11
+    EXPECT_FLOAT_EQ(scorer_.weightLength(seg(0, 10, 64, 10)), 0.2F);
+    EXPECT_NEAR(scorer_.weightLength(seg(0, 0, 30, 40)), 50.0 / 320.0, 1e-6);
+}
+
+TEST_F(WeightsTest, ColourBelowMatchesTheSeedOnlyOnTheHorizon) {  // eq. 12
+    EXPECT_FLOAT_EQ(scorer_.weightBelow(seg(50, 99.5F, 150, 99.5F)), 1.0F);
+    // In the sky: ||(200,200,200) - (120,120,120)|| = 80 sqrt(3).
+    const double expected = 1.0 - params_.alpha_below * 80.0 * std::sqrt(3.0);
+    EXPECT_NEAR(scorer_.weightBelow(seg(50, 50, 150, 50)), expected, 1e-5);
+    // At the bottom edge there is no area below: the floor.
+    EXPECT_FLOAT_EQ(scorer_.weightBelow(seg(50, 239, 150, 239)), static_cast<float>(params_.weight_floor));
+}
+
+TEST_F(WeightsTest, ColourAboveDiffersFromTheSeedOnlyOnTheHorizon) {  // eq. 13
+    EXPECT_NEAR(scorer_.weightAbove(seg(50, 99.5F, 150, 99.5F)),
+                params_.alpha_above * 80.0 * std::sqrt(3.0), 1e-5);
+    EXPECT_FLOAT_EQ(scorer_.weightAbove(seg(50, 180, 150, 180)), static_cast<float>(params_.weight_floor));
+}
+
+TEST_F(WeightsTest, ColumnCountsSeedColouredPixelsBelow) {  // eq. 14-15
+    EXPECT_FLOAT_EQ(scorer_.weightColumn(seg(50, 99.5F, 150, 99.5F)), 1.0F);
+    // From row 51 down: 49 sky rows (51..99), then 140 ground rows (100..239).
+    EXPECT_NEAR(scorer_.weightColumn(seg(50, 50, 150, 50)), 140.0 / 189.0, 1e-6);
+}
+
+TEST_F(WeightsTest, DistanceIsAGaussianOfTheOffsetFromThePrediction) {  // eq. 16
+    const HorizonLine pred{100.0, 0.0};
+    EXPECT_NEAR(scorer_.weightDistance(seg(50, 100, 150, 100), pred), 1.0, 1e-6);
+    EXPECT_NEAR(scorer_.weightDistance(seg(50, 120, 150, 120), pred), std::exp(-0.5), 1e-6);
+    // A tilted segment: the mean of the kernel over its columns.
+    const Segment t = seg(0, 100, 10, 110);
+    double sum = 0.0;
+    for (int x = 0; x <= 10; ++x) sum += std::exp(-0.5 * (x / 20.0) * (x / 20.0));
+    EXPECT_NEAR(scorer_.weightDistance(t, pred), sum / 11.0, 1e-6);
+}
+
+TEST_F(WeightsTest, ScoreIsTheProduct) {
+    Segment s = seg(40, 99.5F, 200, 99.5F);
+    scorer_.score(s, HorizonLine{99.5, 0.0});
+    EXPECT_FLOAT_EQ(s.weight, s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist);
+    Segment sky = seg(40, 50, 200, 50);
+    scorer_.score(sky, HorizonLine{99.5, 0.0});
+    EXPECT_GT(s.weight, 5.0F * sky.weight);
+}
+
+Segment weighted(float x0, float y0, float x1, float y1, float w) {
+    Segment s = seg(x0, y0, x1, y1);
+    s.weight = w;
+    return s;
+}
+
+TEST(Extend, JoinsCollinearCandidatesAndExtendsToTheEdges) {
+    std::vector<Segment> c = {weighted(100, 50, 200, 50, 1.0F), weighted(210, 51, 260, 51, 0.3F),
+                              weighted(20, 49, 90, 49, 0.2F)};
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    const int joined = extendHorizon(c, 0, 320, ExtendParams{}, path, used);
+    EXPECT_EQ(joined, 2);
+    ASSERT_GE(path.size(), 2u);
+    EXPECT_FLOAT_EQ(path.front().x, 0.0F);
+    EXPECT_FLOAT_EQ(path.back().x, 319.0F);
+    for (size_t i = 1; i < path.size(); ++i) EXPECT_GE(path[i].x, path[i - 1].x);
+    EXPECT_NEAR(path.back().y, 51.0F, 1e-4);
+}
+
+TEST(Extend, AWeakFarOffCandidateLosesToTheTrajectory) {
+    std::vector<Segment> c = {weighted(100, 50, 200, 60, 1.0F), weighted(210, 140, 240, 140, 0.05F)};
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    EXPECT_EQ(extendHorizon(c, 0, 320, ExtendParams{}, path, used), 0);
+    // Straight on along slope 0.1 to the right edge, and to the left edge.
+    EXPECT_NEAR(path.back().y, 60.0F + 0.1F * 119.0F, 1e-3);
+    EXPECT_NEAR(path.front().y, 40.0F, 1e-3);
+}
+
+TEST(Extend, AStrongNearbyCandidateRedirectsThePath) {
+    // The seed heads down; a strong level segment 6 px above its trajectory takes over.
+    std::vector<Segment> c = {weighted(100, 50, 160, 62, 1.0F), weighted(170, 58, 300, 58, 0.9F)};
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    EXPECT_EQ(extendHorizon(c, 0, 320, ExtendParams{}, path, used), 1);
+    EXPECT_NEAR(path.back().y, 58.0F, 1e-4);
+}
+
+}  // namespace
+}  // namespace snomote::vision

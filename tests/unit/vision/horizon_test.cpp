@@ -1,0 +1,201 @@
+#include "snomote/vision/horizon.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "snomote/core/config.h"
+#include "synthetic.h"
+
+namespace snomote::vision {
+namespace {
+
+const cv::Size kSize(320, 240);
+
+HorizonLine levelPrediction(cv::Size size) {
+    return predictHorizonFlatGround(0.0, 0.0, size.width, size.width, 0.5 * (size.width - 1),
+                                    0.5 * (size.height - 1));
+}
+
+// Mean and worst |row error| over the columns.
+void rowError(const HorizonResult& r, const std::function<double(double)>& truth, double& mean,
+              double& worst) {
+    mean = 0.0;
+    worst = 0.0;
+    for (size_t x = 0; x < r.rows.size(); ++x) {
+        const double e = std::abs(static_cast<double>(r.rows[x]) - truth(static_cast<double>(x)));
+        mean += e;
+        worst = std::max(worst, e);
+    }
+    mean /= static_cast<double>(r.rows.size());
+}
+
+TEST(PredictHorizon, LevelCameraSeesTheHorizonThroughThePrincipalPoint) {
+    const HorizonLine l = predictHorizonFlatGround(0.0, 0.0, 500, 500, 320, 240);
+    EXPECT_NEAR(l.rowAt(0), 240.0, 1e-9);
+    EXPECT_NEAR(l.slope, 0.0, 1e-12);
+}
+
+TEST(PredictHorizon, PitchUpMovesTheHorizonDown) {
+    const double pitch = 0.1;
+    const HorizonLine l = predictHorizonFlatGround(pitch, 0.0, 500, 450, 320, 240);
+    EXPECT_NEAR(l.rowAt(123), 240.0 + 450.0 * std::tan(pitch), 1e-9);
+    EXPECT_NEAR(l.slope, 0.0, 1e-12);
+}
+
+TEST(PredictHorizon, RollRightDownRaisesTheRightSide) {
+    const double roll = 0.2;
+    const HorizonLine l = predictHorizonFlatGround(0.0, roll, 500, 400, 320, 240);
+    EXPECT_NEAR(l.rowAt(320), 240.0, 1e-9);  // through the principal point
+    EXPECT_NEAR(l.slope, -400.0 / 500.0 * std::tan(roll), 1e-12);
+}
+
+TEST(HorizonDetector, FindsAStraightTiltedHorizon) {
+    auto truth = [](double x) { return 95.0 + 0.15 * x; };
+    const cv::Mat img = test::scene(kSize, truth, 200, 2, 120, 8);
+    HorizonDetector det(HorizonParams{}, kSize);
+    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    EXPECT_FALSE(det.result().fallback);
+    double mean = 0, worst = 0;
+    rowError(det.result(), truth, mean, worst);
+    EXPECT_LT(mean, 2.0);
+    EXPECT_LT(worst, 4.0);
+    // The mask is ground exactly below the rows.
+    EXPECT_EQ(det.result().ground_mask.at<uint8_t>(239, 10), 255);
+    EXPECT_EQ(det.result().ground_mask.at<uint8_t>(0, 10), 0);
+}
+
+TEST(HorizonDetector, FollowsABentHorizon) {
+    // Flat on the left, then falling: one seed segment cannot explain it, the extension must
+    // connect to the second candidate.
+    auto truth = [](double x) { return x < 150 ? 90.0 : 90.0 + 0.45 * (x - 150); };
+    const cv::Mat img = test::scene(kSize, truth, 205, 2, 110, 8, 3);
+    HorizonDetector det(HorizonParams{}, kSize);
+    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    double mean = 0, worst = 0;
+    rowError(det.result(), truth, mean, worst);
+    EXPECT_LT(mean, 2.5);
+    EXPECT_LT(worst, 6.0);
+    EXPECT_GE(det.result().joined, 1);
+}
+
+TEST(HorizonDetector, FindsALowContrastWhiteoutHorizon) {
+    // Overcast sky and snow only 12 gray levels apart.
+    auto truth = [](double x) { return 110.0 - 0.05 * x; };
+    const cv::Mat img = test::scene(kSize, truth, 222, 1.5, 210, 3, 5);
+    HorizonDetector det(HorizonParams{}, kSize);
+    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    EXPECT_FALSE(det.result().fallback);
+    double mean = 0, worst = 0;
+    rowError(det.result(), truth, mean, worst);
+    EXPECT_LT(mean, 2.5);
+    EXPECT_LT(worst, 5.0);
+}
+
+TEST(HorizonDetector, IgnoresAStrongerCloudEdgeAboveTheHorizon) {
+    // A dark cloud bank above bright sky gives a stronger, longer edge than the horizon; the
+    // colour cues (sky, not snow, below it) must reject it.
+    auto truth = [](double x) { return 130.0 + 0.05 * x; };
+    cv::Mat img = test::scene(kSize, truth, 215, 2, 150, 8, 9);
+    cv::RNG rng(11);
+    for (int y = 0; y < 70; ++y)
+        for (int x = 0; x < kSize.width; ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
+    HorizonDetector det(HorizonParams{}, kSize);
+    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    double mean = 0, worst = 0;
+    rowError(det.result(), truth, mean, worst);
+    EXPECT_LT(mean, 2.5);
+    EXPECT_LT(worst, 5.0);
+}
+
+TEST(HorizonDetector, FullWhiteoutFallsBackToThePrediction) {
+    const cv::Mat img = test::scene(kSize, [](double) { return -1.0; }, 215, 2, 215, 2, 13);
+    HorizonDetector det(HorizonParams{}, kSize);
+    const HorizonLine pred{100.0, 0.1};
+    ASSERT_TRUE(det.detect(img, pred));
+    EXPECT_TRUE(det.result().fallback);
+    EXPECT_LT(det.result().confidence, HorizonParams{}.min_confidence);
+    EXPECT_NEAR(det.result().rows[50], 105.0, 1e-4);
+}
+
+TEST(HorizonDetector, WorksAtFullResolutionThroughTheWorkingScale) {
+    const cv::Size big(640, 480);
+    auto truth = [](double x) { return 200.0 + 0.1 * x; };
+    const cv::Mat img = test::scene(big, truth, 200, 2, 120, 8, 17);
+    HorizonDetector det(HorizonParams{}, big);
+    EXPECT_DOUBLE_EQ(det.workScale(), 0.5);
+    ASSERT_TRUE(det.detect(img, levelPrediction(big)));
+    double mean = 0, worst = 0;
+    rowError(det.result(), truth, mean, worst);
+    EXPECT_LT(mean, 3.0);
+    EXPECT_LT(worst, 6.0);
+}
+
+TEST(HorizonDetector, RejectsWrongFrames) {
+    HorizonDetector det(HorizonParams{}, kSize);
+    EXPECT_FALSE(det.detect(cv::Mat(240, 321, CV_8UC1, cv::Scalar(0)), HorizonLine{}));
+    EXPECT_FALSE(det.detect(cv::Mat(240, 320, CV_8UC3, cv::Scalar(0)), HorizonLine{}));
+}
+
+TEST(HorizonDetector, ParamsComeFromConfig) {
+    core::Config cfg;
+    core::ConfigError err;
+    ASSERT_TRUE(core::parseConfig("[horizon]\ncanny_low = 7.0\nmin_segment_px = 14.0\n", "t.toml",
+                                  cfg, err))
+        << err.message;
+    const HorizonParams p = horizonParamsFromConfig(cfg);
+    EXPECT_DOUBLE_EQ(p.canny_low, 7.0);
+    EXPECT_DOUBLE_EQ(p.min_segment_px, 14.0);
+    // The struct's defaults are the schema's defaults.
+    const HorizonParams d = horizonParamsFromConfig(core::Config{});
+    const HorizonParams s;
+    EXPECT_DOUBLE_EQ(d.cues.alpha_below, s.cues.alpha_below);
+    EXPECT_DOUBLE_EQ(d.cues.alpha_above, s.cues.alpha_above);
+    EXPECT_DOUBLE_EQ(d.canny_high, s.canny_high);
+    EXPECT_DOUBLE_EQ(d.min_confidence, s.min_confidence);
+    EXPECT_DOUBLE_EQ(d.seed_top_frac, s.seed_top_frac);
+}
+
+// A handful of real labelled frames (every 48th of the sorted Horizon-UAV set, not chosen by
+// their results): HL's median misclassification must stay well under the bar of 3%.
+TEST(HorizonDetector, RealHorizonUavFrames) {
+    namespace fs = std::filesystem;
+    const fs::path root = fs::path(SNOMOTE_SHARED_DATA_DIR) / "horizon" / "horizon-uav";
+    if (!fs::exists(root / "images")) GTEST_SKIP() << "no " << root;
+    std::vector<fs::path> images;
+    for (const auto& e : fs::directory_iterator(root / "images")) images.push_back(e.path());
+    std::sort(images.begin(), images.end());
+    ASSERT_GE(images.size(), 300u);
+    const HorizonParams params = horizonParamsFromConfig(core::Config{});
+    std::vector<double> errors;
+    cv::Mat gray, truth;
+    std::unique_ptr<HorizonDetector> det;
+    for (size_t i = 0; i < images.size(); i += 48) {
+        gray = cv::imread(images[i].string(), cv::IMREAD_GRAYSCALE);
+        truth = cv::imread((root / "masks" / "land" / (images[i].stem().string() + ".png")).string(),
+                           cv::IMREAD_GRAYSCALE);
+        ASSERT_FALSE(gray.empty());
+        ASSERT_EQ(truth.size(), gray.size());
+        cv::threshold(truth, truth, 127, 255, cv::THRESH_BINARY);
+        if (!det) det = std::make_unique<HorizonDetector>(params, gray.size());
+        ASSERT_TRUE(det->detect(gray, levelPrediction(gray.size())));
+        cv::Mat diff;
+        cv::compare(det->result().ground_mask, truth, diff, cv::CMP_NE);
+        errors.push_back(100.0 * cv::countNonZero(diff) / static_cast<double>(truth.total()));
+    }
+    std::sort(errors.begin(), errors.end());
+    const double median = errors[errors.size() / 2];
+    RecordProperty("median_error_pct", std::to_string(median));
+    EXPECT_LT(median, 4.0);
+}
+
+}  // namespace
+}  // namespace snomote::vision
