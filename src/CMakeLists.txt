@@ -2,4 +2,5 @@
 add_subdirectory(core)
 add_subdirectory(mission)
 add_subdirectory(weather)
+add_subdirectory(vision)
 add_subdirectory(daemon)

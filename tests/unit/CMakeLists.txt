@@ -29,3 +29,7 @@ snomote_add_test(failsafe_test SOURCES drivers/failsafe_test.cpp DEPS snomote::f
 snomote_add_test(actuators_test SOURCES drivers/actuators_test.cpp DEPS snomote::failsafe LABELS core)
 snomote_add_test(safe_stop_test SOURCES daemon/safe_stop_test.cpp DEPS snomote::core)
 add_dependencies(safe_stop_test snomoted)
+snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::vision snomote::core)
+snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
+snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
+snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
