@@ -29,10 +29,13 @@ if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
 fi
 
 # A half-made or outdated sysroot is thrown away: mmdebstrap wants an empty directory.
-rm -rf "$dir"
+rm -rf --one-file-system "$dir"
 mkdir -p "$(dirname "$dir")"
 echo "make-sysroot: extracting a bookworm $arch sysroot into $dir"
-mmdebstrap --quiet --variant=extract --arch="$arch" --include="$packages" bookworm "$dir"
+# chrootless: extraction needs no chroot, so nothing is mounted into the sysroot (works in
+# containers without mount privileges, and an interrupted run leaves no mounts behind).
+mmdebstrap --quiet --mode=chrootless --variant=extract --arch="$arch" --include="$packages" \
+  bookworm "$dir"
 
 # Extract mode runs no maintainer scripts, so update-alternatives never ran: make the links it
 # would have made. OpenCV needs BLAS/LAPACK at link and run time.

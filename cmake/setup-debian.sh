@@ -2,15 +2,18 @@
 # Installs everything snomote needs from Debian 12's own packages. Idempotent: run it as often
 # as you like; it only calls apt-get when a package is missing.
 #   cmake/setup-debian.sh          native build, tests, benchmarks
-#   cmake/setup-debian.sh --cross  also the arm64 cross toolchain, qemu-user and mmdebstrap
+#   cmake/setup-debian.sh --cross  also the arm64/armhf cross toolchains, qemu-user and mmdebstrap
 set -eu
 
 packages="build-essential cmake ninja-build pkg-config git ca-certificates
   libopencv-dev libeigen3-dev libgeographiclib-dev libgpiod-dev libsystemd-dev
   libtomlplusplus-dev libcpp-httplib-dev libgtest-dev libgmock-dev libbenchmark-dev
-  systemd libxml2-utils valgrind"
+  systemd procps libxml2-utils valgrind"
 if [ "${1:-}" = "--cross" ]; then
-  packages="$packages crossbuild-essential-arm64 crossbuild-essential-armhf qemu-user mmdebstrap dpkg-dev"
+  # mmdebstrap builds the target sysroots (cmake/make-sysroot.sh); gpg and arch-test are
+  # what it would pull in as recommends for keyring and foreign-architecture checks.
+  packages="$packages crossbuild-essential-arm64 crossbuild-essential-armhf qemu-user mmdebstrap
+    gpg arch-test dpkg-dev"
 fi
 
 missing=""
