@@ -4,7 +4,7 @@ configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/snomote/versio
 snomote_add_module(daemon
   SOURCES options.cpp signals.cpp notify.cpp daemon.cpp safe_stop.cpp
   PUBLIC_DEPS snomote::core
-  PRIVATE_DEPS PkgConfig::LIBSYSTEMD)
+  PRIVATE_DEPS PkgConfig::LIBSYSTEMD snomote::sim)
 target_include_directories(snomote_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${CMAKE_CURRENT_BINARY_DIR}/generated)
 

@@ -5,6 +5,7 @@
 
 #include "snomote/core/log.h"
 #include "snomote/core/realtime.h"
+#include "snomote/sim/world.h"
 
 namespace snomote::daemon {
 namespace {
@@ -25,6 +26,10 @@ const char* Daemon::stateName() const { return "running"; }
 
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
+    // First in the tick: the simulated world advances one period under the actuator outputs
+    // of the previous tick, so the stages below read sensors of the current time.
+    if (sim_)
+        stages.push_back({"sim", 1, 0, [this](const core::TickInfo& t) { sim_->step(t.period_ns); }});
     // Last in the tick: tell systemd the loop is alive (WATCHDOG=1) and what it is doing.
     stages.push_back({"notify", 1, 200, [this](const core::TickInfo& t) {
                           notifier_.tick(t.start_ns, stateName(), scheduler_->loadPercent());
@@ -63,6 +68,14 @@ void Daemon::betweenTicks() {
 
 int Daemon::run() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
+    if (cfg_.sim.enabled) {
+        std::string error;
+        sim_ = sim::World::create(cfg_, error);
+        if (!sim_) {
+            SNOMOTE_ERROR(kLog, "%s", error.c_str());
+            return kExitConfig;
+        }
+    }
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
     scheduler_ = std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages());
     const uint64_t max_ticks =

@@ -12,6 +12,10 @@
 #include "snomote/core/config.h"
 #include "snomote/core/scheduler.h"
 
+namespace snomote::sim {
+class World;
+}
+
 namespace snomote::daemon {
 
 class Daemon {
@@ -35,6 +39,7 @@ private:
     std::unique_ptr<core::Clock> clock_;
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
+    std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     int64_t next_stats_ns_ = 0;
 };
 

@@ -1,0 +1,165 @@
+#include "snomote/sim/renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/core.hpp>
+
+#include "snomote/sim/terrain.h"
+
+using namespace snomote::sim;
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+CameraIntrinsics smallCamera() {
+    CameraIntrinsics k;
+    k.width = 160;
+    k.height = 120;
+    k.fx = k.fy = 140.0;
+    k.cx = 79.5;
+    k.cy = 59.5;
+    return k;
+}
+
+AppearanceParams noMountains() {
+    AppearanceParams a;
+    a.mountain_ring_deg = 0.0;
+    return a;
+}
+
+// Flat plane: the horizon is the row where the ray is horizontal, v = cy - fy tan(tilt).
+TEST(RendererTest, FlatHorizonMatchesAnalyticForTiltedCamera) {
+    const Terrain flat = Terrain::plane(-300, -300, 600, 1.0, 0.0, 0.0, 0.0);
+    const CameraIntrinsics k = smallCamera();
+    Renderer r(flat, k, noMountains(), 2);
+    for (double tilt : {-10.0, 0.0, 8.0, 20.0}) {
+        CameraMount m;
+        m.tilt_deg = tilt;
+        const Pose body = makePose(0, Eigen::Vector3d(0, 0, 0), 0.0, 0.0, 0.7);
+        cv::Mat gray;
+        GroundTruth gt;
+        r.render(cameraPose(body, m), 1, gray, &gt);
+        const double expected = k.cy - k.fy * std::tan(tilt * kDeg);
+        for (int u = 0; u < k.width; u += 7) {
+            EXPECT_NEAR(gt.horizon_row[static_cast<size_t>(u)], expected, 0.05) << "tilt " << tilt << " u " << u;
+            // The mask agrees with the line: first land row = ceil(horizon).
+            const int v_land = static_cast<int>(std::ceil(expected));
+            if (v_land > 0 && v_land < k.height) {
+                EXPECT_EQ(gt.land_mask.at<uint8_t>(v_land, u), 255);
+                EXPECT_EQ(gt.land_mask.at<uint8_t>(v_land - 1, u), 0);
+            }
+        }
+    }
+}
+
+// A rolled camera over a flat plane: the horizon is a tilted line through the point where the
+// optical axis' horizontal direction projects.
+TEST(RendererTest, FlatHorizonRolledCamera) {
+    const Terrain flat = Terrain::plane(-300, -300, 600, 1.0, 0.0, 0.0, 0.0);
+    const CameraIntrinsics k = smallCamera();
+    Renderer r(flat, k, noMountains(), 1);
+    CameraMount m;
+    m.tilt_deg = 0.0;
+    const double roll = 10.0 * kDeg;
+    const Pose body = makePose(0, Eigen::Vector3d(0, 0, 0), roll, 0.0, 0.0);
+    cv::Mat gray;
+    GroundTruth gt;
+    r.render(cameraPose(body, m), 1, gray, &gt);
+    // Roll right side down: the horizon appears rotated, v = cy - (u - cx) * tan(roll)... the
+    // image is rotated by -roll, so the horizon rises to the right: v = cy - (u - cx) tan(roll).
+    for (int u = 10; u < k.width - 10; u += 9) {
+        const double expected = k.cy - (u - k.cx) * std::tan(roll);
+        EXPECT_NEAR(gt.horizon_row[static_cast<size_t>(u)], expected, 0.1) << u;
+    }
+}
+
+TEST(RendererTest, WorldPointsReprojectToTheirPixels) {
+    TerrainParams p;
+    p.size_m = 300;
+    p.origin_east_m = -150;
+    p.origin_north_m = -150;
+    const Terrain t = Terrain::procedural(p);
+    const CameraIntrinsics k = smallCamera();
+    Renderer r(t, k, AppearanceParams{}, 2);
+    const Pose body = makePose(0, Eigen::Vector3d(0, 0, t.height(0, 0)), 0.05, -0.03, 1.1);
+    const CameraPose cam = cameraPose(body, CameraMount{});
+    cv::Mat gray;
+    GroundTruth gt;
+    r.render(cam, 3, gray, &gt);
+    int checked = 0;
+    for (int v = 0; v < k.height; v += 3)
+        for (int u = 0; u < k.width; u += 3) {
+            if (gt.terrain_mask.at<uint8_t>(v, u) == 0) continue;
+            const cv::Vec3f w = gt.world_enu.at<cv::Vec3f>(v, u);
+            const Eigen::Vector3d pw(w[0], w[1], w[2]);
+            Eigen::Vector2d px;
+            ASSERT_TRUE(project(k, cam, pw, px));
+            EXPECT_NEAR(px.x(), u, 0.05);
+            EXPECT_NEAR(px.y(), v, 0.05);
+            // And the point lies on the surface (when inside the grid).
+            // (Points on the plain beyond the grid lie at its border height, not on the grid.)
+            if (t.contains(pw.x() - 1.0, pw.y() - 1.0) && t.contains(pw.x() + 1.0, pw.y() + 1.0)) {
+                EXPECT_NEAR(pw.z(), t.height(pw.x(), pw.y()), 0.02);
+            }
+            ++checked;
+        }
+    EXPECT_GT(checked, 500);
+}
+
+// Thesis 3.2.2 / figure 29: the slope across the line of sight. A plane rising to the north,
+// seen looking east: the left of the image is higher, the slope is +atan(s) everywhere.
+TEST(RendererTest, TrueSlopeAcrossLineOfSight) {
+    const double s = 0.2;
+    const Terrain t = Terrain::plane(-300, -300, 600, 1.0, 0.0, 0.0, s);
+    const CameraIntrinsics k = smallCamera();
+    Renderer r(t, k, noMountains(), 2);
+    const Pose east = makePose(0, Eigen::Vector3d(0, 0, 0), 0.0, 0.0, 0.0);
+    cv::Mat gray;
+    GroundTruth gt;
+    r.render(cameraPose(east, CameraMount{}), 1, gray, &gt);
+    int n = 0;
+    for (int v = k.height / 2; v < k.height; v += 5)
+        for (int u = 0; u < k.width; u += 5) {
+            if (gt.terrain_mask.at<uint8_t>(v, u) == 0) continue;
+            const cv::Vec3f w = gt.world_enu.at<cv::Vec3f>(v, u);
+            if (!t.contains(w[0], w[1])) continue;
+            // Rays off-axis see the plane's rise partly along the line of sight: the expected
+            // value is the rise across the ray's horizontal direction.
+            const Eigen::Vector3d d = pixelRay(k, gt.camera, u, v);
+            const Eigen::Vector2d h = Eigen::Vector2d(d.x(), d.y()).normalized();
+            const double left_rise = s * h.x();  // left of h is (-h.y, h.x): rise = s * h.x
+            EXPECT_NEAR(gt.slope_deg.at<float>(v, u), std::atan(left_rise) / kDeg, 0.05);
+            ++n;
+        }
+    EXPECT_GT(n, 50);
+    // Looking north (up the slope) the cross slope is zero on the optical axis.
+    const Pose north = makePose(0, Eigen::Vector3d(0, 0, 0), 0.0, 0.0, 90.0 * kDeg);
+    r.render(cameraPose(north, CameraMount{}), 2, gray, &gt);
+    EXPECT_NEAR(gt.slope_deg.at<float>(k.height - 10, static_cast<int>(k.cx + 0.5)), 0.0, 0.3);
+}
+
+TEST(RendererTest, DeterministicAndThreadIndependent) {
+    TerrainParams p;
+    p.size_m = 200;
+    p.origin_east_m = -100;
+    p.origin_north_m = -100;
+    const Terrain t = Terrain::procedural(p);
+    const CameraIntrinsics k = smallCamera();
+    Renderer r1(t, k, AppearanceParams{}, 1), r2(t, k, AppearanceParams{}, 2);
+    const CameraPose cam = cameraPose(makePose(0, Eigen::Vector3d(0, 0, 0), 0.02, 0.01, 2.0), CameraMount{});
+    cv::Mat a, b, c;
+    r1.render(cam, 7, a, nullptr);
+    r2.render(cam, 7, b, nullptr);
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+    r2.render(cam, 8, c, nullptr);  // different noise
+    EXPECT_GT(cv::norm(a, c, cv::NORM_INF), 0.0);
+    // Snow is bright and the frame has texture.
+    cv::Scalar mean, sd;
+    cv::meanStdDev(a, mean, sd);
+    EXPECT_GT(mean[0], 150.0);
+    EXPECT_GT(sd[0], 1.0);
+}
+
+}  // namespace
