@@ -5,3 +5,5 @@ snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core sno
 snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
