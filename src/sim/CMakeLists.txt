@@ -3,6 +3,6 @@
 # only (STYLE.md 2).
 snomote_add_module(sim
   SOURCES terrain.cpp camera_model.cpp renderer.cpp rover.cpp actuators.cpp gps.cpp sensors.cpp
-          world.cpp
+          world.cpp features.cpp
   PUBLIC_DEPS snomote::core Eigen3::Eigen snomote::opencv
   PRIVATE_DEPS snomote::geographiclib)

@@ -145,7 +145,7 @@ double trueSlopeDeg(const Terrain& terrain, const Eigen::Vector3d& p, const Eige
 }
 
 struct Renderer::Impl {
-    ReliefLayer layers[3];
+    ReliefLayer layers[4];
     cv::Mat albedo;  // CV_32F, wrapping, texel albedo_texel_m
     double albedo_texel_m = 0.8;
     cv::Mat ice;     // CV_32F on the terrain grid, 0..1
@@ -205,9 +205,11 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
     // Fine wind ripples: crests across the wind, wavelength ~12 cm, on a 6.4 m tile.
     // Sastrugi: ridges along the wind, 0.5-3 m, sharpened, on a 51.2 m tile.
     // Drifts: isotropic 4-40 m undulations of the snow surface, on a 409.6 m tile.
+    // Grain: isotropic roughness of 2-8 cm on a 3.2 m tile.
     struct Spec { double tile_m, lambda_m, rms; int kind; };
-    const Spec specs[3] = {{6.4, 0.08, 0.10, 0}, {51.2, 0.5, 0.09, 1}, {409.6, 3.0, 0.035, 2}};
-    for (int l = 0; l < 3; ++l) {
+    const Spec specs[4] = {{3.2, 0.02, 0.10, 3}, {6.4, 0.08, 0.12, 0}, {51.2, 0.5, 0.07, 1},
+                           {409.6, 3.0, 0.035, 2}};
+    for (int l = 0; l < 4; ++l) {
         const Spec s = specs[l];
         cv::Mat h = spectralField(rng, [&](double fx, double fy) {
             const double f = std::hypot(fx, fy) / s.tile_m;  // cycles per metre
@@ -216,6 +218,10 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
             if (s.kind == 1) {
                 const double q = std::log(std::max(f, 1e-9) / (1.0 / 1.2)) / 0.55;
                 return std::exp(-q * q) * std::exp(-(c * c) / 0.08);
+            }
+            if (s.kind == 3) {
+                const double q = std::log(std::max(f, 1e-9) / (1.0 / 0.04)) / 0.6;
+                return std::exp(-q * q);
             }
             const double q = std::log(std::max(f, 1e-9) / (1.0 / 12.0)) / 0.7;
             return std::exp(-q * q);
@@ -266,7 +272,8 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
     m.sky = Eigen::Vector3d(0.5 * std::sin(sa), 0.5 * std::cos(sa), 1.0).normalized();
     m.direct = a_.direct_light * (1.0 - w);
     m.diffuse = 1.0 - m.direct;
-    m.micro_scale = a_.texture_contrast * (1.0 - 0.85 * w);
+    // 1.5: calibrated so the default scene meets thesis table 4 (raw SIFT ~150, CLAHE ~9x).
+    m.micro_scale = 1.5 * a_.texture_contrast * (1.0 - 0.85 * w);
     const double flat_snow = 0.95 * (m.diffuse * (0.75 + 0.25 * m.sky.z()) + m.direct * std::max(0.0, m.sun.z()));
     // In a whiteout the sky at the horizon is as bright as the snow: no visible horizon.
     m.haze = (1.0 - w) * 0.80 + w * flat_snow;

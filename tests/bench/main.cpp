@@ -16,6 +16,8 @@ struct Subcommand {
 const Subcommand kSubcommands[] = {
     {"scheduler", snomote::bench::benchScheduler,
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
+    {"render", snomote::bench::benchRender,
+     "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
 };
 
 void usage() {
