@@ -5,6 +5,8 @@
 
 #include "snomote/core/log.h"
 #include "snomote/core/realtime.h"
+#include "sim_hardware.h"
+#include "snomote/sim/world.h"
 
 namespace snomote::daemon {
 namespace {
@@ -25,6 +27,10 @@ const char* Daemon::stateName() const { return "running"; }
 
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
+    // First in the tick: the simulated world advances one period under the actuator outputs
+    // of the previous tick, so the stages below read sensors of the current time.
+    if (sim_)
+        stages.push_back({"sim", 1, 0, [this](const core::TickInfo& t) { sim_->step(t.period_ns); }});
     // Outputs (PWM, GPIO, CAN heartbeat). Failsafe inputs arrive when the estimator stages do.
     stages.push_back({"actuate", 1, 2000, [this](const core::TickInfo& t) {
                           actuate_->tick(t.start_ns, command_, nullptr);
@@ -65,13 +71,24 @@ void Daemon::betweenTicks() {
     }
 }
 
-bool Daemon::start() {
+int Daemon::start() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
+    if (cfg_.sim.enabled) {
+        std::string error;
+        sim_ = sim::World::create(cfg_, error);
+        if (!sim_) {
+            SNOMOTE_ERROR(kLog, "%s", error.c_str());
+            return kExitConfig;
+        }
+    }
+    drivers::ActuatorHardware sim_hardware;
+    if (sim_) sim_hardware = simActuatorHardware(*sim_);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
     std::string error;
-    if (!(actuate_ = ActuateStage::create(cfg_, period_ns, error))) {
+    actuate_ = ActuateStage::create(cfg_, period_ns, error, sim_ ? &sim_hardware : nullptr);
+    if (!actuate_) {
         SNOMOTE_ERROR(kLog, "%s", error.c_str());
-        return false;
+        return kExitHardware;
     }
     scheduler_ =
         std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages(), &exec_clock_);
@@ -80,7 +97,7 @@ bool Daemon::start() {
                  cfg_.loop.clock.c_str());
     notifier_.ready();
     actuate_->start();
-    return true;
+    return kExitOk;
 }
 
 bool Daemon::runTicks(uint64_t ticks) {
@@ -98,7 +115,7 @@ int Daemon::finish() {
 }
 
 int Daemon::run() {
-    if (!start()) return kExitHardware;
+    if (const int rc = start(); rc != kExitOk) return rc;
     const uint64_t max_ticks =
         options_.duration_s > 0.0
             ? static_cast<uint64_t>(std::llround(options_.duration_s * cfg_.loop.rate_hz))

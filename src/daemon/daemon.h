@@ -15,6 +15,10 @@
 #include "snomote/core/scheduler.h"
 #include "snomote/msg/command.h"
 
+namespace snomote::sim {
+class World;
+}
+
 namespace snomote::daemon {
 
 class Daemon {
@@ -26,8 +30,9 @@ public:
     int run();
 
     // The steps of run(), separate so tests can look at a running loop (no allocation per tick).
-    // False when a required device could not be opened (logged): exit with kExitHardware.
-    bool start();
+    // kExitOk, or the exit code when the simulator or a required device could not be set up
+    // (logged).
+    int start();
     // Runs up to `ticks` ticks (0 = until stopped); returns false when stopped by a signal.
     bool runTicks(uint64_t ticks);
     int finish();
@@ -50,6 +55,7 @@ private:
     ServiceNotifier notifier_;
     std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
     msg::DriveCommand command_;              // written by the control stage, read by actuate
+    std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;
 };

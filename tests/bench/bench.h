@@ -12,5 +12,6 @@ using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
 int benchHorizon(const Args& args);
+int benchRender(const Args& args);
 
 }  // namespace snomote::bench

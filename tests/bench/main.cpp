@@ -20,6 +20,8 @@ const Subcommand kSubcommands[] = {
      "[--images DIR --masks DIR] [--data-root DIR] [--methods HL,AHT,AHT-S,RG] [--limit N]\n"
      "             [--width W --height H] [--dump DIR] [--per-frame]\n"
      "             [--set section.key=value]  ground segmentation error vs masks"},
+    {"render", snomote::bench::benchRender,
+     "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
 };
 
 void usage() {

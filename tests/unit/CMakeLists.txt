@@ -33,3 +33,8 @@ snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::visi
 snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
+snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
