@@ -4,7 +4,7 @@ snomote_add_test(scheduler_test SOURCES core/scheduler_test.cpp DEPS snomote::co
 snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core snomote::tomlpp LABELS core)
 snomote_add_test(transfer_test SOURCES weather/transfer_test.cpp DEPS snomote::weather LABELS core)
 snomote_add_test(sysfs_pwm_test SOURCES drivers/sysfs_pwm_test.cpp DEPS snomote::pwm LABELS core)
-snomote_add_test(gpiod_line_test SOURCES drivers/gpiod_line_test.cpp DEPS snomote::gpio)
+snomote_add_test(gpiod_line_test SOURCES drivers/gpiod_line_test.cpp DEPS snomote::gpio PkgConfig::LIBGPIOD)
 snomote_add_test(hbridge_motor_test SOURCES drivers/hbridge_motor_test.cpp DEPS snomote::motor LABELS core)
 snomote_add_test(steering_servo_test SOURCES drivers/steering_servo_test.cpp DEPS snomote::motor LABELS core)
 snomote_add_test(iio_adc_test SOURCES drivers/iio_adc_test.cpp DEPS snomote::adc LABELS core)

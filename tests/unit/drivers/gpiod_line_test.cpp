@@ -4,31 +4,27 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
-#include <fstream>
+#include <gpiod.h>
+
 #include <string>
 
 #include "snomote/drivers/fake_hal.h"
 
 namespace {
 
-// The label "gpio-sim" is what the gpio-sim driver names its chips; find one.
+// gpio-sim chips carry labels "gpio-sim.N-nodeM"; find one through libgpiod itself.
 std::string findSimChip() {
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator("/sys/bus/gpio/devices", ec)) {
-        std::ifstream label(e.path() / "label");
-        std::string text;
-        std::getline(label, text);
-        if (text.rfind("gpio-sim", 0) == 0) return e.path().filename().string();
+    std::string found;
+    gpiod_chip_iter* it = gpiod_chip_iter_new();
+    if (!it) return found;
+    gpiod_chip* chip = nullptr;
+    gpiod_foreach_chip(it, chip) {
+        const std::string label = gpiod_chip_label(chip);
+        if (found.empty() && label.rfind("gpio-sim", 0) == 0 && gpiod_chip_num_lines(chip) >= 2)
+            found = gpiod_chip_name(chip);
     }
-    // Chips without a label file in sysfs: ask through /dev.
-    for (const auto& e : std::filesystem::directory_iterator("/sys/class/gpio", ec)) {
-        std::ifstream label(e.path() / "label");
-        std::string text;
-        std::getline(label, text);
-        if (text.rfind("gpio-sim", 0) == 0) return e.path().filename().string();
-    }
-    return "";
+    gpiod_chip_iter_free(it);
+    return found;
 }
 
 TEST(GpiodLine, RequestsDrivesAndReadsASimulatedLine) {

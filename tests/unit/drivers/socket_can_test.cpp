@@ -31,7 +31,7 @@ struct Pair {
         can_frame f{};
         f.can_id = id;
         f.len = static_cast<uint8_t>(data.size());
-        std::memcpy(f.data, data.begin(), data.size());
+        if (data.size() > 0) std::memcpy(f.data, data.begin(), data.size());
         ASSERT_EQ(::write(far, &f, sizeof f), static_cast<ssize_t>(sizeof f));
     }
     bool take(can_frame& f) const { return ::read(far, &f, sizeof f) == static_cast<ssize_t>(sizeof f); }
