@@ -57,8 +57,8 @@ TEST(Watchdog, AStalledLoopGetsNeutralWrittenThroughTheDrivers) {
 
     // The loop drives for a while, kicking each tick...
     Watchdog::Options o;
-    o.loop_period_ns = 10'000'000;
-    o.missed_periods = 3;
+    o.loop_period_ns = 50'000'000;  // 4 x 50 ms: generous, so a loaded host does not trip early
+    o.missed_periods = 4;
     o.poll_ns = 2'000'000;
     Watchdog w(o, [&] { act.neutral(); });
     w.start();
@@ -66,7 +66,9 @@ TEST(Watchdog, AStalledLoopGetsNeutralWrittenThroughTheDrivers) {
     cmd.motor_duty = 1.0;
     cmd.steering_deg = 20.0;
     int64_t t = 0;
+    int64_t last_kick_ns = 0;  // taken just before the kick, so a lower bound of its stamp
     for (int i = 0; i < 30; ++i) {
+        last_kick_ns = Watchdog::nowNs();
         w.kick();
         act.apply(cmd, t += 100'000'000);
     }
@@ -75,9 +77,8 @@ TEST(Watchdog, AStalledLoopGetsNeutralWrittenThroughTheDrivers) {
     ASSERT_NE(servo_pwm->duty_ns, 1'500'000u);
     EXPECT_FALSE(w.stalled());
     // ...then stalls: no more kicks. The watchdog writes neutral on its own.
-    const int64_t stalled_at = Watchdog::nowNs();
     ASSERT_TRUE(eventually([&] { return w.trips() == 1; }));
-    EXPECT_GE(Watchdog::nowNs() - stalled_at, w.timeoutNs()) << "not before the configured time";
+    EXPECT_GE(Watchdog::nowNs() - last_kick_ns, w.timeoutNs()) << "not before the configured time";
     EXPECT_TRUE(w.stalled());
     EXPECT_EQ(motor_pwm->duty_ns, 0u);
     EXPECT_FALSE(motor_pwm->is_enabled);
