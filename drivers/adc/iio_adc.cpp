@@ -34,8 +34,8 @@ bool parseDouble(const std::string& s, double& v) {
 }
 
 // Per-channel attribute first, then the shared one; `found` false when neither exists.
-bool channelAttribute(const std::string& dir, int channel, const char* name, double& v,
-                      bool& found, std::string& error) {
+bool channelAttribute(const std::string& dir, int channel, const char* name, double& v, bool& found,
+                      std::string& error) {
     std::string text;
     std::string path = dir + "/in_voltage" + std::to_string(channel) + "_" + name;
     found = readText(path, text);
@@ -110,8 +110,10 @@ void WeatherSensors::attach(weather::Channel c, std::unique_ptr<hal::AdcChannel>
     adc_[c] = std::move(adc);
 }
 
-std::unique_ptr<WeatherSensors> WeatherSensors::create(const core::Config& cfg, std::string& error) {
-    auto s = std::make_unique<WeatherSensors>(weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
+std::unique_ptr<WeatherSensors> WeatherSensors::create(const core::Config& cfg,
+                                                       std::string& error) {
+    auto s =
+        std::make_unique<WeatherSensors>(weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
     const int64_t channels[weather::kChannelCount] = {
         cfg.adc.temperature_channel, cfg.adc.humidity_channel, cfg.adc.pressure_channel,
         cfg.adc.accel_x_channel,     cfg.adc.accel_y_channel,  cfg.adc.accel_z_channel,
@@ -130,7 +132,7 @@ bool WeatherSensors::poll(int64_t now_ns, msg::WeatherSample& out) {
     if (next_ns_ != INT64_MIN && now_ns < next_ns_) return false;
     // Keep the phase unless we fell a whole period behind (then restart from now).
     next_ns_ = (next_ns_ == INT64_MIN || now_ns - next_ns_ >= period_ns_) ? now_ns + period_ns_
-                                                                         : next_ns_ + period_ns_;
+                                                                          : next_ns_ + period_ns_;
     weather::ChannelVolts v;
     for (int c = 0; c < weather::kChannelCount; ++c) {
         if (!adc_[c]) continue;

@@ -52,8 +52,8 @@ std::unique_ptr<SocketCan> SocketCan::open(const std::string& interface,
     if (!filters.empty()) {
         std::vector<can_filter> kf;
         for (const CanFilter& f : filters)
-            kf.push_back({f.id | (f.extended ? CAN_EFF_FLAG : 0u),
-                          f.mask | CAN_EFF_FLAG | CAN_RTR_FLAG});
+            kf.push_back(
+                {f.id | (f.extended ? CAN_EFF_FLAG : 0u), f.mask | CAN_EFF_FLAG | CAN_RTR_FLAG});
         if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(),
                          static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0)
             return fail("CAN_RAW_FILTER");
@@ -182,7 +182,7 @@ bool CanSensorBoard::latest(int channel, int64_t now_ns, double& volts, bool& at
 
 namespace {
 class BoardChannel final : public hal::AdcChannel {
-public:
+  public:
     BoardChannel(const CanSensorBoard& board, int channel, const int64_t* now_ns)
         : board_(board), channel_(channel), now_ns_(now_ns) {}
     bool readVolts(double& volts) override {
@@ -193,7 +193,7 @@ public:
     }
     bool lastAtRail() const override { return at_rail_; }
 
-private:
+  private:
     const CanSensorBoard& board_;
     int channel_;
     const int64_t* now_ns_;
@@ -214,9 +214,10 @@ hal::CanFrame CanSensorBoard::encode(uint32_t board_id, uint8_t sequence, uint8_
     f.data[1] = first;
     for (int i = 0; i < 3; ++i) {
         // Codes are 0..0x7FFE: 0xFFFF (all ones, saturated or not) means "absent".
-        const uint16_t v = codes[i] == 0xFFFF ? 0xFFFF
-                                              : static_cast<uint16_t>(std::min<uint16_t>(codes[i], 0x7FFE) |
-                                                                      (saturated[i] ? 0x8000 : 0));
+        const uint16_t v = codes[i] == 0xFFFF
+                               ? 0xFFFF
+                               : static_cast<uint16_t>(std::min<uint16_t>(codes[i], 0x7FFE) |
+                                                       (saturated[i] ? 0x8000 : 0));
         f.data[2 + 2 * i] = static_cast<uint8_t>(v & 0xFF);
         f.data[3 + 2 * i] = static_cast<uint8_t>(v >> 8);
     }

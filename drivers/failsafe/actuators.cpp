@@ -48,7 +48,8 @@ bool openActuatorHardware(const core::Config& cfg, ActuatorHardware& out, std::s
     if (cfg.motor.enable_line >= 0) {
         g.offset = static_cast<int>(cfg.motor.enable_line);
         g.initial_active = false;  // bridge off: coasting
-        if (!(out.motor_enable = GpiodLine::open(g, e)) && !failed("motor enable: " + e)) return false;
+        if (!(out.motor_enable = GpiodLine::open(g, e)) && !failed("motor enable: " + e))
+            return false;
     }
     if (cfg.motor.dir_line >= 0) {
         g.offset = static_cast<int>(cfg.motor.dir_line);

@@ -30,11 +30,16 @@ EStop::Event EStop::poll(int64_t now_ns) {
 
 uint32_t StatusLed::pattern(State state) {
     switch (state) {
-        case State::Disarmed: return 0x003FFu;    // slots 0..9 on
-        case State::Armed: return 0xFFFFFu;       // all 20
-        case State::Failsafe: return 0x55555u;    // every other slot
-        case State::EStop: return 0x00005u;       // slots 0 and 2
-        case State::Fault: return 0x00001u;       // slot 0
+        case State::Disarmed:
+            return 0x003FFu;  // slots 0..9 on
+        case State::Armed:
+            return 0xFFFFFu;  // all 20
+        case State::Failsafe:
+            return 0x55555u;  // every other slot
+        case State::EStop:
+            return 0x00005u;  // slots 0 and 2
+        case State::Fault:
+            return 0x00001u;  // slot 0
     }
     return 0;
 }

@@ -18,22 +18,32 @@ Reaction reactionFrom(const std::string& s) {
 
 const char* reactionName(Reaction r) {
     switch (r) {
-        case Reaction::None: return "none";
-        case Reaction::Slow: return "slow";
-        case Reaction::Hold: return "hold";
-        case Reaction::Stop: return "stop";
+        case Reaction::None:
+            return "none";
+        case Reaction::Slow:
+            return "slow";
+        case Reaction::Hold:
+            return "hold";
+        case Reaction::Stop:
+            return "stop";
     }
     return "?";
 }
 
 const char* causeName(FailsafeCause c) {
     switch (c) {
-        case FailsafeCause::GpsLost: return "gps_lost";
-        case FailsafeCause::PositionUncertain: return "position_uncertain";
-        case FailsafeCause::Stuck: return "stuck";
-        case FailsafeCause::BatteryLow: return "battery_low";
-        case FailsafeCause::OutsideArea: return "outside_area";
-        case FailsafeCause::kCount: break;
+        case FailsafeCause::GpsLost:
+            return "gps_lost";
+        case FailsafeCause::PositionUncertain:
+            return "position_uncertain";
+        case FailsafeCause::Stuck:
+            return "stuck";
+        case FailsafeCause::BatteryLow:
+            return "battery_low";
+        case FailsafeCause::OutsideArea:
+            return "outside_area";
+        case FailsafeCause::kCount:
+            break;
     }
     return "?";
 }
@@ -53,8 +63,10 @@ FailsafeParams failsafeParamsFromConfig(const core::Config& cfg) {
     p.reaction[static_cast<int>(FailsafeCause::PositionUncertain)] =
         reactionFrom(cfg.failsafe.position_uncertain);
     p.reaction[static_cast<int>(FailsafeCause::Stuck)] = reactionFrom(cfg.failsafe.stuck);
-    p.reaction[static_cast<int>(FailsafeCause::BatteryLow)] = reactionFrom(cfg.failsafe.battery_low);
-    p.reaction[static_cast<int>(FailsafeCause::OutsideArea)] = reactionFrom(cfg.failsafe.outside_area);
+    p.reaction[static_cast<int>(FailsafeCause::BatteryLow)] =
+        reactionFrom(cfg.failsafe.battery_low);
+    p.reaction[static_cast<int>(FailsafeCause::OutsideArea)] =
+        reactionFrom(cfg.failsafe.outside_area);
     p.max_position_sigma_m = cfg.failsafe.max_position_sigma_m;
     p.stuck_time_ns = static_cast<int64_t>(cfg.failsafe.stuck_time_s * 1e9);
     p.stuck_min_duty = cfg.failsafe.stuck_min_duty;
@@ -88,14 +100,16 @@ void FailsafeEvaluator::transition(FailsafeCause c, bool now_active, const Fails
                 SNOMOTE_WARN(kLog, "position_uncertain: no pose estimate (reaction %s, #%llu)",
                              reaction, n);
             else
-                SNOMOTE_WARN(kLog, "position_uncertain: 1-sigma %.1f m > %.1f m (reaction %s, #%llu)",
+                SNOMOTE_WARN(kLog,
+                             "position_uncertain: 1-sigma %.1f m > %.1f m (reaction %s, #%llu)",
                              in.position_sigma_m, params_.max_position_sigma_m, reaction, n);
             break;
         case FailsafeCause::Stuck:
-            SNOMOTE_WARN(kLog,
-                         "stuck: duty %.2f commanded for %.1f s but speed %.2f m/s (reaction %s, #%llu)",
-                         in.commanded_duty, static_cast<double>(params_.stuck_time_ns) * 1e-9,
-                         in.speed_mps, reaction, n);
+            SNOMOTE_WARN(
+                kLog,
+                "stuck: duty %.2f commanded for %.1f s but speed %.2f m/s (reaction %s, #%llu)",
+                in.commanded_duty, static_cast<double>(params_.stuck_time_ns) * 1e-9, in.speed_mps,
+                reaction, n);
             break;
         case FailsafeCause::BatteryLow:
             SNOMOTE_WARN(kLog, "battery_low: %.2f V < %.2f V for %.1f s (reaction %s, #%llu)",
@@ -106,7 +120,8 @@ void FailsafeEvaluator::transition(FailsafeCause c, bool now_active, const Fails
             SNOMOTE_WARN(kLog, "outside_area: %.0f m from base camp > %.0f m (reaction %s, #%llu)",
                          in.distance_from_base_m, params_.mission_radius_m, reaction, n);
             break;
-        case FailsafeCause::kCount: break;
+        case FailsafeCause::kCount:
+            break;
     }
 }
 
@@ -150,7 +165,8 @@ FailsafeDecision FailsafeEvaluator::evaluate(const FailsafeInputs& in) {
     FailsafeDecision d;
     d.active = active_;
     for (int c = 0; c < static_cast<int>(FailsafeCause::kCount); ++c)
-        if ((active_ >> c) & 1u && params_.reaction[c] > d.reaction) d.reaction = params_.reaction[c];
+        if ((active_ >> c) & 1u && params_.reaction[c] > d.reaction)
+            d.reaction = params_.reaction[c];
     if (d.reaction == Reaction::Slow) d.duty_scale = params_.slow_duty_scale;
     if (d.reaction >= Reaction::Hold) d.duty_scale = 0.0;
     return d;

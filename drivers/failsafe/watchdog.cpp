@@ -20,7 +20,9 @@ Watchdog::Watchdog(const Options& options, std::function<void()> on_stall,
                    std::function<void(int64_t)> on_poll)
     : options_(options), on_stall_(std::move(on_stall)), on_poll_(std::move(on_poll)) {}
 
-Watchdog::~Watchdog() { stop(); }
+Watchdog::~Watchdog() {
+    stop();
+}
 
 void Watchdog::start() {
     if (thread_.joinable()) return;
@@ -41,7 +43,9 @@ void Watchdog::stop() {
     if (thread_.joinable()) thread_.join();
 }
 
-void Watchdog::kick() { last_kick_ns_.store(nowNs(), std::memory_order_release); }
+void Watchdog::kick() {
+    last_kick_ns_.store(nowNs(), std::memory_order_release);
+}
 
 void Watchdog::run() {
     const int64_t timeout_ns = timeoutNs();
@@ -57,9 +61,9 @@ void Watchdog::run() {
             if (!stalled_.exchange(true)) {
                 trips_.fetch_add(1, std::memory_order_relaxed);
                 if (on_stall_) on_stall_();
-                SNOMOTE_ERROR(kLog, "loop stalled: no tick for %.0f ms (limit %.0f ms); outputs neutral",
-                              static_cast<double>(since_ns) * 1e-6,
-                              static_cast<double>(timeout_ns) * 1e-6);
+                SNOMOTE_ERROR(
+                    kLog, "loop stalled: no tick for %.0f ms (limit %.0f ms); outputs neutral",
+                    static_cast<double>(since_ns) * 1e-6, static_cast<double>(timeout_ns) * 1e-6);
             }
         } else if (stalled_.load() && since_ns <= timeout_ns) {
             stalled_.store(false, std::memory_order_release);

@@ -26,8 +26,8 @@ std::unique_ptr<GpiodLine> GpiodLine::open(const GpiodLineOptions& o, std::strin
     }
     gpiod_line_request_config req{};
     req.consumer = kConsumer;
-    req.request_type = o.output ? GPIOD_LINE_REQUEST_DIRECTION_OUTPUT
-                                : GPIOD_LINE_REQUEST_DIRECTION_INPUT;
+    req.request_type =
+        o.output ? GPIOD_LINE_REQUEST_DIRECTION_OUTPUT : GPIOD_LINE_REQUEST_DIRECTION_INPUT;
     req.flags = (o.active_low ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0) |
                 (!o.output && o.pull_up ? GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_UP : 0);
     if (gpiod_line_request(line->line_, &req, o.initial_active ? 1 : 0) != 0) {

@@ -10,7 +10,9 @@ namespace {
 // A stalled loop must not turn into one large slew step.
 constexpr double kMaxStepS = 0.2;
 
-int signOf(double v) { return v > 0.0 ? 1 : (v < 0.0 ? -1 : 0); }
+int signOf(double v) {
+    return v > 0.0 ? 1 : (v < 0.0 ? -1 : 0);
+}
 }  // namespace
 
 MotorParams motorParamsFromConfig(const core::Config& cfg) {
@@ -63,7 +65,8 @@ bool HBridgeMotor::write(Mode mode, double duty) {
 
 bool HBridgeMotor::update(double cmd, bool brake_cmd, int64_t now_ns, double scale) {
     const double dt_s =
-        last_ns_ < 0 ? 0.0 : std::clamp(static_cast<double>(now_ns - last_ns_) * 1e-9, 0.0, kMaxStepS);
+        last_ns_ < 0 ? 0.0
+                     : std::clamp(static_cast<double>(now_ns - last_ns_) * 1e-9, 0.0, kMaxStepS);
     last_ns_ = now_ns;
     if (brake_cmd) return brake(now_ns);
 
@@ -100,7 +103,7 @@ bool HBridgeMotor::update(double cmd, bool brake_cmd, int64_t now_ns, double sca
 bool HBridgeMotor::coast() {
     applied_ = 0.0;
     brake_until_ns_ = -1;
-    last_ns_ = -1;  // the next ramp starts from scratch
+    last_ns_ = -1;        // the next ramp starts from scratch
     line_known_ = false;  // rewrite the lines: this is also the recovery path
     return write(Mode::Coast, 0.0);
 }

@@ -30,7 +30,8 @@ bool parseServoCalibration(const std::string& text, std::vector<ServoPoint>& out
             error = "servo.calibration: expected a pulse width in us at '" + std::string(p) + "'";
             return false;
         }
-        if (!std::isfinite(deg) || !std::isfinite(us) || us < kPulseLimitMinUs || us > kPulseLimitMaxUs) {
+        if (!std::isfinite(deg) || !std::isfinite(us) || us < kPulseLimitMinUs ||
+            us > kPulseLimitMaxUs) {
             error = "servo.calibration: pulse " + std::to_string(us) + " us is outside 500..2500";
             return false;
         }
@@ -107,7 +108,8 @@ bool SteeringServo::writePulse(double angle_deg) {
 
 bool SteeringServo::update(double angle_deg, int64_t now_ns) {
     const double dt_s =
-        last_ns_ < 0 ? 0.0 : std::clamp(static_cast<double>(now_ns - last_ns_) * 1e-9, 0.0, kMaxStepS);
+        last_ns_ < 0 ? 0.0
+                     : std::clamp(static_cast<double>(now_ns - last_ns_) * 1e-9, 0.0, kMaxStepS);
     last_ns_ = now_ns;
     if (std::isfinite(angle_deg)) {
         const double goal = std::clamp(angle_deg, -params_.max_angle_deg, params_.max_angle_deg);

@@ -16,7 +16,9 @@ namespace {
 constexpr const char* kLog = "pwm";
 constexpr int kPollMs = 10;
 
-std::string errnoText() { return std::strerror(errno); }
+std::string errnoText() {
+    return std::strerror(errno);
+}
 
 // Reads a small sysfs attribute; "" on error.
 std::string readAttribute(const std::string& path) {

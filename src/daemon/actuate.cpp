@@ -21,8 +21,8 @@ std::unique_ptr<ActuateStage> ActuateStage::create(const core::Config& cfg, int6
         if (!drivers::servoParamsFromConfig(cfg, servo, error)) return nullptr;
         drivers::ActuatorHardware hw;
         if (sim_hardware) hw = std::move(*sim_hardware);
-        s->actuators_ = std::make_unique<drivers::Actuators>(std::move(hw),
-                                                             drivers::motorParamsFromConfig(cfg), servo);
+        s->actuators_ = std::make_unique<drivers::Actuators>(
+            std::move(hw), drivers::motorParamsFromConfig(cfg), servo);
         if (cfg.actuators.arm_at_start) s->actuators_->arm();
     } else if (!(s->actuators_ = drivers::Actuators::create(cfg, error))) {
         return nullptr;
@@ -69,7 +69,9 @@ std::unique_ptr<ActuateStage> ActuateStage::create(const core::Config& cfg, int6
     return s;
 }
 
-ActuateStage::~ActuateStage() { shutdown(); }
+ActuateStage::~ActuateStage() {
+    shutdown();
+}
 
 void ActuateStage::start() {
     if (watchdog_) watchdog_->start();
@@ -110,9 +112,9 @@ void ActuateStage::tick(int64_t now_ns, const msg::DriveCommand& cmd,
     if (can_) {
         drivers::Heartbeat hb;
         const bool estop = estop_ && estop_->pressed();
-        hb.state = estop                         ? drivers::Heartbeat::kEStop
-                   : !actuators_->armed()        ? (stopped_by_failsafe_ ? drivers::Heartbeat::kStopped
-                                                                         : drivers::Heartbeat::kDisarmed)
+        hb.state = estop                  ? drivers::Heartbeat::kEStop
+                   : !actuators_->armed() ? (stopped_by_failsafe_ ? drivers::Heartbeat::kStopped
+                                                                  : drivers::Heartbeat::kDisarmed)
                    : reaction_ != drivers::Reaction::None ? drivers::Heartbeat::kFailsafe
                                                           : drivers::Heartbeat::kArmed;
         hb.counter = heartbeat_counter_++;

@@ -19,7 +19,7 @@
 namespace snomote::daemon {
 
 class ActuateStage {
-public:
+  public:
     // Opens what the config names (actuators.backend, gpio.estop_line, gpio.led_line,
     // can.enable). `sim_hardware` supplies the outputs when actuators.backend = "sim" (the
     // simulator's hal implementations); null there means no outputs. nullptr with a message
@@ -43,7 +43,7 @@ public:
     const drivers::Watchdog* watchdog() const { return watchdog_.get(); }
     const drivers::EStop* estop() const { return estop_.get(); }
 
-private:
+  private:
     explicit ActuateStage(const core::Config& cfg);
     drivers::StatusLed::State ledState() const;
 

@@ -21,7 +21,8 @@ int safeStop(const core::Config& cfg) {
     std::string servo_error;
     if (!drivers::servoParamsFromConfig(cfg, servo, servo_error)) {
         // The servo is only centred; a bad calibration must not stop the motor being stopped.
-        SNOMOTE_WARN(kLog, "safe-stop: %s; centring with the endpoint calibration", servo_error.c_str());
+        SNOMOTE_WARN(kLog, "safe-stop: %s; centring with the endpoint calibration",
+                     servo_error.c_str());
         servo.calibration.clear();
         if (servo.min_pulse_us >= servo.max_pulse_us) servo = drivers::ServoParams{};
     }

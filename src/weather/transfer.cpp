@@ -15,7 +15,9 @@ constexpr double kHumidityComp0 = 1.0546, kHumidityCompT = 0.00216;
 constexpr double kPressureSlope = 0.009, kPressureZero = 0.095;
 constexpr double kDefaultCompensationC = 25.0;
 
-bool inside(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+bool inside(double v, double lo, double hi) {
+    return std::isfinite(v) && v >= lo && v <= hi;
+}
 }  // namespace
 
 TransferParams transferParamsFromConfig(const core::Config& cfg) {
@@ -65,8 +67,12 @@ double accelVolts(double accel_g, const TransferParams& p) {
     return p.accel_zero_g_v + p.accel_v_per_g * accel_g;
 }
 
-double batteryV(double volts, const TransferParams& p) { return volts * p.battery_divider; }
-double batteryVolts(double battery_v, const TransferParams& p) { return battery_v / p.battery_divider; }
+double batteryV(double volts, const TransferParams& p) {
+    return volts * p.battery_divider;
+}
+double batteryVolts(double battery_v, const TransferParams& p) {
+    return battery_v / p.battery_divider;
+}
 
 double rawToVolts(int64_t raw, double scale_mv, double offset) {
     return (static_cast<double>(raw) + offset) * scale_mv * 1e-3;

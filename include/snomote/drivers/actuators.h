@@ -42,7 +42,7 @@ bool openActuatorHardware(const core::Config& cfg, ActuatorHardware& out, std::s
                           bool best_effort = false);
 
 class Actuators {
-public:
+  public:
     // Takes the hardware, and writes neutral at once (disarmed).
     Actuators(ActuatorHardware hardware, const MotorParams& motor, const ServoParams& servo);
     // Builds from the config: openActuatorHardware + the [motor] and [servo] keys. Returns
@@ -75,7 +75,7 @@ public:
     // Total write errors the PWM channels counted.
     uint64_t pwmWriteErrors() const;
 
-private:
+  private:
     bool neutralLocked();
 
     ActuatorHardware hw_;

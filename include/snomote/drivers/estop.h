@@ -14,7 +14,7 @@ namespace snomote::drivers {
 // at once (the caller sets neutral and disarms immediately); release needs debounce_ns of
 // continuous released samples. A read error counts as pressed.
 class EStop {
-public:
+  public:
     enum class Event { None, Pressed, Released };
 
     EStop(hal::GpioLine& line, int64_t debounce_ns) : line_(line), debounce_ns_(debounce_ns) {}
@@ -26,7 +26,7 @@ public:
     uint64_t presses() const { return presses_.load(std::memory_order_relaxed); }
     uint64_t readErrors() const { return read_errors_.load(std::memory_order_relaxed); }
 
-private:
+  private:
     hal::GpioLine& line_;
     int64_t debounce_ns_;
     int64_t released_since_ns_ = -1;
@@ -37,7 +37,7 @@ private:
 
 // Status LED: one blink pattern per state, 20 slots of 100 ms (a 2 s cycle).
 class StatusLed {
-public:
+  public:
     enum class State { Disarmed, Armed, Failsafe, EStop, Fault };
 
     explicit StatusLed(hal::GpioLine& line) : line_(line) {}
@@ -53,7 +53,7 @@ public:
     // Hot path: writes the line when its level changes. False when the write failed.
     bool update(State state, int64_t now_ns);
 
-private:
+  private:
     hal::GpioLine& line_;
     bool known_ = false;
     bool lit_ = false;

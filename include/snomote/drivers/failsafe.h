@@ -20,7 +20,14 @@ struct Config;
 namespace snomote::drivers {
 
 enum class Reaction : int { None = 0, Slow = 1, Hold = 2, Stop = 3 };
-enum class FailsafeCause : int { GpsLost = 0, PositionUncertain, Stuck, BatteryLow, OutsideArea, kCount };
+enum class FailsafeCause : int {
+    GpsLost = 0,
+    PositionUncertain,
+    Stuck,
+    BatteryLow,
+    OutsideArea,
+    kCount
+};
 
 const char* reactionName(Reaction r);
 const char* causeName(FailsafeCause c);
@@ -29,14 +36,14 @@ bool parseReaction(std::string_view text, Reaction& out);
 
 struct FailsafeInputs {
     int64_t now_ns = 0;
-    bool gps_lost = false;             // the GPS stage's verdict (no sentence for its timeout)
-    bool position_valid = false;       // the pose estimate exists
-    double position_sigma_m = 0.0;     // horizontal 1-sigma of the pose estimate
-    double distance_from_base_m = 0.0; // horizontal distance of the pose from the base camp
-    double commanded_duty = 0.0;       // the controller's motor duty, -1..1
+    bool gps_lost = false;              // the GPS stage's verdict (no sentence for its timeout)
+    bool position_valid = false;        // the pose estimate exists
+    double position_sigma_m = 0.0;      // horizontal 1-sigma of the pose estimate
+    double distance_from_base_m = 0.0;  // horizontal distance of the pose from the base camp
+    double commanded_duty = 0.0;        // the controller's motor duty, -1..1
     bool speed_valid = false;
-    double speed_mps = 0.0;            // measured ground speed (GPS or visual odometry)
-    bool battery_valid = false;        // a battery reading without an out-of-range flag
+    double speed_mps = 0.0;      // measured ground speed (GPS or visual odometry)
+    bool battery_valid = false;  // a battery reading without an out-of-range flag
     double battery_v = 0.0;
 };
 
@@ -56,12 +63,12 @@ FailsafeParams failsafeParamsFromConfig(const core::Config& cfg);
 
 struct FailsafeDecision {
     Reaction reaction = Reaction::None;
-    uint32_t active = 0;       // bit i: FailsafeCause i is active
-    double duty_scale = 1.0;   // to pass to Actuators::apply
+    uint32_t active = 0;      // bit i: FailsafeCause i is active
+    double duty_scale = 1.0;  // to pass to Actuators::apply
 };
 
 class FailsafeEvaluator {
-public:
+  public:
     explicit FailsafeEvaluator(const FailsafeParams& params) : params_(params) {}
 
     // Once per tick; no allocation. Logs only when a cause begins or clears.
@@ -72,7 +79,7 @@ public:
     uint64_t count(FailsafeCause c) const { return counts_[static_cast<int>(c)]; }
     const FailsafeParams& params() const { return params_; }
 
-private:
+  private:
     void transition(FailsafeCause c, bool now_active, const FailsafeInputs& in);
 
     FailsafeParams params_;

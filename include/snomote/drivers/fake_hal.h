@@ -12,7 +12,7 @@
 namespace snomote::drivers {
 
 class FakeGpioLine final : public hal::GpioLine {
-public:
+  public:
     bool set(bool a) override {
         ++writes;
         if (fail) return false;
@@ -31,7 +31,7 @@ public:
 };
 
 class FakePwm final : public hal::PwmChannel {
-public:
+  public:
     bool setPeriodNs(uint32_t p) override {
         if (fail) return fault();
         if (duty_ns > p) duty_ns = 0;
@@ -60,7 +60,7 @@ public:
     uint64_t errors = 0;
     std::vector<uint32_t> duty_history;  // every accepted duty write, in order
 
-private:
+  private:
     bool fault() {
         ++errors;
         return false;
@@ -68,7 +68,7 @@ private:
 };
 
 class FakeAdc final : public hal::AdcChannel {
-public:
+  public:
     bool readVolts(double& v) override {
         if (fail) return false;
         v = volts;

@@ -21,7 +21,7 @@ struct GpiodLineOptions {
 };
 
 class GpiodLine final : public hal::GpioLine {
-public:
+  public:
     // Opens the chip and requests the line. Returns nullptr with a message in `error`.
     static std::unique_ptr<GpiodLine> open(const GpiodLineOptions& options, std::string& error);
     ~GpiodLine() override;
@@ -31,7 +31,7 @@ public:
     bool set(bool active) override;  // one ioctl; never logs
     bool get(bool& active) override;
 
-private:
+  private:
     GpiodLine() = default;
     gpiod_chip* chip_ = nullptr;
     gpiod_line* line_ = nullptr;

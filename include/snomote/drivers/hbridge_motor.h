@@ -32,7 +32,7 @@ struct MotorParams {
 MotorParams motorParamsFromConfig(const core::Config& cfg);
 
 class HBridgeMotor {
-public:
+  public:
     enum class Mode { Coast, Brake, Drive };
 
     // Borrows the hardware; it must outlive the motor.
@@ -60,7 +60,7 @@ public:
     Mode mode() const { return mode_; }
     const MotorParams& params() const { return params_; }
 
-private:
+  private:
     bool write(Mode mode, double duty);
 
     hal::PwmChannel& pwm_;

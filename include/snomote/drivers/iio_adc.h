@@ -19,7 +19,7 @@ struct Config;
 namespace snomote::drivers {
 
 class IioAdcChannel final : public hal::AdcChannel {
-public:
+  public:
     // Opens in_voltageN_raw (kept open) and reads the scale and offset once. `bits` sets the
     // rails (raw 0 and 2^bits - 1). Returns nullptr with a message in `error`.
     static std::unique_ptr<IioAdcChannel> open(const std::string& iio_dir, int channel, int bits,
@@ -37,7 +37,7 @@ public:
     double offset() const { return offset_; }
     uint64_t readErrors() const { return read_errors_; }
 
-private:
+  private:
     IioAdcChannel() = default;
     int fd_ = -1;
     double scale_mv_ = 1.0;
@@ -51,7 +51,7 @@ private:
 // The sensor package: one optional AdcChannel per weather::Channel, sampled at rate_hz and
 // converted by weather::convert (readings at a rail or out of range are flagged, not dropped).
 class WeatherSensors {
-public:
+  public:
     WeatherSensors(const weather::TransferParams& params, double rate_hz);
     // Gives channel `c` its ADC (nullptr = not wired).
     void attach(weather::Channel c, std::unique_ptr<hal::AdcChannel> adc);
@@ -66,7 +66,7 @@ public:
     uint64_t samples() const { return samples_; }
     uint64_t readErrors() const { return read_errors_; }
 
-private:
+  private:
     weather::TransferParams params_;
     int64_t period_ns_;
     int64_t next_ns_ = INT64_MIN;

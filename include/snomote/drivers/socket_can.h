@@ -21,14 +21,14 @@ struct CanFilter {
 struct CanCounters {
     uint64_t tx = 0, tx_dropped = 0;  // dropped: queue full (ENOBUFS/EAGAIN) or interface down
     uint64_t rx = 0, rx_filtered = 0, rx_errors = 0;
-    uint64_t error_frames = 0;  // every CAN_ERR_FLAG frame
-    uint64_t bus_off = 0;       // CAN_ERR_BUSOFF: the controller left the bus
-    uint64_t restarts = 0;      // CAN_ERR_RESTARTED: recovered from bus-off (restart-ms)
+    uint64_t error_frames = 0;         // every CAN_ERR_FLAG frame
+    uint64_t bus_off = 0;              // CAN_ERR_BUSOFF: the controller left the bus
+    uint64_t restarts = 0;             // CAN_ERR_RESTARTED: recovered from bus-off (restart-ms)
     uint64_t controller_problems = 0;  // CAN_ERR_CRTL: error-passive, warnings, overflows
 };
 
 class SocketCan final : public hal::CanBus {
-public:
+  public:
     // Opens a CAN_RAW socket on `interface`, non-blocking, with the filters (none = receive
     // everything) and every error class subscribed. nullptr with a message on failure.
     static std::unique_ptr<SocketCan> open(const std::string& interface,
@@ -51,7 +51,7 @@ public:
     // True between a bus-off error frame and the next restarted frame.
     bool busOff() const { return bus_off_; }
 
-private:
+  private:
     SocketCan(int fd, std::vector<CanFilter> filters) : fd_(fd), filters_(std::move(filters)) {}
     bool passes(uint32_t id, bool extended) const;
 
@@ -65,7 +65,7 @@ private:
 // 15-bit ADC codes each, from channel `first` onward. Keeps the latest value of up to
 // kMaxChannels channels.
 class CanSensorBoard {
-public:
+  public:
     static constexpr int kMaxChannels = 64;
     CanSensorBoard(uint32_t board_id, double uv_per_count, int64_t stale_ns = 2'000'000'000);
 
@@ -86,7 +86,7 @@ public:
     static hal::CanFrame encode(uint32_t board_id, uint8_t sequence, uint8_t first,
                                 const uint16_t codes[3], const bool saturated[3]);
 
-private:
+  private:
     struct Slot {
         int64_t time_ns = -1;
         uint16_t code = 0;
@@ -105,9 +105,9 @@ private:
 struct Heartbeat {
     enum State : uint8_t { kDisarmed = 0, kArmed = 1, kFailsafe = 2, kStopped = 3, kEStop = 4 };
     uint8_t state = kDisarmed;
-    uint8_t counter = 0;       // +1 every frame, wraps
-    double motor_duty = 0.0;   // applied, -1..1
-    double steering_deg = 0.0; // applied
+    uint8_t counter = 0;          // +1 every frame, wraps
+    double motor_duty = 0.0;      // applied, -1..1
+    double steering_deg = 0.0;    // applied
     uint8_t failsafe_causes = 0;  // FailsafeDecision::active
 };
 hal::CanFrame encodeHeartbeat(uint32_t id, const Heartbeat& hb);

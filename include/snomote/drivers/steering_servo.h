@@ -34,12 +34,13 @@ struct ServoParams {
 
 // Parses "deg:us,deg:us,..." (at least two points, angles strictly increasing, pulses within
 // 500..2500 us). "" gives an empty table. Returns false with a message in `error`.
-bool parseServoCalibration(const std::string& text, std::vector<ServoPoint>& out, std::string& error);
+bool parseServoCalibration(const std::string& text, std::vector<ServoPoint>& out,
+                           std::string& error);
 // The [servo] keys; false with a message when the calibration or endpoints are inconsistent.
 bool servoParamsFromConfig(const core::Config& cfg, ServoParams& out, std::string& error);
 
 class SteeringServo {
-public:
+  public:
     // Borrows `pwm`; it must outlive the servo.
     SteeringServo(hal::PwmChannel& pwm, const ServoParams& params);
 
@@ -58,7 +59,7 @@ public:
     double angleDeg() const { return angle_deg_; }
     const ServoParams& params() const { return params_; }
 
-private:
+  private:
     bool writePulse(double angle_deg);
 
     hal::PwmChannel& pwm_;

@@ -22,7 +22,7 @@ struct SysfsPwmOptions {
 };
 
 class SysfsPwm final : public hal::PwmChannel {
-public:
+  public:
     // Exports the channel (an "already exported" EBUSY is fine), waits for its files to become
     // writable, sets the polarity (disabling the output first if it must) and reads back the
     // current period, duty and enable state. It does not otherwise change the output: the
@@ -46,7 +46,7 @@ public:
     uint64_t refusals() const { return refusals_; }
     const std::string& path() const { return dir_; }
 
-private:
+  private:
     SysfsPwm() = default;
     bool writeNumber(int fd, int& last_len, uint64_t value);
 

@@ -15,11 +15,11 @@
 namespace snomote::drivers {
 
 class Watchdog {
-public:
+  public:
     struct Options {
         int64_t loop_period_ns = 100'000'000;
-        int missed_periods = 5;         // stall = no kick for missed_periods * loop_period_ns
-        int64_t poll_ns = 10'000'000;   // how often the thread looks
+        int missed_periods = 5;        // stall = no kick for missed_periods * loop_period_ns
+        int64_t poll_ns = 10'000'000;  // how often the thread looks
     };
     // Both callbacks run on the watchdog thread; on_poll gets the monotonic time. Either may
     // be empty.
@@ -41,7 +41,7 @@ public:
 
     static int64_t nowNs();
 
-private:
+  private:
     void run();
 
     Options options_;

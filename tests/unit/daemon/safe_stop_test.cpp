@@ -26,9 +26,10 @@ void layOut(const TempTree& t, const char* servo_enable = "1\n") {
 
 std::string config(const TempTree& t, const std::string& extra = "") {
     const std::string path = t.path("snomoted.toml");
-    t.write("snomoted.toml", "[actuators]\nbackend = \"sysfs\"\narm_at_start = true\n"
-                             "[pwm]\nsysfs_dir = \"" + t.root() + "\"\nexport_timeout_ms = 100\n" +
-                                 extra);
+    t.write("snomoted.toml",
+            "[actuators]\nbackend = \"sysfs\"\narm_at_start = true\n"
+            "[pwm]\nsysfs_dir = \"" +
+                t.root() + "\"\nexport_timeout_ms = 100\n" + extra);
     return path;
 }
 

@@ -74,7 +74,8 @@ TEST(EStop, PressingDisarmsAndLeavesOutputsNeutral) {
 
 TEST(StatusLed, OnePatternPerState) {
     using State = StatusLed::State;
-    const State all[] = {State::Disarmed, State::Armed, State::Failsafe, State::EStop, State::Fault};
+    const State all[] = {State::Disarmed, State::Armed, State::Failsafe, State::EStop,
+                         State::Fault};
     for (State a : all)
         for (State b : all)
             if (a != b) {

@@ -85,8 +85,8 @@ TEST(Failsafe, EachCauseGetsItsConfiguredReactionAndIsCountedOnce) {
 TEST(Failsafe, MostSevereReactionWins) {
     FailsafeEvaluator f(params());
     FailsafeInputs in = healthy(0);
-    in.gps_lost = true;            // hold
-    in.position_sigma_m = 100.0;   // slow
+    in.gps_lost = true;           // hold
+    in.position_sigma_m = 100.0;  // slow
     const FailsafeDecision d = f.evaluate(in);
     EXPECT_EQ(d.reaction, Reaction::Hold);
     EXPECT_EQ(__builtin_popcount(d.active), 2);

@@ -82,7 +82,9 @@ TEST(WeatherSensors, ReadsTheConfiguredChannelsAtTheConfiguredRate) {
     TempTree t;
     const double scale_mv = 5000.0 / 1024.0;  // 10-bit on a 5 V reference
     const w::TransferParams p;
-    auto raw = [&](double volts) { return std::to_string(w::voltsToRaw(volts, scale_mv, 0.0, 10)) + "\n"; };
+    auto raw = [&](double volts) {
+        return std::to_string(w::voltsToRaw(volts, scale_mv, 0.0, 10)) + "\n";
+    };
     t.write("in_voltage_scale", std::to_string(scale_mv) + "\n");
     t.write("in_voltage0_raw", raw(w::temperatureVolts(-3.0, p)));
     t.write("in_voltage1_raw", raw(w::humidityVolts(70.0, -3.0, p)));
@@ -107,7 +109,8 @@ TEST(WeatherSensors, ReadsTheConfiguredChannelsAtTheConfiguredRate) {
     EXPECT_NEAR(s.humidity_pct, 70.0, 1.0);
     EXPECT_NEAR(s.pressure_kpa, 80.0, 0.2);
     EXPECT_NEAR(s.battery_v, 7.0, 0.02);
-    EXPECT_EQ(s.out_of_range_flags, uint32_t{snomote::msg::kFlagAccelZ}) << "the railed axis, flagged";
+    EXPECT_EQ(s.out_of_range_flags, uint32_t{snomote::msg::kFlagAccelZ})
+        << "the railed axis, flagged";
     EXPECT_GT(s.accel_g[2], 3.0) << "and kept";
 
     EXPECT_FALSE(sensors->poll(1'100'000'000, s)) << "2 Hz: not due yet";

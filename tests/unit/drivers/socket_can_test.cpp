@@ -34,7 +34,9 @@ struct Pair {
         if (data.size() > 0) std::memcpy(f.data, data.begin(), data.size());
         ASSERT_EQ(::write(far, &f, sizeof f), static_cast<ssize_t>(sizeof f));
     }
-    bool take(can_frame& f) const { return ::read(far, &f, sizeof f) == static_cast<ssize_t>(sizeof f); }
+    bool take(can_frame& f) const {
+        return ::read(far, &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+    }
 };
 
 TEST(SocketCan, SendsAndReceivesFrames) {

@@ -37,7 +37,9 @@ TEST(SteeringServo, PiecewiseCalibration) {
     FakePwm pwm;
     ServoParams p;
     std::string err;
-    ASSERT_TRUE(snomote::drivers::parseServoCalibration("-30:1100, 0:1480,30:1900", p.calibration, err)) << err;
+    ASSERT_TRUE(
+        snomote::drivers::parseServoCalibration("-30:1100, 0:1480,30:1900", p.calibration, err))
+        << err;
     SteeringServo s(pwm, p);
     EXPECT_DOUBLE_EQ(s.pulseUs(0.0), 1480.0);
     EXPECT_DOUBLE_EQ(s.pulseUs(15.0), 1690.0);

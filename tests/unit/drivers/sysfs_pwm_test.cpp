@@ -1,7 +1,7 @@
 #include "snomote/drivers/sysfs_pwm.h"
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 

@@ -13,7 +13,7 @@
 namespace snomote::test {
 
 class TempTree {
-public:
+  public:
     TempTree() {
         char templ[] = "/tmp/snomote-test-XXXXXX";
         const char* p = ::mkdtemp(templ);
@@ -47,14 +47,15 @@ public:
     void makePwmChannel(int chip, int channel, const std::string& period = "0\n",
                         const std::string& duty = "0\n", const std::string& enable = "0\n",
                         bool polarity = true) const {
-        const std::string d = "pwmchip" + std::to_string(chip) + "/pwm" + std::to_string(channel) + "/";
+        const std::string d =
+            "pwmchip" + std::to_string(chip) + "/pwm" + std::to_string(channel) + "/";
         write(d + "period", period);
         write(d + "duty_cycle", duty);
         write(d + "enable", enable);
         if (polarity) write(d + "polarity", "normal\n");
     }
 
-private:
+  private:
     std::string root_;
 };
 

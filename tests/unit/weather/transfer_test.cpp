@@ -25,11 +25,13 @@ TEST(Transfer, DefaultsMatchTheThesisOutputSpans) {
 
 TEST(Transfer, InversesRoundTrip) {
     const TransferParams p;
-    for (double t = -40.0; t <= 40.0; t += 7.5) EXPECT_NEAR(temperatureC(temperatureVolts(t, p), p), t, 1e-9);
+    for (double t = -40.0; t <= 40.0; t += 7.5)
+        EXPECT_NEAR(temperatureC(temperatureVolts(t, p), p), t, 1e-9);
     for (double rh = 0.0; rh <= 100.0; rh += 12.5)
         for (double t : {-20.0, 0.0, 25.0})
             EXPECT_NEAR(humidityPct(humidityVolts(rh, t, p), t, p), rh, 1e-9);
-    for (double kpa = 15.0; kpa <= 115.0; kpa += 10.0) EXPECT_NEAR(pressureKpa(pressureVolts(kpa, p), p), kpa, 1e-9);
+    for (double kpa = 15.0; kpa <= 115.0; kpa += 10.0)
+        EXPECT_NEAR(pressureKpa(pressureVolts(kpa, p), p), kpa, 1e-9);
     for (double g = -3.0; g <= 3.0; g += 0.5) EXPECT_NEAR(accelG(accelVolts(g, p), p), g, 1e-9);
     EXPECT_NEAR(batteryV(batteryVolts(7.4, p), p), 7.4, 1e-12);
 }
@@ -37,7 +39,8 @@ TEST(Transfer, InversesRoundTrip) {
 TEST(Transfer, HumidityIsTemperatureCompensated) {
     const TransferParams p;
     const double v = humidityVolts(60.0, 25.0, p);
-    // HIH-4000: true RH = sensor RH / (1.0546 - 0.00216 T): the same voltage reads lower in the cold.
+    // HIH-4000: true RH = sensor RH / (1.0546 - 0.00216 T): the same voltage reads lower in the
+    // cold.
     EXPECT_LT(humidityPct(v, -10.0, p), humidityPct(v, 25.0, p));
     EXPECT_NEAR(humidityPct(v, -10.0, p), 60.0 * (1.0546 - 0.054) / (1.0546 + 0.0216), 1e-9);
 }
@@ -87,7 +90,8 @@ TEST(Transfer, FlagsRailsRangesAndFailuresButKeepsValues) {
     v.ok[kBattery] = false;
     convert(v, p, s);
     EXPECT_EQ(s.out_of_range_flags,
-              uint32_t{snomote::msg::kFlagPressure | snomote::msg::kFlagAccelX | snomote::msg::kFlagBattery});
+              uint32_t{snomote::msg::kFlagPressure | snomote::msg::kFlagAccelX |
+                       snomote::msg::kFlagBattery});
     EXPECT_NEAR(s.pressure_kpa, 85.0, 1e-9) << "a flagged value is kept";
     EXPECT_NEAR(s.accel_g[0], 5.0, 1e-9);
     EXPECT_TRUE(std::isnan(s.battery_v)) << "a failed read is NaN, and flagged";
@@ -95,7 +99,8 @@ TEST(Transfer, FlagsRailsRangesAndFailuresButKeepsValues) {
     v = allGood(p);
     v.volts[kTemperature] = temperatureVolts(-60.0, p);  // below the sensor's -40 C
     convert(v, p, s);
-    EXPECT_EQ(s.out_of_range_flags, uint32_t{snomote::msg::kFlagTemperature | snomote::msg::kFlagHumidity})
+    EXPECT_EQ(s.out_of_range_flags,
+              uint32_t{snomote::msg::kFlagTemperature | snomote::msg::kFlagHumidity})
         << "humidity compensated with a bad temperature is flagged too";
 
     v = allGood(p);
