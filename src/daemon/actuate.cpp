@@ -13,43 +13,45 @@ ActuateStage::ActuateStage(const core::Config& cfg)
       heartbeat_id_(static_cast<uint32_t>(cfg.can.heartbeat_id)) {}
 
 std::unique_ptr<ActuateStage> ActuateStage::create(const core::Config& cfg, int64_t loop_period_ns,
-                                                   std::string& error,
-                                                   drivers::ActuatorHardware* sim_hardware) {
+                                                   std::string& error, SimIo* sim) {
     std::unique_ptr<ActuateStage> s(new ActuateStage(cfg));
     if (cfg.actuators.backend == "sim") {
         drivers::ServoParams servo;
         if (!drivers::servoParamsFromConfig(cfg, servo, error)) return nullptr;
-        drivers::ActuatorHardware hw;
-        if (sim_hardware) hw = std::move(*sim_hardware);
+        SimIo none;
+        SimIo& io = sim ? *sim : none;
         s->actuators_ = std::make_unique<drivers::Actuators>(
-            std::move(hw), drivers::motorParamsFromConfig(cfg), servo);
+            std::move(io.outputs), drivers::motorParamsFromConfig(cfg), servo);
+        s->estop_line_ = std::move(io.estop_line);
+        s->led_line_ = std::move(io.led_line);
+        s->can_ = std::move(io.can);
         if (cfg.actuators.arm_at_start) s->actuators_->arm();
-    } else if (!(s->actuators_ = drivers::Actuators::create(cfg, error))) {
-        return nullptr;
+    } else {
+        if (!(s->actuators_ = drivers::Actuators::create(cfg, error))) return nullptr;
+        drivers::GpiodLineOptions g;
+        g.chip = cfg.gpio.chip;
+        if (cfg.gpio.estop_line >= 0) {
+            g.offset = static_cast<int>(cfg.gpio.estop_line);
+            g.output = false;
+            g.active_low = true;  // the contact pulls the line to ground when pressed
+            g.pull_up = true;
+            if (!(s->estop_line_ = drivers::GpiodLine::open(g, error))) return nullptr;
+        }
+        if (cfg.gpio.led_line >= 0) {
+            g.offset = static_cast<int>(cfg.gpio.led_line);
+            g.output = true;
+            g.active_low = false;
+            g.pull_up = false;
+            g.initial_active = false;
+            if (!(s->led_line_ = drivers::GpiodLine::open(g, error))) return nullptr;
+        }
+        if (cfg.can.enable && !(s->can_ = drivers::SocketCan::open(cfg.can.interface, {}, error)))
+            return nullptr;
     }
-
-    drivers::GpiodLineOptions g;
-    g.chip = cfg.gpio.chip;
-    if (cfg.gpio.estop_line >= 0) {
-        g.offset = static_cast<int>(cfg.gpio.estop_line);
-        g.output = false;
-        g.active_low = true;
-        g.pull_up = true;
-        if (!(s->estop_line_ = drivers::GpiodLine::open(g, error))) return nullptr;
+    if (s->estop_line_)
         s->estop_ = std::make_unique<drivers::EStop>(*s->estop_line_,
                                                      cfg.gpio.estop_debounce_ms * 1'000'000);
-    }
-    if (cfg.gpio.led_line >= 0) {
-        g.offset = static_cast<int>(cfg.gpio.led_line);
-        g.output = true;
-        g.active_low = false;
-        g.pull_up = false;
-        g.initial_active = false;
-        if (!(s->led_line_ = drivers::GpiodLine::open(g, error))) return nullptr;
-        s->led_ = std::make_unique<drivers::StatusLed>(*s->led_line_);
-    }
-    if (cfg.can.enable && !(s->can_ = drivers::SocketCan::open(cfg.can.interface, {}, error)))
-        return nullptr;
+    if (s->led_line_) s->led_ = std::make_unique<drivers::StatusLed>(*s->led_line_);
 
     if (cfg.failsafe.watchdog_missed_periods > 0 || s->estop_) {
         drivers::Watchdog::Options w;
@@ -93,7 +95,9 @@ void ActuateStage::tick(int64_t now_ns, const msg::DriveCommand& cmd,
     reaction_ = drivers::Reaction::None;
     uint32_t causes = 0;
     if (inputs) {
-        const drivers::FailsafeDecision d = failsafe_.evaluate(*inputs);
+        drivers::FailsafeInputs in = *inputs;
+        in.now_ns = now_ns;  // the loop's clock, whatever the producer stamped
+        const drivers::FailsafeDecision d = failsafe_.evaluate(in);
         reaction_ = d.reaction;
         scale = d.duty_scale;
         causes = d.active;
@@ -121,9 +125,11 @@ void ActuateStage::tick(int64_t now_ns, const msg::DriveCommand& cmd,
         hb.motor_duty = actuators_->appliedDuty();
         hb.steering_deg = actuators_->steeringDeg();
         hb.failsafe_causes = static_cast<uint8_t>(causes);
-        if (!can_->send(drivers::encodeHeartbeat(heartbeat_id_, hb)))
+        if (!can_->send(drivers::encodeHeartbeat(heartbeat_id_, hb))) {
+            ++heartbeats_dropped_;
             SNOMOTE_LOG_EVERY(10, Warning, kLog, "CAN heartbeat not sent (%llu dropped)",
-                              static_cast<unsigned long long>(can_->counters().tx_dropped));
+                              static_cast<unsigned long long>(heartbeats_dropped_));
+        }
     }
 }
 

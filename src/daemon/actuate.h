@@ -20,20 +20,28 @@ namespace snomote::daemon {
 
 class ActuateStage {
   public:
+    // The hardware the simulator (or a test) supplies when actuators.backend = "sim"; any
+    // member may be null (that device does not exist).
+    struct SimIo {
+        drivers::ActuatorHardware outputs;
+        std::unique_ptr<hal::GpioLine> estop_line;  // get() true = pressed
+        std::unique_ptr<hal::GpioLine> led_line;
+        std::unique_ptr<hal::CanBus> can;  // heartbeat frames go here
+    };
+
     // Opens what the config names (actuators.backend, gpio.estop_line, gpio.led_line,
-    // can.enable). `sim_hardware` supplies the outputs when actuators.backend = "sim" (the
-    // simulator's hal implementations); null there means no outputs. nullptr with a message
-    // naming the device when something configured cannot be opened.
+    // can.enable). With backend "sim" nothing is opened: `sim` supplies the devices (null =
+    // none). nullptr with a message naming the device when something configured cannot be
+    // opened.
     static std::unique_ptr<ActuateStage> create(const core::Config& cfg, int64_t loop_period_ns,
-                                                std::string& error,
-                                                drivers::ActuatorHardware* sim_hardware = nullptr);
+                                                std::string& error, SimIo* sim = nullptr);
     ~ActuateStage();  // shutdown()
 
     // Starts the watchdog thread (and with it the e-stop polling).
     void start();
-    // Once per tick (hot path): kicks the watchdog, evaluates the failsafes when `inputs` is
-    // given (null: no estimator stage is wired yet, so there is nothing to judge), applies the
-    // reaction or the command, blinks the LED and sends the heartbeat.
+    // Once per tick (hot path): kicks the watchdog, evaluates the failsafes at `now_ns` when
+    // `inputs` is given (null: no estimator stage is wired yet, so there is nothing to judge),
+    // applies the reaction or the command, blinks the LED and sends the heartbeat.
     void tick(int64_t now_ns, const msg::DriveCommand& cmd, const drivers::FailsafeInputs* inputs);
     // Stops the watchdog and leaves everything neutral and disarmed. Idempotent.
     void shutdown();
@@ -42,6 +50,7 @@ class ActuateStage {
     const drivers::FailsafeEvaluator& failsafe() const { return failsafe_; }
     const drivers::Watchdog* watchdog() const { return watchdog_.get(); }
     const drivers::EStop* estop() const { return estop_.get(); }
+    uint64_t heartbeatsDropped() const { return heartbeats_dropped_; }
 
   private:
     explicit ActuateStage(const core::Config& cfg);
@@ -52,7 +61,8 @@ class ActuateStage {
     std::unique_ptr<drivers::EStop> estop_;
     std::unique_ptr<drivers::StatusLed> led_;
     std::unique_ptr<drivers::Watchdog> watchdog_;
-    std::unique_ptr<drivers::SocketCan> can_;
+    std::unique_ptr<hal::CanBus> can_;
+    uint64_t heartbeats_dropped_ = 0;
     drivers::FailsafeEvaluator failsafe_;
     drivers::Reaction reaction_ = drivers::Reaction::None;
     uint32_t heartbeat_id_ = 0;

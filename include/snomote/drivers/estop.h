@@ -9,10 +9,11 @@
 namespace snomote::drivers {
 
 // E-stop button or relay contact. The line is requested active-low with a pull-up (the
-// contact pulls it to ground), so get() reads true while pressed, and a broken wire reads
-// pressed. Debouncing is asymmetric, in the safe direction: the first pressed sample counts
-// at once (the caller sets neutral and disarms immediately); release needs debounce_ns of
-// continuous released samples. A read error counts as pressed.
+// contact pulls it to ground when pressed), so get() reads true while pressed. An open wire
+// reads released: the input cannot see it, which is why the power relay also watches the CAN
+// heartbeat (drivers/can/README.md). Debouncing is asymmetric, in the safe direction: the first
+// pressed sample counts at once (the caller sets neutral and disarms immediately); release needs
+// debounce_ns of continuous released samples. A read error counts as pressed.
 class EStop {
   public:
     enum class Event { None, Pressed, Released };
