@@ -16,3 +16,4 @@ snomote_add_test(actuators_test SOURCES drivers/actuators_test.cpp DEPS snomote:
 snomote_add_test(safe_stop_test SOURCES daemon/safe_stop_test.cpp DEPS snomote::core)
 add_dependencies(safe_stop_test snomoted)
 snomote_add_test(actuate_test SOURCES daemon/actuate_test.cpp DEPS snomote::daemon LABELS core)
+snomote_add_test(actuate_alloc_test SOURCES daemon/actuate_alloc_test.cpp DEPS snomote::daemon snomote::pwm LABELS core)
