@@ -4,7 +4,7 @@
 namespace snomote::hal {
 
 class AdcChannel {
-  public:
+public:
     virtual ~AdcChannel() = default;
     // Reads the channel and converts it to volts at the ADC pin (raw + offset) * scale.
     // Returns false on a read error and leaves `volts` unchanged.
