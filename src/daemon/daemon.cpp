@@ -81,11 +81,11 @@ int Daemon::start() {
             return kExitConfig;
         }
     }
-    drivers::ActuatorHardware sim_hardware;
-    if (sim_) sim_hardware = simActuatorHardware(*sim_);
+    ActuateStage::SimIo sim_io;
+    if (sim_) sim_io.outputs = simActuatorHardware(*sim_);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
     std::string error;
-    actuate_ = ActuateStage::create(cfg_, period_ns, error, sim_ ? &sim_hardware : nullptr);
+    actuate_ = ActuateStage::create(cfg_, period_ns, error, sim_ ? &sim_io : nullptr);
     if (!actuate_) {
         SNOMOTE_ERROR(kLog, "%s", error.c_str());
         return kExitHardware;

@@ -9,12 +9,13 @@
 namespace snomote::drivers {
 
 // E-stop button or relay contact. The line is requested active-low with a pull-up (the
-// contact pulls it to ground), so get() reads true while pressed, and a broken wire reads
-// pressed. Debouncing is asymmetric, in the safe direction: the first pressed sample counts
-// at once (the caller sets neutral and disarms immediately); release needs debounce_ns of
-// continuous released samples. A read error counts as pressed.
+// contact pulls it to ground when pressed), so get() reads true while pressed. An open wire
+// reads released: the input cannot see it, which is why the power relay also watches the CAN
+// heartbeat (drivers/can/README.md). Debouncing is asymmetric, in the safe direction: the first
+// pressed sample counts at once (the caller sets neutral and disarms immediately); release needs
+// debounce_ns of continuous released samples. A read error counts as pressed.
 class EStop {
-public:
+  public:
     enum class Event { None, Pressed, Released };
 
     EStop(hal::GpioLine& line, int64_t debounce_ns) : line_(line), debounce_ns_(debounce_ns) {}
@@ -26,7 +27,7 @@ public:
     uint64_t presses() const { return presses_.load(std::memory_order_relaxed); }
     uint64_t readErrors() const { return read_errors_.load(std::memory_order_relaxed); }
 
-private:
+  private:
     hal::GpioLine& line_;
     int64_t debounce_ns_;
     int64_t released_since_ns_ = -1;
@@ -37,7 +38,7 @@ private:
 
 // Status LED: one blink pattern per state, 20 slots of 100 ms (a 2 s cycle).
 class StatusLed {
-public:
+  public:
     enum class State { Disarmed, Armed, Failsafe, EStop, Fault };
 
     explicit StatusLed(hal::GpioLine& line) : line_(line) {}
@@ -53,7 +54,7 @@ public:
     // Hot path: writes the line when its level changes. False when the write failed.
     bool update(State state, int64_t now_ns);
 
-private:
+  private:
     hal::GpioLine& line_;
     bool known_ = false;
     bool lit_ = false;
