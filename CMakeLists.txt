@@ -15,6 +15,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 option(SNOMOTE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(SNOMOTE_BUILD_TESTS "Build the unit tests" ON)
 option(SNOMOTE_BUILD_BENCH "Build snomote-bench" ON)
+option(SNOMOTE_BUILD_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
 set(SNOMOTE_SANITIZE "" CACHE STRING "Sanitizers to build with: empty or 'address;undefined'")
 set(SNOMOTE_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Real external test data (../shared/data), read by tests and benchmarks")
@@ -27,6 +28,14 @@ execute_process(COMMAND git describe --always --dirty WORKING_DIRECTORY ${CMAKE_
                 OUTPUT_VARIABLE SNOMOTE_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT SNOMOTE_GIT_DESCRIBE)
   set(SNOMOTE_GIT_DESCRIBE "unknown")
+endif()
+if(SNOMOTE_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SNOMOTE_BUILD_FUZZ needs clang (libFuzzer): configure with CXX=clang++ "
+                        "or use tests/fuzz/run-fuzz.sh")
+  endif()
+  # Coverage instrumentation for everything the fuzz targets link.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 include(SnomoteWarnings)
 include(SnomoteSanitizers)

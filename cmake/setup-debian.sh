@@ -1,14 +1,14 @@
 #!/bin/sh
 # Installs everything snomote needs from Debian 12's own packages. Idempotent: run it as often
 # as you like; it only calls apt-get when a package is missing.
-#   cmake/setup-debian.sh          native build, tests, benchmarks
+#   cmake/setup-debian.sh          native build, tests, benchmarks, fuzzing (clang + libFuzzer)
 #   cmake/setup-debian.sh --cross  also the arm64 cross toolchain, qemu-user and mmdebstrap
 set -eu
 
 packages="build-essential cmake ninja-build pkg-config git ca-certificates
   libopencv-dev libeigen3-dev libgeographiclib-dev libgpiod-dev libsystemd-dev
   libtomlplusplus-dev libcpp-httplib-dev libgtest-dev libgmock-dev libbenchmark-dev
-  systemd libxml2-utils valgrind"
+  systemd libxml2-utils valgrind clang libclang-rt-14-dev"
 if [ "${1:-}" = "--cross" ]; then
   packages="$packages crossbuild-essential-arm64 crossbuild-essential-armhf qemu-user mmdebstrap dpkg-dev"
 fi

@@ -11,5 +11,6 @@ namespace snomote::bench {
 using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
+int benchNmea(const Args& args);
 
 }  // namespace snomote::bench

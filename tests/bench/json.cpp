@@ -31,6 +31,18 @@ JsonLine& JsonLine::add(std::string_view k, double value) {
     return *this;
 }
 
+JsonLine& JsonLine::addFixed(std::string_view k, double value, int decimals) {
+    key(k);
+    if (!std::isfinite(value)) {
+        text_ += "null";
+        return *this;
+    }
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", decimals, value);
+    text_ += buf;
+    return *this;
+}
+
 JsonLine& JsonLine::add(std::string_view k, int64_t value) {
     key(k);
     text_ += std::to_string(value);

@@ -18,6 +18,9 @@ public:
         return add(key, static_cast<int64_t>(value));
     }
     JsonLine& add(std::string_view key, bool value);
+    // A number with `decimals` digits after the point (%.*f), e.g. degrees to 1e-9; null when
+    // not finite.
+    JsonLine& addFixed(std::string_view key, double value, int decimals);
     JsonLine& add(std::string_view key, std::string_view value);
     JsonLine& add(std::string_view key, const char* value) {
         return add(key, std::string_view(value));

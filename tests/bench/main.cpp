@@ -16,6 +16,8 @@ struct Subcommand {
 const Subcommand kSubcommands[] = {
     {"scheduler", snomote::bench::benchScheduler,
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
+    {"nmea", snomote::bench::benchNmea,
+     "[--dump] [--passes N] [FILE...]  NMEA parse throughput, or each log's fixes"},
 };
 
 void usage() {

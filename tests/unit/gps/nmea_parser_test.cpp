@@ -4,11 +4,30 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <new>
 #include <random>
 #include <string>
 #include <vector>
+
+// Heap allocations made while g_count_allocations is set (this binary replaces operator new).
+std::atomic<bool> g_count_allocations{false};
+std::atomic<int> g_allocations{0};
+
+void* operator new(size_t size) {
+    if (g_count_allocations.load(std::memory_order_relaxed)) ++g_allocations;
+    if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+    throw std::bad_alloc();
+}
+// GCC 12 takes the malloc/free pair of a replaced operator new/delete for a mismatch.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 namespace snomote::gps {
 namespace {
@@ -344,6 +363,34 @@ TEST(NmeaParser, ResetStreamDropsThePartialLine) {
     feedAll(p, s);
     EXPECT_EQ(p.counters().sentences_ok, 1u);
     EXPECT_EQ(p.lastSentence(), s.substr(0, s.size() - 2));
+}
+
+TEST(NmeaParser, HotPathDoesNotAllocate) {
+    std::string s;
+    for (int t = 0; t < 10; ++t) {
+        char hms[16];
+        std::snprintf(hms, sizeof hms, "0927%02d.000", t);
+        s += nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
+        s += nmea("GPGGA," + std::string(hms) + ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,");
+        s += nmea(kGsa) + nmea("GPGST," + std::string(hms) + ",2.4,1.5,1.1,34.2,1.4,1.2,2.9");
+        s += nmea(kVtg);
+        s += nmea("GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00");
+        s += "# comment\r\n\xb5\x62\x01junk$GPGGA,cut" + std::string(300, 'x') + "\r\r\n";
+    }
+    NmeaParser p;
+    g_allocations = 0;
+    g_count_allocations = true;
+    feedAll(p, s);
+    for (char c : s) p.feed(static_cast<uint8_t>(c), 1);
+    g_count_allocations = false;
+    EXPECT_GT(p.counters().fixes, 5u);
+    EXPECT_EQ(g_allocations.load(), 0);
+    // The counter works.
+    g_count_allocations = true;
+    auto* probe = new int(3);
+    g_count_allocations = false;
+    delete probe;
+    EXPECT_EQ(g_allocations.load(), 1);
 }
 
 }  // namespace

@@ -8,18 +8,28 @@
 // with the epoch the parser is assembling at that moment (NmeaParser::current()), which is what
 // gpsd reports incrementally. Compared: time of day, mode (0 and 1 both mean no fix), latitude
 // and longitude within 1e-7 degrees when the TPV has them, altitude (MSL) within 1 mm when the
-// TPV has it.
+// TPV has it. The date is not compared: gpsd guesses it in logs without RMC or ZDA (its GPS
+// week-rollover years, 2034 for a 2014 log), and the parser leaves it unknown there.
 //
-// Disagreement classes, each counted and printed, and why they are tolerated:
-//  - unmatched: the TPV follows a sentence the parser does not accept, e.g. gpsd decodes
-//    proprietary or binary packets (Garmin $PGRME, SiRF, Oncore @@..., TSIP) or accepts lines
-//    this parser drops (no checksum).
-//  - time: gpsd reports a time carried from an earlier epoch or from a sentence the parser does
-//    not decode; the date is not compared at all, because gpsd guesses it in logs without RMC/ZDA
-//    (e.g. its GPS week-rollover years).
-//  - mode/position/altitude: gpsd merges fields across sentences and epochs (it keeps the last
-//    altitude or mode when a new epoch starts with RMC or GLL, and trusts some sentences over
-//    others per receiver); the parser builds each epoch from its own sentences only.
+// At least 95% of all TPV records must agree, and every disagreement must fall in one of these
+// named classes (an unexplained one fails the test):
+//  - proprietary: the TPV follows a proprietary sentence gpsd decodes and the parser counts as
+//    unknown (Garmin $PGRMZ: altitude in feet, which gpsd prefers to GGA's and reports as 2D).
+//  - gga-quality-invalid: GGA quality 0 or empty with a position. gpsd 3.22 decides from the
+//    satellite count; the parser follows NMEA 0183, where quality 0 means "fix not valid",
+//    because a rover must not steer on an invalid fix.
+//  - gga-few-satellites: the epoch's (or the previous epoch's) GGA has 0 to 3 satellites or
+//    an empty satellite field. gpsd's 2D/3D/no-fix guess there depends on its history (the
+//    same 00-satellite Garmin GGA is no fix in one log and 3D in another); the parser says no
+//    fix with 0 satellites and otherwise 3D when GGA has an altitude, as gpsd usually does.
+//  - invalid-status-vs-gsa: an RMC or GLL of the same epoch said V (not valid) and a later GSA
+//    says 3D; gpsd takes the GSA, the parser keeps "not valid".
+//  - stale-time-no-fix: no fix on either side; gpsd still reports the time of an older epoch.
+//  Each of these carries into the following records of the log while the mode carried over
+//  from that epoch still differs.
+//  - unmatched: the TPV follows an echo that the alignment skipped; in a corrupted stretch
+//    (gp-320fw cold boot) gpsd echoes fragments, and identical repeated sentences
+//    ($GPGSA,A,1,,,...) let the parser's sentence match a later echo.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -27,7 +37,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -115,11 +124,10 @@ std::vector<fs::path> logsIn(const fs::path& dir) {
     return out;
 }
 
-enum Class { kAgree, kUnmatched, kTime, kMode, kPosition, kAltitude, kClasses };
-const char* const kClassNames[kClasses] = {"agree", "unmatched", "time", "mode", "position",
-                                           "altitude"};
+enum Field { kAgree, kTime, kMode, kPosition, kAltitude };
+const char* const kFieldNames[] = {"agree", "time", "mode", "position", "altitude"};
 
-Class compare(const Tpv& t, const msg::GpsFix& f) {
+Field compare(const Tpv& t, const msg::GpsFix& f) {
     if (t.has_time && (!f.has_time || std::fabs(t.tod_s - f.utc_time_of_day_s) > 1.5e-3))
         return kTime;
     const int tm = t.mode <= 1 ? 1 : t.mode;
@@ -132,77 +140,128 @@ Class compare(const Tpv& t, const msg::GpsFix& f) {
     return kAgree;
 }
 
+enum Reason {
+    kAgreed,
+    kProprietary,
+    kGgaQualityInvalid,
+    kGgaFewSatellites,
+    kInvalidStatusVsGsa,
+    kStaleTimeNoFix,
+    kUnmatched,
+    kUnexplained,
+    kReasons
+};
+const char* const kReasonNames[kReasons] = {
+    "agree", "proprietary", "gga-quality-invalid", "gga-few-satellites", "invalid-status-vs-gsa",
+    "stale-time-no-fix", "unmatched", "UNEXPLAINED"};
+
+// Field `i` of an echoed sentence ("" when absent).
+std::string sentenceField(const std::string& s, size_t i) {
+    size_t b = 0;
+    for (size_t k = 0; k < i; ++k) {
+        b = s.find(',', b);
+        if (b == std::string::npos) return "";
+        ++b;
+    }
+    size_t e = s.find_first_of(",*", b);
+    return s.substr(b, e == std::string::npos ? std::string::npos : e - b);
+}
+
+// `last_gga`: the last GGA echoed before this record (the epoch's, or the one before, whose
+// mode carries over); `previous`: the reason of the previous record of this log.
+Reason classify(const std::string& echo, Field field, const Tpv& t, const msg::GpsFix& f,
+                const std::string& last_gga, Reason previous) {
+    if (field == kAgree) return kAgreed;
+    const std::string type = echo.size() >= 6 ? echo.substr(3, 3) : "";
+    if (echo.rfind("$P", 0) == 0) return kProprietary;
+    if (field == kTime && t.mode <= 1 && f.mode <= 1) return kStaleTimeNoFix;
+    if (field != kMode) return kUnexplained;
+    if (!last_gga.empty()) {
+        const std::string quality = sentenceField(last_gga, 6);
+        const std::string sats = sentenceField(last_gga, 7);
+        if ((quality.empty() || quality == "0") && f.mode <= 1 && t.mode >= 2)
+            return kGgaQualityInvalid;
+        if (sats.empty() || std::atoi(sats.c_str()) <= 3) return kGgaFewSatellites;
+    }
+    if (type == "GSA" && f.mode <= 1 && t.mode >= 2) return kInvalidStatusVsGsa;
+    // The mode carries over into the next epoch, and with it the cause of a disagreement.
+    if (previous != kAgreed && previous != kUnexplained && previous != kUnmatched) return previous;
+    return kUnexplained;
+}
+
 TEST(NmeaGpsdLogs, AgreeWithGpsdDecodes) {
     const fs::path dir = fs::path(SNOMOTE_SHARED_DATA_DIR) / "nmea" / "gpsd";
     const auto logs = logsIn(dir);
     if (logs.empty()) GTEST_SKIP() << "no gpsd logs in " << dir;
     ASSERT_GE(logs.size(), 60u) << "the shared data lists 64 gpsd logs";
     const bool verbose = std::getenv("SNOMOTE_NMEA_VERBOSE") != nullptr;
-    uint64_t total[kClasses] = {};
+    uint64_t total[kReasons] = {};
     for (const fs::path& log : logs) {
         const auto echoes = loadChk(log.string() + ".chk");
         const std::string bytes = readFile(log);
         NmeaParser parser;
-        uint64_t counts[kClasses] = {};
+        uint64_t counts[kReasons] = {};
+        auto skipped = [&](size_t k, const char* where) {
+            counts[kUnmatched] += echoes[k].tpvs.size();
+            if (verbose && !echoes[k].tpvs.empty())
+                std::printf("  %s: unmatched %s '%s'\n", log.filename().c_str(), where,
+                            echoes[k].text.c_str());
+        };
+        skipped(0, "before the first echo");
+        std::string last_gga;
+        Reason previous = kAgreed;
         size_t next = 1;
-        // TPVs before the first echo can never be matched.
-        counts[kUnmatched] += echoes[0].tpvs.size();
         constexpr size_t kLookahead = 40;
         for (char ch : bytes) {
             if (parser.feed(static_cast<uint8_t>(ch), 0) != NmeaParser::Event::Sentence) continue;
             const std::string_view s = parser.lastSentence();
             size_t j = next;
             while (j < echoes.size() && j < next + kLookahead && echoes[j].text != s) ++j;
-            if (j >= echoes.size() || j >= next + kLookahead) continue;
-            for (size_t k = next; k < j; ++k) {
-                counts[kUnmatched] += echoes[k].tpvs.size();
-                if (verbose && !echoes[k].tpvs.empty())
-                    std::printf("  %s: unmatched after '%s'\n", log.filename().c_str(),
-                                echoes[k].text.c_str());
-            }
+            if (j >= echoes.size() || j >= next + kLookahead) continue;  // gpsd did not echo it
+            for (size_t k = next; k < j; ++k) skipped(k, "after");
+            if (echoes[j].text.size() > 6 && echoes[j].text.compare(3, 3, "GGA") == 0)
+                last_gga = echoes[j].text;
             for (const Tpv& t : echoes[j].tpvs) {
-                const Class c = compare(t, parser.current());
-                ++counts[c];
-                if (verbose && c != kAgree)
-                    std::printf("  %s: %s after '%s': gpsd mode %d tod %.3f lat %.9f alt %s%.3f; "
-                                "parser mode %d tod %.3f lat %.9f alt %s%.3f\n",
-                                log.filename().c_str(), kClassNames[c], echoes[j].text.c_str(),
-                                t.mode, t.tod_s, t.lat, t.has_alt ? "" : "-", t.alt,
-                                parser.current().mode, parser.current().utc_time_of_day_s,
-                                parser.current().lat_deg, parser.current().has_alt ? "" : "-",
-                                parser.current().alt_m);
+                const msg::GpsFix& f = parser.current();
+                const Field field = compare(t, f);
+                const Reason r = classify(echoes[j].text, field, t, f, last_gga, previous);
+                previous = r;
+                ++counts[r];
+                if (verbose && r != kAgreed)
+                    std::printf("  %s: %s (%s) after '%s': gpsd mode %d tod %.3f lat %.9f alt "
+                                "%s%.3f; parser mode %d tod %.3f lat %.9f alt %s%.3f\n",
+                                log.filename().c_str(), kReasonNames[r], kFieldNames[field],
+                                echoes[j].text.c_str(), t.mode, t.tod_s, t.lat,
+                                t.has_alt ? "" : "-", t.alt, f.mode, f.utc_time_of_day_s,
+                                f.lat_deg, f.has_alt ? "" : "-", f.alt_m);
             }
             next = j + 1;
         }
-        for (size_t k = next; k < echoes.size(); ++k) {
-            counts[kUnmatched] += echoes[k].tpvs.size();
-            if (verbose && !echoes[k].tpvs.empty())
-                std::printf("  %s: unmatched at the end after '%s'\n", log.filename().c_str(),
-                            echoes[k].text.c_str());
-        }
+        for (size_t k = next; k < echoes.size(); ++k) skipped(k, "at the end after");
         uint64_t n = 0;
-        for (int c = 0; c < kClasses; ++c) {
-            n += counts[c];
-            total[c] += counts[c];
+        for (int r = 0; r < kReasons; ++r) {
+            n += counts[r];
+            total[r] += counts[r];
         }
         std::printf("%-40s tpv %5llu", log.filename().c_str(), static_cast<unsigned long long>(n));
-        for (int c = 0; c < kClasses; ++c)
-            if (counts[c] != 0)
-                std::printf(" %s %llu", kClassNames[c], static_cast<unsigned long long>(counts[c]));
-        std::printf("  (ok %llu bad %llu)\n",
+        for (int r = 0; r < kReasons; ++r)
+            if (counts[r] != 0)
+                std::printf(" %s %llu", kReasonNames[r], static_cast<unsigned long long>(counts[r]));
+        std::printf("  (sentences valid %llu bad %llu)\n",
                     static_cast<unsigned long long>(parser.counters().valid()),
                     static_cast<unsigned long long>(parser.counters().bad()));
     }
     uint64_t n = 0;
-    for (int c = 0; c < kClasses; ++c) n += total[c];
-    ASSERT_GT(n, 4000u) << "the .chk files hold about 5100 TPV records";
-    const double agree = static_cast<double>(total[kAgree]) / static_cast<double>(n);
+    for (int r = 0; r < kReasons; ++r) n += total[r];
+    ASSERT_GT(n, 5000u) << "the .chk files hold 5132 TPV records";
+    const double agree = static_cast<double>(total[kAgreed]) / static_cast<double>(n);
     std::printf("gpsd agreement: %.2f%% of %llu TPV records;", agree * 100.0,
                 static_cast<unsigned long long>(n));
-    for (int c = 1; c < kClasses; ++c)
-        std::printf(" %s %llu", kClassNames[c], static_cast<unsigned long long>(total[c]));
+    for (int r = 1; r < kReasons; ++r)
+        std::printf(" %s %llu", kReasonNames[r], static_cast<unsigned long long>(total[r]));
     std::printf("\n");
     EXPECT_GE(agree, 0.95);
+    EXPECT_EQ(total[kUnexplained], 0u) << "rerun with SNOMOTE_NMEA_VERBOSE=1 to see them";
 }
 
 // Every pynmeagps log, the deliberately malformed ones included, parses to the end without a
