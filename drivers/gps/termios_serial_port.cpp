@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 
@@ -47,21 +48,22 @@ bool TermiosSerialPort::open() {
     if (fd_ >= 0) return true;
     const speed_t speed = baudConstant(options_.baud);
     if (speed == 0) {
-        last_error_ = "unsupported baud rate " + std::to_string(options_.baud);
+        std::snprintf(last_error_, sizeof last_error_, "unsupported baud rate %d", options_.baud);
         ++counters_.open_failures;
         scheduleReopen();
         return false;
     }
     const int fd = ::open(options_.device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
-        last_error_ = options_.device + ": " + std::strerror(errno);
+        setError("", errno);
         ++counters_.open_failures;
+        SNOMOTE_LOG_EVERY(60.0, Warning, "gps", "cannot open %s; retrying", last_error_);
         scheduleReopen();
         return false;
     }
     termios tio{};
     if (tcgetattr(fd, &tio) != 0) {
-        last_error_ = options_.device + ": not a tty: " + std::strerror(errno);
+        setError("not a tty: ", errno);
         ::close(fd);
         ++counters_.open_failures;
         scheduleReopen();
@@ -76,7 +78,7 @@ bool TermiosSerialPort::open() {
     cfsetispeed(&tio, speed);
     cfsetospeed(&tio, speed);
     if (tcsetattr(fd, TCSANOW, &tio) != 0) {
-        last_error_ = options_.device + ": tcsetattr: " + std::strerror(errno);
+        setError("tcsetattr: ", errno);
         ::close(fd);
         ++counters_.open_failures;
         scheduleReopen();
@@ -84,9 +86,16 @@ bool TermiosSerialPort::open() {
     }
     fd_ = fd;
     ++counters_.opens;
-    last_error_.clear();
+    last_error_[0] = '\0';
     SNOMOTE_INFO("gps", "opened %s at %d baud", options_.device.c_str(), options_.baud);
     return true;
+}
+
+void TermiosSerialPort::setError(const char* what, int err) {
+    char buf[96];
+    // GNU strerror_r returns the message (maybe not in buf); no allocation either way.
+    const char* msg = strerror_r(err, buf, sizeof buf);
+    std::snprintf(last_error_, sizeof last_error_, "%s: %s%s", options_.device.c_str(), what, msg);
 }
 
 void TermiosSerialPort::close() {
@@ -113,13 +122,13 @@ long TermiosSerialPort::read(uint8_t* buf, size_t size) {
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) return 0;
     if (n == 0) {
         ++counters_.eofs;
-        last_error_ = options_.device + ": hang-up";
+        std::snprintf(last_error_, sizeof last_error_, "%s: hang-up", options_.device.c_str());
     } else {
         ++counters_.read_errors;
-        last_error_ = options_.device + ": " + std::strerror(errno);
+        setError("", errno);
     }
     // Not per tick: only when the link drops, which then waits at least the back-off delay.
-    SNOMOTE_WARN("gps", "%s; closing, reopening in %.3g s", last_error_.c_str(), backoff_s_);
+    SNOMOTE_WARN("gps", "%s; closing, reopening in %.3g s", last_error_, backoff_s_);
     close();
     scheduleReopen();
     return -1;

@@ -58,11 +58,13 @@ public:
     const SerialCounters& counters() const { return counters_; }
     // The delay before the next open attempt (s).
     double backoffS() const { return backoff_s_; }
-    const std::string& lastError() const { return last_error_; }
+    // The last open or read failure ("" after a successful open).
+    const char* lastError() const { return last_error_; }
 
 private:
     int64_t nowNs() const;
     void scheduleReopen();
+    void setError(const char* what, int err);
 
     TermiosSerialPortOptions options_;
     core::Clock* clock_;
@@ -70,7 +72,7 @@ private:
     double backoff_s_;
     int64_t next_open_ns_ = 0;
     SerialCounters counters_;
-    std::string last_error_;  // written at open/close only, never per read
+    char last_error_[160] = {};  // fixed: failures repeat every back-off, and must not allocate
 };
 
 }  // namespace snomote::gps

@@ -120,7 +120,8 @@ TEST_F(PtyTest, MissingDeviceRetriesWithBackoffWithoutBlocking) {
     EXPECT_EQ(port.read(buf, sizeof buf), -1);
     EXPECT_FALSE(port.isOpen());
     EXPECT_EQ(port.counters().open_failures, 1u);
-    EXPECT_NE(port.lastError().find("rfcomm0"), std::string::npos) << port.lastError();
+    EXPECT_NE(std::string(port.lastError()).find("rfcomm0: No such file"), std::string::npos)
+        << port.lastError();
     // Within the back-off delay no new attempt is made.
     EXPECT_EQ(port.read(buf, sizeof buf), -1);
     EXPECT_EQ(port.counters().open_failures, 1u);
