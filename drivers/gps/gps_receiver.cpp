@@ -75,8 +75,7 @@ double GpsReceiver::fixAgeS(int64_t now_ns) const {
 }
 
 bool GpsReceiver::lost(int64_t now_ns) const {
-    const int64_t last =
-        parser_.counters().valid() > 0 ? parser_.lastSentenceNs() : first_poll_ns_;
+    const int64_t last = parser_.counters().valid() > 0 ? parser_.lastSentenceNs() : first_poll_ns_;
     if (last < 0) return true;
     return static_cast<double>(now_ns - last) * 1e-9 > options_.lost_timeout_s;
 }

@@ -82,11 +82,15 @@ bool parseAngle(std::string_view value, std::string_view hemi, double max_deg, d
     double a = deg + min / 60.0;
     if (a > max_deg) return false;
     switch (hemi[0]) {
-    case 'N':
-    case 'E': break;
-    case 'S':
-    case 'W': a = -a; break;
-    default: return false;
+        case 'N':
+        case 'E':
+            break;
+        case 'S':
+        case 'W':
+            a = -a;
+            break;
+        default:
+            return false;
     }
     out = a;
     return true;
@@ -136,81 +140,81 @@ NmeaParser::Event NmeaParser::feed(uint8_t c, int64_t now_ns) {
     at_line_start_ = c == '\n' || c == '\r';
     Event ev = Event::None;
     switch (state_) {
-    case State::Idle:
-        if (c == '$' || c == '!') break;  // start below
-        if (c == '#' && line_start) {
-            state_ = State::Comment;
-        } else if (c != '\r' && c != '\n') {
-            ++counters_.junk_bytes;
-        }
-        return Event::None;
-    case State::Comment:
-        if (c == '\n' || c == '\r') {
-            ++counters_.comment_lines;
-            state_ = State::Idle;
-        }
-        return Event::None;
-    case State::Skip:
-        if (c == '$' || c == '!') break;
-        if (c == '\n' || c == '\r') state_ = State::Idle;
-        return Event::None;
-    case State::Body:
-        if (c == '*') {
-            if (len_ >= kMaxSentenceBytes - 2) return reject(counters_.too_long, State::Skip);
-            body_len_ = len_;
-            line_[len_++] = '*';
-            state_ = State::Checksum1;
+        case State::Idle:
+            if (c == '$' || c == '!') break;  // start below
+            if (c == '#' && line_start) {
+                state_ = State::Comment;
+            } else if (c != '\r' && c != '\n') {
+                ++counters_.junk_bytes;
+            }
             return Event::None;
-        }
-        if (c == '\r' || c == '\n') {
-            body_len_ = len_;
-            if (options_.require_checksum) return reject(counters_.no_checksum, State::Idle);
+        case State::Comment:
+            if (c == '\n' || c == '\r') {
+                ++counters_.comment_lines;
+                state_ = State::Idle;
+            }
+            return Event::None;
+        case State::Skip:
+            if (c == '$' || c == '!') break;
+            if (c == '\n' || c == '\r') state_ = State::Idle;
+            return Event::None;
+        case State::Body:
+            if (c == '*') {
+                if (len_ >= kMaxSentenceBytes - 2) return reject(counters_.too_long, State::Skip);
+                body_len_ = len_;
+                line_[len_++] = '*';
+                state_ = State::Checksum1;
+                return Event::None;
+            }
+            if (c == '\r' || c == '\n') {
+                body_len_ = len_;
+                if (options_.require_checksum) return reject(counters_.no_checksum, State::Idle);
+                now_ns_ = now_ns;
+                return endLine();
+            }
+            if (c == '$' || c == '!') {
+                ++counters_.truncated;
+                ev = Event::Rejected;
+                break;  // a new sentence starts here
+            }
+            if (c < 0x20 || c > 0x7e) {
+                ++counters_.junk_bytes;
+                return reject(counters_.truncated, State::Idle);
+            }
+            if (len_ >= kMaxSentenceBytes - 3) return reject(counters_.too_long, State::Skip);
+            if (c == ',') {
+                if (nfields_ >= kMaxFields) return reject(counters_.too_long, State::Skip);
+                field_start_[nfields_++] = static_cast<uint16_t>(len_ + 1);
+            }
+            line_[len_++] = static_cast<char>(c);
+            sum_ ^= c;
+            return Event::None;
+        case State::Checksum1:
+        case State::Checksum2: {
+            const int h = hexValue(c);
+            if (h < 0) {
+                if (c == '$' || c == '!') {
+                    ++counters_.bad_checksum;
+                    ev = Event::Rejected;
+                    break;
+                }
+                // A line without its digits is as bad as a wrong checksum.
+                return reject(counters_.bad_checksum,
+                              c == '\r' || c == '\n' ? State::Idle : State::Skip);
+            }
+            line_[len_++] = static_cast<char>(c);
+            if (state_ == State::Checksum1) {
+                given_sum_ = static_cast<uint8_t>(h << 4);
+                state_ = State::Checksum2;
+                return Event::None;
+            }
+            given_sum_ = static_cast<uint8_t>(given_sum_ | h);
+            // Complete now rather than at CR LF: one less dependency on line endings.
+            state_ = State::Idle;
+            if (given_sum_ != sum_) return reject(counters_.bad_checksum, State::Idle);
             now_ns_ = now_ns;
             return endLine();
         }
-        if (c == '$' || c == '!') {
-            ++counters_.truncated;
-            ev = Event::Rejected;
-            break;  // a new sentence starts here
-        }
-        if (c < 0x20 || c > 0x7e) {
-            ++counters_.junk_bytes;
-            return reject(counters_.truncated, State::Idle);
-        }
-        if (len_ >= kMaxSentenceBytes - 3) return reject(counters_.too_long, State::Skip);
-        if (c == ',') {
-            if (nfields_ >= kMaxFields) return reject(counters_.too_long, State::Skip);
-            field_start_[nfields_++] = static_cast<uint16_t>(len_ + 1);
-        }
-        line_[len_++] = static_cast<char>(c);
-        sum_ ^= c;
-        return Event::None;
-    case State::Checksum1:
-    case State::Checksum2: {
-        const int h = hexValue(c);
-        if (h < 0) {
-            if (c == '$' || c == '!') {
-                ++counters_.bad_checksum;
-                ev = Event::Rejected;
-                break;
-            }
-            // A line without its digits is as bad as a wrong checksum.
-            return reject(counters_.bad_checksum,
-                          c == '\r' || c == '\n' ? State::Idle : State::Skip);
-        }
-        line_[len_++] = static_cast<char>(c);
-        if (state_ == State::Checksum1) {
-            given_sum_ = static_cast<uint8_t>(h << 4);
-            state_ = State::Checksum2;
-            return Event::None;
-        }
-        given_sum_ = static_cast<uint8_t>(given_sum_ | h);
-        // Complete now rather than at CR LF: one less dependency on line endings.
-        state_ = State::Idle;
-        if (given_sum_ != sum_) return reject(counters_.bad_checksum, State::Idle);
-        now_ns_ = now_ns;
-        return endLine();
-    }
     }
     // Start of a sentence ('$' or '!').
     line_[0] = static_cast<char>(c);
@@ -272,14 +276,22 @@ bool NmeaParser::dispatch() {
         return true;
     }
     bool ok = false;
-    if (type == kGga) ok = parseGga();
-    else if (type == kRmc) ok = parseRmc();
-    else if (type == kGsa) ok = parseGsa();
-    else if (type == kGst) ok = parseGst();
-    else if (type == kVtg) ok = parseVtg();
-    else if (type == kGll) ok = parseGll();
-    else if (type == kGns) ok = parseGns();
-    else ok = parseZda();
+    if (type == kGga)
+        ok = parseGga();
+    else if (type == kRmc)
+        ok = parseRmc();
+    else if (type == kGsa)
+        ok = parseGsa();
+    else if (type == kGst)
+        ok = parseGst();
+    else if (type == kVtg)
+        ok = parseVtg();
+    else if (type == kGll)
+        ok = parseGll();
+    else if (type == kGns)
+        ok = parseGns();
+    else
+        ok = parseZda();
     if (!ok) return false;
     ++counters_.sentences_ok;
     finishSentence(type);
@@ -377,7 +389,8 @@ void NmeaParser::setMode(int mode, ModeSource source) {
 void NmeaParser::updateSigma() {
     if (cur_.sigma_from_gst) return;
     // HDOP x UERE is the horizontal RMS radius (DRMS); split it equally between the axes.
-    if (cur_.hdop > 0.0) cur_.sigma_east_m = cur_.sigma_north_m = cur_.hdop * options_.uere_m / std::sqrt(2.0);
+    if (cur_.hdop > 0.0)
+        cur_.sigma_east_m = cur_.sigma_north_m = cur_.hdop * options_.uere_m / std::sqrt(2.0);
     if (cur_.vdop > 0.0) cur_.sigma_up_m = cur_.vdop * options_.uere_m;
 }
 
@@ -440,7 +453,8 @@ bool NmeaParser::parseRmc() {
             !twoDigits(date.data() + 4, yy))
             return false;
         // Two-digit year: NMEA receivers appeared in the 1980s.
-        if (dd >= 1 && dd <= 31 && mm >= 1 && mm <= 12) setDate(yy < 80 ? 2000 + yy : 1900 + yy, mm, dd);
+        if (dd >= 1 && dd <= 31 && mm >= 1 && mm <= 12)
+            setDate(yy < 80 ? 2000 + yy : 1900 + yy, mm, dd);
     }
     const std::string_view status = field(2);
     const std::string_view mode_ind = field(12);
@@ -498,8 +512,10 @@ bool NmeaParser::parseGst() {
         cur_.sigma_east_m = lon_m;
         cur_.sigma_from_gst = true;
         double alt_m = 0.0;
-        if (parseDouble(field(8), alt_m) && alt_m >= 0.0) cur_.sigma_up_m = alt_m;
-        else if (cur_.vdop > 0.0) cur_.sigma_up_m = cur_.vdop * options_.uere_m;
+        if (parseDouble(field(8), alt_m) && alt_m >= 0.0)
+            cur_.sigma_up_m = alt_m;
+        else if (cur_.vdop > 0.0)
+            cur_.sigma_up_m = cur_.vdop * options_.uere_m;
     }
     return true;
 }

@@ -18,22 +18,36 @@ namespace snomote::gps {
 TermiosSerialPort::TermiosSerialPort(const TermiosSerialPortOptions& options, core::Clock* clock)
     : options_(options), clock_(clock), backoff_s_(options.reopen_initial_s) {}
 
-TermiosSerialPort::~TermiosSerialPort() { close(); }
+TermiosSerialPort::~TermiosSerialPort() {
+    close();
+}
 
 unsigned TermiosSerialPort::baudConstant(int baud) {
     switch (baud) {
-    case 1200: return B1200;
-    case 2400: return B2400;
-    case 4800: return B4800;
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    case 460800: return B460800;
-    case 921600: return B921600;
-    default: return 0;
+        case 1200:
+            return B1200;
+        case 2400:
+            return B2400;
+        case 4800:
+            return B4800;
+        case 9600:
+            return B9600;
+        case 19200:
+            return B19200;
+        case 38400:
+            return B38400;
+        case 57600:
+            return B57600;
+        case 115200:
+            return B115200;
+        case 230400:
+            return B230400;
+        case 460800:
+            return B460800;
+        case 921600:
+            return B921600;
+        default:
+            return 0;
     }
 }
 

@@ -1,4 +1,5 @@
-// snomote-bench nmea [--dump] [--passes N] [FILE...]: NMEA parser throughput over receiver logs, or with
+// snomote-bench nmea [--dump] [--passes N] [FILE...]: NMEA parser throughput over receiver logs, or
+// with
 // --dump the fixes it decodes, one JSON line each, to compare with gpsd's decode of any log.
 //
 // Without files: every *.log under ../shared/data/nmea/ (gpsd's regression logs and
@@ -192,7 +193,8 @@ int benchNmea(const Args& args) {
         ++passes;
         seconds = threadCpuS() - cpu0;
     } while (fixed_passes > 0 ? passes < fixed_passes : seconds < 0.5);
-    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double total_bytes = static_cast<double>(bytes) * passes;
     JsonLine("nmea")
         .add("files", logs.size())

@@ -39,7 +39,7 @@ struct GpsReceiverCounters {
 };
 
 class GpsReceiver {
-public:
+  public:
     // Owns `port`.
     GpsReceiver(std::unique_ptr<hal::SerialPort> port, const GpsReceiverOptions& options);
 
@@ -71,7 +71,7 @@ public:
     const NmeaParser& parser() const { return parser_; }
     hal::SerialPort& port() { return *port_; }
 
-private:
+  private:
     std::unique_ptr<hal::SerialPort> port_;
     GpsReceiverOptions options_;
     NmeaParser parser_;

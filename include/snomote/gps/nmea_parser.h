@@ -32,16 +32,16 @@ namespace snomote::gps {
 
 struct NmeaCounters {
     uint64_t bytes = 0;
-    uint64_t sentences_ok = 0;     // checksum verified and decoded (GGA, RMC, GSA, ...)
-    uint64_t unknown_type = 0;     // checksum verified, type not decoded (GSV, $P..., !AIVDM)
-    uint64_t bad_checksum = 0;     // checksum mismatch or not two hex digits
-    uint64_t no_checksum = 0;      // no '*hh' (dropped when require_checksum)
-    uint64_t too_long = 0;         // longer than kMaxSentenceBytes
-    uint64_t truncated = 0;        // cut short by a new '$', a control or binary byte
-    uint64_t bad_fields = 0;       // checksum fine but the address or a field is malformed
-    uint64_t comment_lines = 0;    // lines starting with '#'
-    uint64_t junk_bytes = 0;       // bytes outside any sentence (binary protocols, noise)
-    uint64_t fixes = 0;            // epochs published
+    uint64_t sentences_ok = 0;   // checksum verified and decoded (GGA, RMC, GSA, ...)
+    uint64_t unknown_type = 0;   // checksum verified, type not decoded (GSV, $P..., !AIVDM)
+    uint64_t bad_checksum = 0;   // checksum mismatch or not two hex digits
+    uint64_t no_checksum = 0;    // no '*hh' (dropped when require_checksum)
+    uint64_t too_long = 0;       // longer than kMaxSentenceBytes
+    uint64_t truncated = 0;      // cut short by a new '$', a control or binary byte
+    uint64_t bad_fields = 0;     // checksum fine but the address or a field is malformed
+    uint64_t comment_lines = 0;  // lines starting with '#'
+    uint64_t junk_bytes = 0;     // bytes outside any sentence (binary protocols, noise)
+    uint64_t fixes = 0;          // epochs published
 
     // All lines rejected (bad checksum, no checksum, too long, truncated, bad fields).
     uint64_t bad() const { return bad_checksum + no_checksum + too_long + truncated + bad_fields; }
@@ -58,7 +58,7 @@ struct NmeaParserOptions {
 };
 
 class NmeaParser {
-public:
+  public:
     // Longest line accepted, from '$' to the last checksum digit. NMEA 0183 allows 82 bytes
     // with CR LF; real receivers exceed it (u-blox GSV/PUBX, Septentrio, Unicore), so allow more.
     static constexpr size_t kMaxSentenceBytes = 160;
@@ -104,7 +104,7 @@ public:
     // Counters and the latest fix are kept.
     void resetStream();
 
-private:
+  private:
     enum class State : uint8_t { Idle, Comment, Body, Checksum1, Checksum2, Skip };
     // Why an epoch field was set, for the mode priority.
     enum ModeSource : uint8_t { kFromNone, kFromStatus, kFromGns, kFromGsa, kFromGga };
@@ -144,7 +144,7 @@ private:
     size_t body_len_ = 0;  // up to '*' (or the end of a line without checksum)
     size_t last_len_ = 0;
     bool at_line_start_ = true;
-    uint8_t sum_ = 0;       // running XOR of the body
+    uint8_t sum_ = 0;  // running XOR of the body
     uint8_t given_sum_ = 0;
     bool has_sum_ = false;
     uint16_t field_start_[kMaxFields] = {};
@@ -160,10 +160,10 @@ private:
     bool epoch_dirty_ = false;  // cur_ changed since it was last published
     bool epoch_published_ = false;
     int64_t epoch_tod_ms_ = -1;
-    uint32_t epoch_last_type_ = 0;   // type of the last sentence of the epoch in progress
-    int last_type_count_ = 0;        // how often it came in a row
-    uint32_t cycle_end_type_ = 0;    // learnt type that ends the receiver's cycle...
-    int cycle_end_count_ = 0;        // ...after this many in a row (GNGSA x4)
+    uint32_t epoch_last_type_ = 0;  // type of the last sentence of the epoch in progress
+    int last_type_count_ = 0;       // how often it came in a row
+    uint32_t cycle_end_type_ = 0;   // learnt type that ends the receiver's cycle...
+    int cycle_end_count_ = 0;       // ...after this many in a row (GNGSA x4)
     ModeSource mode_source_ = kFromNone;
     int gsa_sats_ = 0;
     bool gga_sats_ = false;

@@ -35,10 +35,11 @@ struct TermiosSerialPortOptions {
 };
 
 class TermiosSerialPort final : public hal::SerialPort {
-public:
+  public:
     // Does not open the device: the first read() does. `clock` (borrowed, may be null for
     // CLOCK_MONOTONIC) times the back-off.
-    explicit TermiosSerialPort(const TermiosSerialPortOptions& options, core::Clock* clock = nullptr);
+    explicit TermiosSerialPort(const TermiosSerialPortOptions& options,
+                               core::Clock* clock = nullptr);
     ~TermiosSerialPort() override;
     TermiosSerialPort(const TermiosSerialPort&) = delete;
     TermiosSerialPort& operator=(const TermiosSerialPort&) = delete;
@@ -61,7 +62,7 @@ public:
     // The last open or read failure ("" after a successful open).
     const char* lastError() const { return last_error_; }
 
-private:
+  private:
     int64_t nowNs() const;
     void scheduleReopen();
     void setError(const char* what, int err);

@@ -31,7 +31,7 @@ std::string epoch(int sec) {
 }
 
 class ScriptedPort final : public hal::SerialPort {
-public:
+  public:
     long read(uint8_t* buf, size_t size) override {
         ++reads;
         if (down) return -1;

@@ -25,8 +25,12 @@ void* operator new(size_t size) {
 // GCC 12 takes the malloc/free pair of a replaced operator new/delete for a mismatch.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, size_t) noexcept {
+    std::free(p);
+}
 #pragma GCC diagnostic pop
 
 namespace snomote::gps {
@@ -195,7 +199,8 @@ TEST(NmeaParser, BadChecksumIsCountedAndDropped) {
     EXPECT_EQ(p.counters().bad_checksum, 3u);
     // Lower-case hex is still a valid checksum.
     std::string lc = nmea(kGga);
-    for (size_t i = lc.size() - 4; i < lc.size(); ++i) lc[i] = static_cast<char>(std::tolower(lc[i]));
+    for (size_t i = lc.size() - 4; i < lc.size(); ++i)
+        lc[i] = static_cast<char>(std::tolower(lc[i]));
     feedAll(p, lc);
     EXPECT_EQ(p.counters().sentences_ok, 1u);
     EXPECT_EQ(p.counters().bad(), 3u);
@@ -219,7 +224,7 @@ TEST(NmeaParser, SurvivesCommentsJunkAndOddLineEndings) {
     std::string s = "# a comment line with $GPGGA in it\n";
     const char binary[] = "\x00\xff\xb5\x62\x01\x07\x5c\x00garbage*12\r\n";  // UBX-like, noise
     s.append(binary, sizeof binary - 1);
-    s += "$GPGGA," + std::string("\x01\x02", 2) + "\r\n";   // control bytes inside a sentence
+    s += "$GPGGA," + std::string("\x01\x02", 2) + "\r\n";  // control bytes inside a sentence
     std::string r = nmea(kRmc);
     r.insert(r.size() - 2, "\r");  // \r\r\n
     s += r;
@@ -227,7 +232,7 @@ TEST(NmeaParser, SurvivesCommentsJunkAndOddLineEndings) {
     s += nmea(kGga).substr(0, 30);  // cut short by the next sentence's '$'
     s += nmea(kGsa);
     s += nmea("AIVDM,1,1,,A,13u?etPv2;0n:dDPwUM1U1Cb069D,0", '!');  // not a GPS sentence
-    s += nmea("PGRME,15.0,M,45.0,M,25.0,M");                    // proprietary
+    s += nmea("PGRME,15.0,M,45.0,M,25.0,M");                        // proprietary
     s += nmea("GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00");
     feedAll(p, s);
     const NmeaCounters& c = p.counters();
@@ -296,8 +301,10 @@ TEST(NmeaParser, ReadsSplitAnywhereGiveTheSameFixes) {
     for (int t = 0; t < 20; ++t) {
         char hms[16];
         std::snprintf(hms, sizeof hms, "0927%02d.000", t);
-        s += nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
-        s += nmea("GPGGA," + std::string(hms) + ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,");
+        s +=
+            nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
+        s += nmea("GPGGA," + std::string(hms) +
+                  ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,");
         s += nmea(kGsa);
         if (t % 3 == 0) s += "\xb5\x62junk";
     }
@@ -323,8 +330,14 @@ TEST(NmeaParser, PublishesOneFixPerEpochOnceTheCycleIsLearnt) {
     auto epoch = [&](int sec, int64_t now_ns) {
         char hms[16];
         std::snprintf(hms, sizeof hms, "0927%02d.000", sec);
-        feedAll(p, nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A"), now_ns);
-        feedAll(p, nmea("GPGGA," + std::string(hms) + ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,"), now_ns);
+        feedAll(
+            p,
+            nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A"),
+            now_ns);
+        feedAll(p,
+                nmea("GPGGA," + std::string(hms) +
+                     ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,"),
+                now_ns);
         feedAll(p, nmea("GPGSA,A,3,10,07,05,02,29,04,08,13,,,,,1.72,1.03,1.38"), now_ns);
         feedAll(p, nmea("GPGSA,A,3,82,73,,,,,,,,,,,1.72,1.03,1.38"), now_ns);
     };
@@ -370,8 +383,10 @@ TEST(NmeaParser, HotPathDoesNotAllocate) {
     for (int t = 0; t < 10; ++t) {
         char hms[16];
         std::snprintf(hms, sizeof hms, "0927%02d.000", t);
-        s += nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
-        s += nmea("GPGGA," + std::string(hms) + ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,");
+        s +=
+            nmea("GPRMC," + std::string(hms) + ",A,5321.6802,N,00630.3372,W,0.02,31.66,280511,,,A");
+        s += nmea("GPGGA," + std::string(hms) +
+                  ",5321.6802,N,00630.3372,W,1,8,1.03,61.7,M,55.2,M,,");
         s += nmea(kGsa) + nmea("GPGST," + std::string(hms) + ",2.4,1.5,1.1,34.2,1.4,1.2,2.9");
         s += nmea(kVtg);
         s += nmea("GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00");

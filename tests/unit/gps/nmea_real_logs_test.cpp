@@ -151,9 +151,14 @@ enum Reason {
     kUnexplained,
     kReasons
 };
-const char* const kReasonNames[kReasons] = {
-    "agree", "proprietary", "gga-quality-invalid", "gga-few-satellites", "invalid-status-vs-gsa",
-    "stale-time-no-fix", "unmatched", "UNEXPLAINED"};
+const char* const kReasonNames[kReasons] = {"agree",
+                                            "proprietary",
+                                            "gga-quality-invalid",
+                                            "gga-few-satellites",
+                                            "invalid-status-vs-gsa",
+                                            "stale-time-no-fix",
+                                            "unmatched",
+                                            "UNEXPLAINED"};
 
 // Field `i` of an echoed sentence ("" when absent).
 std::string sentenceField(const std::string& s, size_t i) {
@@ -228,12 +233,12 @@ TEST(NmeaGpsdLogs, AgreeWithGpsdDecodes) {
                 previous = r;
                 ++counts[r];
                 if (verbose && r != kAgreed)
-                    std::printf("  %s: %s (%s) after '%s': gpsd mode %d tod %.3f lat %.9f alt "
-                                "%s%.3f; parser mode %d tod %.3f lat %.9f alt %s%.3f\n",
-                                log.filename().c_str(), kReasonNames[r], kFieldNames[field],
-                                echoes[j].text.c_str(), t.mode, t.tod_s, t.lat,
-                                t.has_alt ? "" : "-", t.alt, f.mode, f.utc_time_of_day_s,
-                                f.lat_deg, f.has_alt ? "" : "-", f.alt_m);
+                    std::printf(
+                        "  %s: %s (%s) after '%s': gpsd mode %d tod %.3f lat %.9f alt "
+                        "%s%.3f; parser mode %d tod %.3f lat %.9f alt %s%.3f\n",
+                        log.filename().c_str(), kReasonNames[r], kFieldNames[field],
+                        echoes[j].text.c_str(), t.mode, t.tod_s, t.lat, t.has_alt ? "" : "-", t.alt,
+                        f.mode, f.utc_time_of_day_s, f.lat_deg, f.has_alt ? "" : "-", f.alt_m);
             }
             next = j + 1;
         }
@@ -246,7 +251,8 @@ TEST(NmeaGpsdLogs, AgreeWithGpsdDecodes) {
         std::printf("%-40s tpv %5llu", log.filename().c_str(), static_cast<unsigned long long>(n));
         for (int r = 0; r < kReasons; ++r)
             if (counts[r] != 0)
-                std::printf(" %s %llu", kReasonNames[r], static_cast<unsigned long long>(counts[r]));
+                std::printf(" %s %llu", kReasonNames[r],
+                            static_cast<unsigned long long>(counts[r]));
         std::printf("  (sentences valid %llu bad %llu)\n",
                     static_cast<unsigned long long>(parser.counters().valid()),
                     static_cast<unsigned long long>(parser.counters().bad()));

@@ -38,11 +38,13 @@ int64_t nowNs() {
         .count();
 }
 
-void sleepMs(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+void sleepMs(int ms) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+}
 
 // A pty pair whose slave is reachable through `link`.
 class Pty {
-public:
+  public:
     explicit Pty(const fs::path& link) : link_(link) { open(); }
     ~Pty() { close(); }
     void open() {
@@ -61,13 +63,13 @@ public:
         ASSERT_EQ(::write(master_, s.data(), s.size()), static_cast<ssize_t>(s.size()));
     }
 
-private:
+  private:
     fs::path link_;
     int master_ = -1;
 };
 
 class PtyTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         char tmpl[] = "/tmp/snomote-gps-XXXXXX";
         ASSERT_NE(mkdtemp(tmpl), nullptr);
