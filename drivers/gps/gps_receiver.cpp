@@ -35,6 +35,12 @@ std::unique_ptr<GpsReceiver> GpsReceiver::fromConfig(const core::Config& cfg, co
                                          optionsFromConfig(cfg));
 }
 
+void GpsReceiver::applyReload(const core::Config& cfg) {
+    options_.parser.uere_m = cfg.gps.uere_m;
+    options_.lost_timeout_s = cfg.gps.lost_timeout_s;
+    parser_.setUereM(cfg.gps.uere_m);
+}
+
 size_t GpsReceiver::poll(int64_t now_ns) {
     ++counters_.polls;
     if (first_poll_ns_ < 0) first_poll_ns_ = now_ns;

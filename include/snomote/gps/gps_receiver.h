@@ -43,8 +43,11 @@ class GpsReceiver {
     // Owns `port`.
     GpsReceiver(std::unique_ptr<hal::SerialPort> port, const GpsReceiverOptions& options);
 
-    // A receiver on a TermiosSerialPort for cfg.gps (device, baud, back-off, UERE, timeouts).
-    // `clock` (borrowed, may be null for CLOCK_MONOTONIC) times the port's back-off.
+    // A receiver on a TermiosSerialPort for cfg.gps (device, baud, back-off, UERE, timeouts),
+    // or null (with a logged error) when cfg.gps.baud is not a termios rate. It does not look
+    // at cfg.gps.enabled: the daemon decides whether to build one. The port opens on the first
+    // poll(), so a missing device is not an error here. `clock` (borrowed, may be null for
+    // CLOCK_MONOTONIC) times the port's back-off.
     static std::unique_ptr<GpsReceiver> fromConfig(const core::Config& cfg,
                                                    core::Clock* clock = nullptr);
     // The options cfg.gps describes.
@@ -63,8 +66,8 @@ class GpsReceiver {
     // none ever arrived).
     bool lost(int64_t now_ns) const;
 
-    // Applies the reloadable options (UERE, lost timeout) of a reloaded config.
-    void setLostTimeoutS(double s) { options_.lost_timeout_s = s; }
+    // Applies the reloadable keys (gps.uere_m, gps.lost_timeout_s) of a reloaded config.
+    void applyReload(const core::Config& cfg);
 
     const NmeaCounters& parserCounters() const { return parser_.counters(); }
     const GpsReceiverCounters& counters() const { return counters_; }

@@ -100,9 +100,12 @@ class NmeaParser {
     const NmeaCounters& counters() const { return counters_; }
     const NmeaParserOptions& options() const { return options_; }
 
-    // Forgets the epoch in progress and any partial line (e.g. after the link was reopened).
+    // Publishes the epoch in progress if it holds unpublished data, then forgets it, the learnt
+    // cycle and any partial line (after the link was reopened, or at the end of a file).
     // Counters and the latest fix are kept.
     void resetStream();
+    // Changes the UERE used for later sigmas (config reload).
+    void setUereM(double uere_m) { options_.uere_m = uere_m; }
 
   private:
     enum class State : uint8_t { Idle, Comment, Body, Checksum1, Checksum2, Skip };

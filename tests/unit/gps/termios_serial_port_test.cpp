@@ -200,6 +200,9 @@ TEST(GpsReceiverConfig, FromConfigOnAMissingDeviceIsLostNotBroken) {
     EXPECT_FALSE(gps->lost(1'200'000'000));
     EXPECT_TRUE(gps->lost(1'600'000'000));
     EXPECT_FALSE(gps->hasFix());
+    cfg.gps.lost_timeout_s = 1.0;
+    gps->applyReload(cfg);
+    EXPECT_FALSE(gps->lost(1'600'000'000));
     cfg.gps.baud = 12345;
     EXPECT_EQ(GpsReceiver::fromConfig(cfg), nullptr) << "not a termios rate";
 }
