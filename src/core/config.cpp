@@ -189,9 +189,37 @@ const char* sectionDoc(std::string_view section) {
     return nullptr;
 }
 
+// The 1-based line of the first byte >= 0x80 outside a comment, or 0. toml++ 3.3 (Debian 12)
+// reaches __builtin_unreachable() in its Unicode whitespace test for many non-ASCII code points
+// between tokens (found by tests/fuzz/config_fuzz: bytes EF BB BE, U+FEFE), so such text must
+// not reach it. Comments may hold any UTF-8; a leading byte-order mark is allowed. Keys and
+// values are ASCII in this schema, so a non-ASCII byte elsewhere is an error either way.
+static size_t firstNonAsciiLine(std::string_view text) {
+    size_t line = 1;
+    bool comment = false;
+    size_t i = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
+    for (; i < text.size(); ++i) {
+        const auto c = static_cast<unsigned char>(text[i]);
+        if (c == '\n') {
+            ++line;
+            comment = false;
+        } else if (c == '#') {
+            comment = true;
+        } else if (c >= 0x80 && !comment) {
+            return line;
+        }
+    }
+    return 0;
+}
+
 bool parseConfig(std::string_view text, const std::string& name, Config& out, ConfigError& error) {
     Config cfg;
     toml::table root;
+    if (const size_t line = firstNonAsciiLine(text); line != 0) {
+        error.message = name + ":" + std::to_string(line) +
+                        ": non-ASCII character outside a comment (keys and values are ASCII)";
+        return false;
+    }
     try {
         root = toml::parse(text, name);
     } catch (const toml::parse_error& e) {

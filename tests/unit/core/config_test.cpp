@@ -46,6 +46,22 @@ TEST(ConfigTest, SyntaxError) {
         << parseError("[loop]\nrate_hz = = 3\n");
 }
 
+// toml++ 3.3 reaches __builtin_unreachable() on some non-ASCII code points between tokens
+// (found by tests/fuzz/config_fuzz), so parseConfig refuses them before toml++ sees them.
+TEST(ConfigTest, NonAsciiOnlyInComments) {
+    EXPECT_EQ(parseError("\xEF\xBB\xBE"),
+              "test.toml:1: non-ASCII character outside a comment (keys and values are ASCII)");
+    EXPECT_EQ(parseError("[loop]\nrate_hz = 10.0 \xC3\xA9\n").rfind("test.toml:2: non-ASCII", 0),
+              0u);
+    Config cfg;
+    ConfigError err;
+    EXPECT_TRUE(parseConfig("\xEF\xBB\xBF# caf\xC3\xA9 \xEF\xBB\xBE\n"
+                            "[loop]\nrate_hz = 20.0 # \xC3\xA9\n",
+                            "bom.toml", cfg, err))
+        << err.message;
+    EXPECT_EQ(cfg.loop.rate_hz, 20.0);
+}
+
 TEST(ConfigTest, UnknownKeyWithSuggestion) {
     EXPECT_EQ(parseError("[loop]\n\nrat_hz = 3\n"),
               "test.toml:3: unknown key 'loop.rat_hz' (did you mean 'rate_hz'?)");
