@@ -22,6 +22,8 @@ const Subcommand kSubcommands[] = {
      "             [--set section.key=value]  ground segmentation error vs masks"},
     {"render", snomote::bench::benchRender,
      "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
+    {"nmea", snomote::bench::benchNmea,
+     "[--dump] [--passes N] [FILE...]  NMEA parse throughput, or each log's fixes"},
 };
 
 void usage() {

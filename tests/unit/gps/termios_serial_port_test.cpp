@@ -38,11 +38,13 @@ int64_t nowNs() {
         .count();
 }
 
-void sleepMs(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+void sleepMs(int ms) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+}
 
 // A pty pair whose slave is reachable through `link`.
 class Pty {
-public:
+  public:
     explicit Pty(const fs::path& link) : link_(link) { open(); }
     ~Pty() { close(); }
     void open() {
@@ -61,13 +63,13 @@ public:
         ASSERT_EQ(::write(master_, s.data(), s.size()), static_cast<ssize_t>(s.size()));
     }
 
-private:
+  private:
     fs::path link_;
     int master_ = -1;
 };
 
 class PtyTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         char tmpl[] = "/tmp/snomote-gps-XXXXXX";
         ASSERT_NE(mkdtemp(tmpl), nullptr);
@@ -120,7 +122,8 @@ TEST_F(PtyTest, MissingDeviceRetriesWithBackoffWithoutBlocking) {
     EXPECT_EQ(port.read(buf, sizeof buf), -1);
     EXPECT_FALSE(port.isOpen());
     EXPECT_EQ(port.counters().open_failures, 1u);
-    EXPECT_NE(port.lastError().find("rfcomm0"), std::string::npos) << port.lastError();
+    EXPECT_NE(std::string(port.lastError()).find("rfcomm0: No such file"), std::string::npos)
+        << port.lastError();
     // Within the back-off delay no new attempt is made.
     EXPECT_EQ(port.read(buf, sizeof buf), -1);
     EXPECT_EQ(port.counters().open_failures, 1u);
@@ -197,6 +200,9 @@ TEST(GpsReceiverConfig, FromConfigOnAMissingDeviceIsLostNotBroken) {
     EXPECT_FALSE(gps->lost(1'200'000'000));
     EXPECT_TRUE(gps->lost(1'600'000'000));
     EXPECT_FALSE(gps->hasFix());
+    cfg.gps.lost_timeout_s = 1.0;
+    gps->applyReload(cfg);
+    EXPECT_FALSE(gps->lost(1'600'000'000));
     cfg.gps.baud = 12345;
     EXPECT_EQ(GpsReceiver::fromConfig(cfg), nullptr) << "not a termios rate";
 }
