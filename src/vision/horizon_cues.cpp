@@ -212,7 +212,7 @@ bool SegmentScorer::bandQuartiles(const Segment& s, bool below, Quartiles& out) 
     for (int x = x0; x <= x1; ++x) {
         const float yc = s.rowAt(static_cast<float>(x));
         for (int d = params_.band_gap_px; d < params_.band_gap_px + params_.band_height_px; ++d) {
-            const auto y = static_cast<int>(std::lround(yc + static_cast<float>(sign * d)));
+            const int y = cvRound(yc + static_cast<float>(sign * d));
             if (y < 0 || y >= size_.height) continue;
             ++hist[gray_.ptr<uint8_t>(y)[x]];
             ++count;

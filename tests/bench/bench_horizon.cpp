@@ -228,13 +228,16 @@ int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int l
 
 int benchHorizon(const Args& args) {
     std::string images, masks, method_list, dump_dir;
-    double limit = 0.0, width = 0.0, height = 0.0;
+    double limit = 0.0, width = 0.0, height = 0.0, threads = -1.0;
     if (!optionString(args, "--images", "", images) || !optionString(args, "--masks", "", masks) ||
         !optionString(args, "--methods", "HL,AHT,AHT-S,RG", method_list) ||
         !optionString(args, "--dump", "", dump_dir) ||
         !optionDouble(args, "--limit", 0.0, limit) || !optionDouble(args, "--width", 0.0, width) ||
-        !optionDouble(args, "--height", 0.0, height))
+        !optionDouble(args, "--height", 0.0, height) || !optionDouble(args, "--threads", -1.0, threads))
         return 2;
+    // OpenCV's worker threads run outside detect()'s call stack, so callgrind's
+    // --toggle-collect misses their instructions: count with --threads 1.
+    if (threads >= 0.0) cv::setNumThreads(static_cast<int>(threads));
     std::vector<std::string> methods;
     if (!parseMethods(method_list, methods)) return 2;
     if ((width > 0.0) != (height > 0.0) || width < 0.0 || height < 0.0) {

@@ -18,7 +18,7 @@ const Subcommand kSubcommands[] = {
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
     {"horizon", snomote::bench::benchHorizon,
      "[--images DIR --masks DIR] [--data-root DIR] [--methods HL,AHT,AHT-S,RG] [--limit N]\n"
-     "             [--width W --height H] [--dump DIR] [--per-frame]\n"
+     "             [--width W --height H] [--dump DIR] [--per-frame] [--threads N]\n"
      "             [--set section.key=value]  ground segmentation error vs masks"},
 };
 

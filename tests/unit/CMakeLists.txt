@@ -6,3 +6,4 @@ snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::visi
 snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
+snomote_add_test(horizon_alloc_test SOURCES vision/horizon_alloc_test.cpp DEPS snomote::vision)
