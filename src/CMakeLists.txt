@@ -1,4 +1,5 @@
 # Modules in dependency order: algorithms first (they know no hardware), the daemon last.
 add_subdirectory(core)
 add_subdirectory(vision)
+add_subdirectory(capture)
 add_subdirectory(daemon)
