@@ -110,6 +110,17 @@ TEST(HorizonDetector, IgnoresAStrongerCloudEdgeAboveTheHorizon) {
             img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
     HorizonDetector det(HorizonParams{}, kSize);
     ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    // The cloud edge is there as a long candidate, with at least the horizon's length cue...
+    float cloud_len = 0.0F, horizon_len = 0.0F;
+    for (const Segment& c : det.candidates()) {
+        const float mid = 0.5F * (c.a.y + c.b.y);
+        if (std::abs(mid - 69.5F) < 3.0F) cloud_len = std::max(cloud_len, c.w_len);
+        if (std::abs(mid - static_cast<float>(truth(0.5 * static_cast<double>(c.a.x + c.b.x)))) < 3.0F)
+            horizon_len = std::max(horizon_len, c.w_len);
+    }
+    EXPECT_GT(cloud_len, 0.5F);
+    EXPECT_GE(cloud_len, 0.9F * horizon_len);
+    // ...and still loses.
     double mean = 0, worst = 0;
     rowError(det.result(), truth, mean, worst);
     EXPECT_LT(mean, 2.5);
