@@ -1,1 +1,2 @@
 # Linux implementations of the hardware interfaces in include/snomote/hal/.
+add_subdirectory(v4l2)

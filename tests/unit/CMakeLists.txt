@@ -9,3 +9,4 @@ snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::
 snomote_add_test(horizon_alloc_test SOURCES vision/horizon_alloc_test.cpp DEPS snomote::vision)
 snomote_add_test(image_folder_camera_test SOURCES capture/image_folder_camera_test.cpp DEPS snomote::capture)
 snomote_add_test(mjpeg_stream_test SOURCES capture/mjpeg_stream_test.cpp DEPS snomote::capture Threads::Threads)
+snomote_add_test(v4l2_camera_test SOURCES v4l2/v4l2_camera_test.cpp DEPS snomote::v4l2)
