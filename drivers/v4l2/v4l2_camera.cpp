@@ -29,7 +29,9 @@ int xioctl(int fd, unsigned long request, void* arg) {
     return r;
 }
 
-std::string errnoText(const char* what) { return std::string(what) + ": " + std::strerror(errno); }
+std::string errnoText(const char* what) {
+    return std::string(what) + ": " + std::strerror(errno);
+}
 
 }  // namespace
 
@@ -50,7 +52,9 @@ V4l2Camera::V4l2Camera(const V4l2Options& options, core::Clock& clock)
     buffers_.reserve(static_cast<size_t>(options.buffers));
 }
 
-V4l2Camera::~V4l2Camera() { closeDevice(0, ""); }
+V4l2Camera::~V4l2Camera() {
+    closeDevice(0, "");
+}
 
 void V4l2Camera::closeDevice(int64_t now_ns, const std::string& why) {
     if (fd_ >= 0) {
@@ -105,7 +109,8 @@ bool V4l2Camera::tryOpen() {
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     parm.parm.capture.timeperframe.numerator = 1000;
-    parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(options_.rate_hz * 1000.0));
+    parm.parm.capture.timeperframe.denominator =
+        static_cast<uint32_t>(std::lround(options_.rate_hz * 1000.0));
     if (xioctl(fd_, VIDIOC_S_PARM, &parm) != 0)
         SNOMOTE_WARN("capture", "%s: frame rate not settable", options_.device.c_str());
     if (options_.exposure_100us > 0) {
@@ -133,7 +138,8 @@ bool V4l2Camera::tryOpen() {
         }
         Buffer b;
         b.length = buf.length;
-        b.start = ::mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
+        b.start =
+            ::mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
         buffers_.push_back(b);
         if (b.start == MAP_FAILED || xioctl(fd_, VIDIOC_QBUF, &buf) != 0) {
             closeDevice(now, errnoText("mmap/VIDIOC_QBUF"));

@@ -15,8 +15,7 @@ namespace snomote::capture {
 namespace fs = std::filesystem;
 
 std::unique_ptr<ImageFolderCamera> ImageFolderCamera::open(const ImageFolderOptions& options,
-                                                           core::Clock& clock,
-                                                           std::string& error) {
+                                                           core::Clock& clock, std::string& error) {
     if (!(options.rate_hz > 0.0 && options.rate_hz <= 1000.0)) {
         error = "replay rate must be in (0, 1000] Hz";
         return nullptr;
@@ -43,7 +42,8 @@ std::unique_ptr<ImageFolderCamera> ImageFolderCamera::open(const ImageFolderOpti
         return nullptr;
     }
     std::sort(files.begin(), files.end());
-    return std::unique_ptr<ImageFolderCamera>(new ImageFolderCamera(options, clock, std::move(files)));
+    return std::unique_ptr<ImageFolderCamera>(
+        new ImageFolderCamera(options, clock, std::move(files)));
 }
 
 ImageFolderCamera::ImageFolderCamera(const ImageFolderOptions& options, core::Clock& clock,
@@ -77,7 +77,8 @@ bool ImageFolderCamera::grab(cv::Mat& gray, int64_t& capture_time_ns) {
     if (decoded_.empty()) {
         ++corrupt_;
         ++dropped_;
-        SNOMOTE_LOG_EVERY(10.0, Warning, "capture", "replay: cannot decode %s, skipped", file.c_str());
+        SNOMOTE_LOG_EVERY(10.0, Warning, "capture", "replay: cannot decode %s, skipped",
+                          file.c_str());
         return false;
     }
     if (decoded_.size() == options_.size)

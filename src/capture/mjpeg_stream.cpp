@@ -240,7 +240,8 @@ std::string base64Encode(const std::string& in) {
         out += kTable[(v >> 12) & 63];
         out += "==";
     } else if (i + 2 == in.size()) {
-        const uint32_t v = (static_cast<uint8_t>(in[i]) << 16) | (static_cast<uint8_t>(in[i + 1]) << 8);
+        const uint32_t v =
+            (static_cast<uint8_t>(in[i]) << 16) | (static_cast<uint8_t>(in[i + 1]) << 8);
         out += kTable[(v >> 18) & 63];
         out += kTable[(v >> 12) & 63];
         out += kTable[(v >> 6) & 63];
@@ -287,7 +288,8 @@ std::unique_ptr<MjpegHttpCamera> MjpegHttpCamera::open(const MjpegHttpOptions& o
     cam->host_ = host;
     cam->port_ = port;
     cam->request_ = "GET " + path + " HTTP/1.0\r\nHost: " + host + "\r\nUser-Agent: snomoted\r\n";
-    if (!userinfo.empty()) cam->request_ += "Authorization: Basic " + base64Encode(userinfo) + "\r\n";
+    if (!userinfo.empty())
+        cam->request_ += "Authorization: Basic " + base64Encode(userinfo) + "\r\n";
     cam->request_ += "\r\n";
     return cam;
 }
@@ -323,8 +325,8 @@ void MjpegHttpCamera::startConnect(int64_t now_ns) {
         fail(now_ns, "cannot resolve host");
         return;
     }
-    fd_ = ::socket(res->ai_family, res->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC,
-                   res->ai_protocol);
+    fd_ =
+        ::socket(res->ai_family, res->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, res->ai_protocol);
     if (fd_ < 0) {
         freeaddrinfo(res);
         fail(now_ns, "socket() failed");

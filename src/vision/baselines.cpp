@@ -19,7 +19,8 @@ bool histogramPeakBounds(const Histogram& hist, double peak_frac, int& lo, int& 
         total += hist[static_cast<size_t>(i)];
     }
     if (total <= 0.0) return false;
-    const auto peak = static_cast<int>(std::max_element(smooth.begin(), smooth.end()) - smooth.begin());
+    const auto peak =
+        static_cast<int>(std::max_element(smooth.begin(), smooth.end()) - smooth.begin());
     const double floor = peak_frac * smooth[static_cast<size_t>(peak)];
     lo = peak;
     hi = peak;
@@ -31,8 +32,9 @@ bool histogramPeakBounds(const Histogram& hist, double peak_frac, int& lo, int& 
 GroundBaselines::GroundBaselines(const BaselineParams& params, cv::Size frame_size)
     : params_(params), size_(frame_size) {
     seed_.top_row = static_cast<int>(std::lround(params.seed_top_frac * frame_size.height));
-    seed_.bottom_row = std::min(frame_size.height - 1,
-                                static_cast<int>(std::lround(params.seed_bottom_frac * frame_size.height)));
+    seed_.bottom_row =
+        std::min(frame_size.height - 1,
+                 static_cast<int>(std::lround(params.seed_bottom_frac * frame_size.height)));
     seed_.centre_x = 0.5 * (frame_size.width - 1);
     seed_.top_half_width = 0.5 * params.seed_top_width_frac * frame_size.width;
     seed_.bottom_half_width = 0.5 * params.seed_bottom_width_frac * frame_size.width;

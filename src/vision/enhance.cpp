@@ -22,8 +22,8 @@ Enhancer::Enhancer(const EnhanceParams& params, cv::Size frame_size)
     : impl_(std::make_unique<Impl>()), size_(frame_size), out_(frame_size, CV_8UC1, cv::Scalar(0)) {
     // OpenCV's CLAHE clips each tile histogram at clip_limit * (tile pixels / 256) (eq. 19),
     // redistributes the excess and interpolates the tile mappings bilinearly (eq. 20).
-    impl_->clahe = cv::createCLAHE(params.clip_limit,
-                                   cv::Size(params.tile_grid_cols, params.tile_grid_rows));
+    impl_->clahe =
+        cv::createCLAHE(params.clip_limit, cv::Size(params.tile_grid_cols, params.tile_grid_rows));
 }
 
 Enhancer::~Enhancer() = default;

@@ -8,8 +8,8 @@
 
 namespace snomote::vision {
 
-HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px,
-                                     double fy_px, double cx_px, double cy_px) {
+HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px, double fy_px,
+                                     double cx_px, double cy_px) {
     // Camera axes (x right, y down, z forward) in the level camera frame: pitch about x, then
     // roll about the pitched z. The horizon is the set of image points whose ray is
     // perpendicular to "up": n . K^-1 [u v 1]^T = 0 with n = up in camera coordinates.
@@ -34,8 +34,8 @@ namespace {
 Trapezoid makeSeed(const HorizonParams& p, cv::Size size) {
     Trapezoid t;
     t.top_row = static_cast<int>(std::lround(p.seed_top_frac * size.height));
-    t.bottom_row = std::min(size.height - 1,
-                            static_cast<int>(std::lround(p.seed_bottom_frac * size.height)));
+    t.bottom_row =
+        std::min(size.height - 1, static_cast<int>(std::lround(p.seed_bottom_frac * size.height)));
     t.centre_x = 0.5 * (size.width - 1);
     t.top_half_width = 0.5 * p.seed_top_width_frac * size.width;
     t.bottom_half_width = 0.5 * p.seed_bottom_width_frac * size.width;
@@ -140,7 +140,8 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
             best = static_cast<int>(i);
     }
     result_.candidates = static_cast<int>(segments_.size());
-    result_.confidence = best >= 0 ? static_cast<double>(segments_[static_cast<size_t>(best)].weight) : 0.0;
+    result_.confidence =
+        best >= 0 ? static_cast<double>(segments_[static_cast<size_t>(best)].weight) : 0.0;
     if (best < 0 || result_.confidence < params_.min_confidence) {
         // Nothing credible (full whiteout): say so and keep the predicted horizon.
         result_.fallback = true;

@@ -33,9 +33,8 @@ float quartileDistance(const Quartiles& a, const Quartiles& b) {
 
 bool Trapezoid::rowSpan(int y, int width, int& x0, int& x1) const {
     if (y < top_row || y > bottom_row) return false;
-    const double t = bottom_row > top_row
-                         ? static_cast<double>(y - top_row) / (bottom_row - top_row)
-                         : 0.0;
+    const double t =
+        bottom_row > top_row ? static_cast<double>(y - top_row) / (bottom_row - top_row) : 0.0;
     const double half = top_half_width + t * (bottom_half_width - top_half_width);
     x0 = std::max(0, static_cast<int>(std::lround(centre_x - half)));
     x1 = std::min(width - 1, static_cast<int>(std::lround(centre_x + half)));
@@ -55,14 +54,18 @@ void trapezoidHistogram(const cv::Mat& gray, const Trapezoid& s, Histogram& hist
     }
 }
 
-float Segment::length() const { return std::hypot(b.x - a.x, b.y - a.y); }
+float Segment::length() const {
+    return std::hypot(b.x - a.x, b.y - a.y);
+}
 
 float Segment::slope() const {
     const float dx = b.x - a.x;
     return dx > 1e-6F ? (b.y - a.y) / dx : 0.0F;
 }
 
-float Segment::rowAt(float x_px) const { return a.y + slope() * (x_px - a.x); }
+float Segment::rowAt(float x_px) const {
+    return a.y + slope() * (x_px - a.x);
+}
 
 namespace {
 
@@ -240,7 +243,8 @@ float SegmentScorer::weightAbove(const Segment& s) const {
     Quartiles qa;
     if (!bandQuartiles(s, false, qa)) return static_cast<float>(params_.weight_floor);
     // Eq. 13: W_above = alpha ||Q_A - Q_S||.
-    return clampWeight(params_.alpha_above * static_cast<double>(quartileDistance(qa, seed_)), params_.weight_floor);
+    return clampWeight(params_.alpha_above * static_cast<double>(quartileDistance(qa, seed_)),
+                       params_.weight_floor);
 }
 
 float SegmentScorer::weightColumn(const Segment& s) const {
@@ -301,7 +305,8 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
     const auto inv_w = 1.0F / static_cast<float>(width);
     const float edge_x = dir > 0 ? static_cast<float>(width - 1) : 0.0F;
     const auto max_slope = static_cast<float>(p.max_slope);
-    cv::Point2f pos = dir > 0 ? cands[static_cast<size_t>(seed)].b : cands[static_cast<size_t>(seed)].a;
+    cv::Point2f pos =
+        dir > 0 ? cands[static_cast<size_t>(seed)].b : cands[static_cast<size_t>(seed)].a;
     float slope = std::clamp(cands[static_cast<size_t>(seed)].slope(), -max_slope, max_slope);
     int joined = 0;
     constexpr float kOverlapPx = 1.0F;

@@ -27,7 +27,7 @@ struct ImageFolderOptions {
 };
 
 class ImageFolderCamera final : public hal::Camera {
-public:
+  public:
     // Lists the folder. Returns nullptr with `error` set when it is missing, holds no image,
     // or the options are invalid. Not for the hot path.
     static std::unique_ptr<ImageFolderCamera> open(const ImageFolderOptions& options,
@@ -46,7 +46,7 @@ public:
     bool finished() const { return finished_; }
     size_t frameCount() const { return files_.size(); }
 
-private:
+  private:
     ImageFolderCamera(const ImageFolderOptions& options, core::Clock& clock,
                       std::vector<std::string> files);
 

@@ -24,7 +24,7 @@ class Clock;
 namespace snomote::capture {
 
 class MjpegStreamParser {
-public:
+  public:
     // `max_part_bytes`: the largest JPEG accepted (the buffer is allocated once, here).
     explicit MjpegStreamParser(size_t max_part_bytes);
 
@@ -46,7 +46,7 @@ public:
     uint64_t partsOverwritten() const { return overwritten_; }
     const std::string& error() const { return error_; }
 
-private:
+  private:
     enum class State { StatusLine, Headers, Boundary, PartHeaders, Body, Failed };
     bool step();  // one parse step on buf_; false when more bytes are needed
     bool takeLine(std::string& line);
@@ -58,10 +58,10 @@ private:
     size_t pos_ = 0;             // parse position in buf_
     std::vector<uint8_t> part_;  // the newest complete part
     bool part_ready_ = false;
-    std::string boundary_;       // "--" + boundary
+    std::string boundary_;  // "--" + boundary
     std::string line_;
     int64_t content_length_ = -1;
-    bool skipping_ = false;      // inside an oversized part
+    bool skipping_ = false;  // inside an oversized part
     uint64_t parts_ = 0;
     uint64_t oversized_ = 0;
     uint64_t overwritten_ = 0;
@@ -77,7 +77,7 @@ struct MjpegHttpOptions {
 };
 
 class MjpegHttpCamera final : public hal::Camera {
-public:
+  public:
     // Checks the URL and allocates; does not connect yet (grab() does, without blocking).
     // Returns nullptr with `error` set on a bad URL or options.
     static std::unique_ptr<MjpegHttpCamera> open(const MjpegHttpOptions& options,
@@ -98,7 +98,7 @@ public:
     uint64_t reconnects() const { return connects_ > 0 ? connects_ - 1 : 0; }
     bool connected() const { return state_ == Conn::Streaming; }
 
-private:
+  private:
     enum class Conn { Idle, Connecting, Streaming };
     MjpegHttpCamera(const MjpegHttpOptions& options, core::Clock& clock);
     void startConnect(int64_t now_ns);

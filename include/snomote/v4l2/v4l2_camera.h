@@ -31,7 +31,7 @@ struct V4l2Options {
 };
 
 class V4l2Camera final : public hal::Camera {
-public:
+  public:
     // Validates the options; the device is opened by grab(). nullptr + `error` on bad options.
     static std::unique_ptr<V4l2Camera> open(const V4l2Options& options, core::Clock& clock,
                                             std::string& error);
@@ -51,7 +51,7 @@ public:
     uint64_t framesCorrupt() const { return corrupt_; }
     const std::string& lastError() const { return last_error_; }
 
-private:
+  private:
     V4l2Camera(const V4l2Options& options, core::Clock& clock);
     bool tryOpen();
     void closeDevice(int64_t now_ns, const std::string& why);

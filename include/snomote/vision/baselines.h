@@ -40,7 +40,7 @@ bool histogramPeakBounds(const Histogram& hist, double peak_frac, int& lo, int& 
 
 // Owns the buffers of the three baselines; one instance per frame size. Not thread-safe.
 class GroundBaselines {
-public:
+  public:
     GroundBaselines(const BaselineParams& params, cv::Size frame_size);
 
     // Each fills mask() (CV_8UC1, 255 = ground) from `gray` (CV_8UC1, the constructor's
@@ -52,7 +52,7 @@ public:
     const cv::Mat& mask() const { return mask_; }
     const Trapezoid& seedRegion() const { return seed_; }
 
-private:
+  private:
     bool check(const cv::Mat& gray) const;
 
     BaselineParams params_;

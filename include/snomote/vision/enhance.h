@@ -24,7 +24,7 @@ EnhanceParams enhanceParamsFromConfig(const core::Config& cfg);
 
 // Owns the CLAHE state and the output buffer. Not thread-safe; one instance per loop.
 class Enhancer {
-public:
+  public:
     // `frame_size` is the size of the frames apply() will see; the output is allocated here.
     Enhancer(const EnhanceParams& params, cv::Size frame_size);
     ~Enhancer();
@@ -39,7 +39,7 @@ public:
     // reference; it is overwritten by the next apply().
     const cv::Mat& output() const { return out_; }
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;  // holds the cv::CLAHE object
     cv::Size size_;

@@ -31,10 +31,10 @@ struct HorizonParams {
     double blur_sigma_px = 1.2;            // Gaussian blur before Canny (working pixels)
     double canny_low = 12.0;               // Canny hysteresis thresholds (Sobel 3x3 units)
     double canny_high = 36.0;
-    double rdp_epsilon_px = 1.5;           // RDP tolerance
-    double min_segment_px = 10.0;          // minimum candidate length
-    double max_segment_slope = 1.6;        // |dy/dx| of a candidate; the horizon is y(x)
-    int max_segments = 2048;               // candidates per frame; the rest are counted
+    double rdp_epsilon_px = 1.5;     // RDP tolerance
+    double min_segment_px = 10.0;    // minimum candidate length
+    double max_segment_slope = 1.6;  // |dy/dx| of a candidate; the horizon is y(x)
+    int max_segments = 2048;         // candidates per frame; the rest are counted
     // Sigma of the eq. 16 kernel around the predicted horizon, as a fraction of the height;
     // wide when the pose is uncertain or unknown.
     double predicted_sigma_frac = 0.35;
@@ -51,8 +51,8 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg);
 // camera centre perpendicular to gravity (the vanishing line). pitch_rad > 0 = camera tilted
 // up (horizon moves down), roll_rad > 0 = camera rolled right side down (horizon rises on the
 // right). Intrinsics in pixels. Returns a line in the same pixel frame as fx..cy.
-HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px,
-                                     double fy_px, double cx_px, double cy_px);
+HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px, double fy_px,
+                                     double cx_px, double cy_px);
 
 struct HorizonResult {
     std::vector<float> rows;  // horizon row per image column (may lie outside [0, height))
@@ -66,7 +66,7 @@ struct HorizonResult {
 
 // Owns every buffer of the extraction; one instance per camera. Not thread-safe.
 class HorizonDetector {
-public:
+  public:
     // `frame_size`: the size of the frames detect() will see.
     HorizonDetector(const HorizonParams& params, cv::Size frame_size);
     ~HorizonDetector();
@@ -86,7 +86,7 @@ public:
     double workScale() const { return scale_; }  // working pixels per frame pixel
     const HorizonParams& params() const { return params_; }
 
-private:
+  private:
     void buildSegments();
     void fillRows(const std::vector<cv::Point2f>& path_work);
     void fillRowsFromLine(const HorizonLine& line);

@@ -66,8 +66,8 @@ struct Segment {
     float w_dist = 0.0F;    // eq. 16
     float weight = 0.0F;    // their product
     float length() const;
-    float slope() const;               // dy/dx
-    float rowAt(float x_px) const;     // y on the segment's line at column x
+    float slope() const;            // dy/dx
+    float rowAt(float x_px) const;  // y on the segment's line at column x
 };
 
 // Walks the 8-connected pixels of a binary edge map (non-zero = edge, e.g. cv::Canny's output)
@@ -87,19 +87,19 @@ void simplifyRdp(const cv::Point* pts, int n, double epsilon_px, std::vector<int
                  std::vector<std::pair<int, int>>& stack);
 
 struct CueParams {
-    int band_gap_px = 2;          // rows skipped next to the segment (edge blur)
-    int band_height_px = 6;       // height of the areas B (below) and A (above)
+    int band_gap_px = 2;           // rows skipped next to the segment (edge blur)
+    int band_height_px = 6;        // height of the areas B (below) and A (above)
     double alpha_below = 0.00625;  // normalisation of eq. 12, per gray level
     double alpha_above = 0.0033;   // normalisation of eq. 13, per gray level
-    double column_margin = 2.0;   // widening of (Q_S(1), Q_S(3)) in eq. 14, gray levels
-    double weight_floor = 0.02;   // lower bound of every weight, so no single cue vetoes
-    double sigma_px = 80.0;       // sigma of the Gaussian kernel of eq. 16
+    double column_margin = 2.0;    // widening of (Q_S(1), Q_S(3)) in eq. 14, gray levels
+    double weight_floor = 0.02;    // lower bound of every weight, so no single cue vetoes
+    double sigma_px = 80.0;        // sigma of the Gaussian kernel of eq. 16
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and
 // the per-column counts of seed-coloured pixels that make eq. 15 a sum over columns.
 class SegmentScorer {
-public:
+  public:
     // Allocates for frames of `size`.
     explicit SegmentScorer(cv::Size size);
 
@@ -112,19 +112,19 @@ public:
     void score(Segment& s, const HorizonLine& predicted) const;
 
     // Individual cues (eq. 11-16), exposed for tests.
-    float weightLength(const Segment& s) const;                               // eq. 11
-    float weightBelow(const Segment& s) const;                                // eq. 12
-    float weightAbove(const Segment& s) const;                                // eq. 13
-    float weightColumn(const Segment& s) const;                               // eq. 14-15
+    float weightLength(const Segment& s) const;                                  // eq. 11
+    float weightBelow(const Segment& s) const;                                   // eq. 12
+    float weightAbove(const Segment& s) const;                                   // eq. 13
+    float weightColumn(const Segment& s) const;                                  // eq. 14-15
     float weightDistance(const Segment& s, const HorizonLine& predicted) const;  // eq. 16
     // Quartiles of the band below (below = true) or above the segment; false when the band
     // lies outside the image.
     bool bandQuartiles(const Segment& s, bool below, Quartiles& out) const;
 
-private:
+  private:
     cv::Size size_;
-    cv::Mat gray_;        // header onto the caller's frame
-    cv::Mat col_count_;   // CV_32S (rows+1) x cols: seed-coloured pixels from row y down
+    cv::Mat gray_;       // header onto the caller's frame
+    cv::Mat col_count_;  // CV_32S (rows+1) x cols: seed-coloured pixels from row y down
     Quartiles seed_;
     CueParams params_;
 };

@@ -17,11 +17,12 @@ namespace {
 namespace fs = std::filesystem;
 
 class ImageFolderCameraTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
-        dir_ = fs::temp_directory_path() /
-               ("snomote_replay_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        dir_ =
+            fs::temp_directory_path() /
+            ("snomote_replay_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+             "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
         fs::remove_all(dir_);
         fs::create_directories(dir_);
         // Frame i is uniformly 10 * (i + 1); 32x24 frames, delivered at 64x48.
@@ -76,7 +77,8 @@ TEST_F(ImageFolderCameraTest, DeliversFramesAtTheReplayRateAndCountsStaleOnes) {
 }
 
 TEST_F(ImageFolderCameraTest, LoopsAndSkipsCorruptImages) {
-    std::ofstream(dir_ / "f2.png", std::ios::trunc | std::ios::binary) << "\x89PNG\r\n\x1a\ntruncated";
+    std::ofstream(dir_ / "f2.png", std::ios::trunc | std::ios::binary)
+        << "\x89PNG\r\n\x1a\ntruncated";
     auto cam = open(true);
     ASSERT_TRUE(cam);
     int delivered = 0;

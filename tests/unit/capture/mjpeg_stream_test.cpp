@@ -73,8 +73,9 @@ TEST(MjpegStreamParser, PartsWithAndWithoutLengthInAnySplit) {
 TEST(MjpegStreamParser, KeepsTheNewestAndCountsOverwrittenAndOversized) {
     MjpegStreamParser p(2048);
     const std::string big(5000, 'x');
-    ASSERT_TRUE(feedAll(p, kHeader + part(jpeg(1), true) + part(big, true) + part(big, false) +
-                               part(jpeg(2), true) + "--myboundary\r\n",
+    ASSERT_TRUE(feedAll(p,
+                        kHeader + part(jpeg(1), true) + part(big, true) + part(big, false) +
+                            part(jpeg(2), true) + "--myboundary\r\n",
                         100000));
     EXPECT_EQ(p.partsOversized(), 2u);
     EXPECT_EQ(p.partsComplete(), 2u);
@@ -107,7 +108,7 @@ TEST(Base64, Rfc4648Vectors) {
 // a truncated one, then drops the stream; the second serves one more good JPEG. Each part is
 // sent once the client has dealt with the previous one, so nothing is merged by timing.
 class FakeAxisServer {
-public:
+  public:
     FakeAxisServer() {
         fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
         sockaddr_in a{};
@@ -133,7 +134,7 @@ public:
     std::string request() const { return request_; }
     std::atomic<int> client_events{0};  // frames delivered + corrupt, set by the test
 
-private:
+  private:
     bool waitEvents(int n) {
         for (int i = 0; i < 1000 && !stop_; ++i) {
             if (client_events.load() >= n) return true;
@@ -192,7 +193,8 @@ TEST(MjpegHttpCamera, ReconnectsAfterADroppedStreamAndSkipsCorruptJpegs) {
     ASSERT_TRUE(server.ok());
     core::SimClock clock(1'000'000'000);
     MjpegHttpOptions o;
-    o.url = "http://root:pass@127.0.0.1:" + std::to_string(server.port()) + "/axis-cgi/mjpg/video.cgi";
+    o.url =
+        "http://root:pass@127.0.0.1:" + std::to_string(server.port()) + "/axis-cgi/mjpg/video.cgi";
     o.size = cv::Size(64, 48);
     std::string err;
     auto cam = MjpegHttpCamera::open(o, clock, err);
@@ -211,7 +213,8 @@ TEST(MjpegHttpCamera, ReconnectsAfterADroppedStreamAndSkipsCorruptJpegs) {
     EXPECT_NEAR(values[1], 150, 2);
     EXPECT_EQ(cam->framesCorrupt(), 2u);  // garbage and truncated
     EXPECT_GE(cam->reconnects(), 1u);
-    EXPECT_NE(server.request().find("GET /axis-cgi/mjpg/video.cgi HTTP/1.0\r\n"), std::string::npos);
+    EXPECT_NE(server.request().find("GET /axis-cgi/mjpg/video.cgi HTTP/1.0\r\n"),
+              std::string::npos);
     EXPECT_NE(server.request().find("Authorization: Basic cm9vdDpwYXNz\r\n"), std::string::npos);
 }
 

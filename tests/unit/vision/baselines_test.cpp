@@ -34,7 +34,8 @@ TEST(HistogramPeak, BoundsOfTheLargestPeak) {
 
 TEST(Baselines, TwoRegionImage) {
     // Equally smooth regions, ground the larger: its histogram peak is the largest.
-    const cv::Mat img = test::scene(kSize, [](double) { return 100.0; }, 210, 2, 120, 2);
+    const cv::Mat img = test::scene(
+        kSize, [](double) { return 100.0; }, 210, 2, 120, 2);
     GroundBaselines b(BaselineParams{}, kSize);
     ASSERT_TRUE(b.aht(img));
     EXPECT_LT(errorPct(b.mask(), 100.0), 2.0);  // ground is the majority here
@@ -46,7 +47,8 @@ TEST(Baselines, TwoRegionImage) {
 
 TEST(Baselines, AhtFailsWhenSkyIsTheMajorityButTheSeedVariantsDoNot) {
     // The thesis' Figure 16a: pitched up, mostly sky. AHT keeps the sky; AHT-S and RG do not.
-    const cv::Mat img = test::scene(kSize, [](double) { return 170.0; }, 210, 2, 120, 6);
+    const cv::Mat img = test::scene(
+        kSize, [](double) { return 170.0; }, 210, 2, 120, 6);
     GroundBaselines b(BaselineParams{}, kSize);
     ASSERT_TRUE(b.aht(img));
     EXPECT_GT(errorPct(b.mask(), 170.0), 50.0);
@@ -58,7 +60,8 @@ TEST(Baselines, AhtFailsWhenSkyIsTheMajorityButTheSeedVariantsDoNot) {
 
 TEST(Baselines, RegionGrowingStaysConnected) {
     // A patch of ground colour in the sky, not touching the ground, is not grown into.
-    cv::Mat img = test::scene(kSize, [](double) { return 100.0; }, 210, 2, 120, 6);
+    cv::Mat img = test::scene(
+        kSize, [](double) { return 100.0; }, 210, 2, 120, 6);
     img(cv::Rect(20, 20, 40, 30)).setTo(120);
     GroundBaselines b(BaselineParams{}, kSize);
     ASSERT_TRUE(b.regionGrow(img));

@@ -72,8 +72,8 @@ TEST(Enhancer, RejectsWrongFrames) {
 TEST(Enhancer, ParamsComeFromConfig) {
     core::Config cfg;
     core::ConfigError err;
-    ASSERT_TRUE(core::parseConfig("[enhance]\nclip_limit = 4.5\ntile_grid_cols = 6\n", "t.toml",
-                                  cfg, err))
+    ASSERT_TRUE(
+        core::parseConfig("[enhance]\nclip_limit = 4.5\ntile_grid_cols = 6\n", "t.toml", cfg, err))
         << err.message;
     const EnhanceParams p = enhanceParamsFromConfig(cfg);
     EXPECT_DOUBLE_EQ(p.clip_limit, 4.5);

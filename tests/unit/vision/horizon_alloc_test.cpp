@@ -29,8 +29,12 @@ void* operator new(std::size_t n) {
     if (void* p = std::malloc(n ? n : 1)) return p;
     throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
 
 #if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 extern "C" {
@@ -78,14 +82,16 @@ Counts count(F&& f) {
 }
 
 class AllocTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override { cv::setNumThreads(1); }  // the pool's own bookkeeping aside
 };
 
 TEST_F(AllocTest, HorizonDetectorAllocatesOnlyInsideOpenCv) {
     const cv::Size size(640, 480);
-    const cv::Mat a = test::scene(size, [](double x) { return 200 + 0.1 * x; }, 200, 2, 120, 8, 1);
-    const cv::Mat b = test::scene(size, [](double x) { return 180 - 0.2 * x; }, 210, 2, 110, 9, 2);
+    const cv::Mat a = test::scene(
+        size, [](double x) { return 200 + 0.1 * x; }, 200, 2, 120, 8, 1);
+    const cv::Mat b = test::scene(
+        size, [](double x) { return 180 - 0.2 * x; }, 210, 2, 110, 9, 2);
     HorizonDetector det(HorizonParams{}, size);
     const HorizonLine pred{240.0, 0.0};
     for (int i = 0; i < 3; ++i) {
@@ -108,14 +114,17 @@ TEST_F(AllocTest, HorizonDetectorAllocatesOnlyInsideOpenCv) {
     if (kCountsMalloc) {
         EXPECT_EQ(c.mallocs, base.mallocs);
     }
-    std::printf("HorizonDetector::detect: %ld operator new, %ld malloc-family calls per frame, "
-                "all inside cv::resize/GaussianBlur/Canny\n", c.news, c.mallocs);
+    std::printf(
+        "HorizonDetector::detect: %ld operator new, %ld malloc-family calls per frame, "
+        "all inside cv::resize/GaussianBlur/Canny\n",
+        c.news, c.mallocs);
 }
 
 // Which OpenCV calls of the pipeline allocate on preallocated outputs (printed for the record).
 TEST_F(AllocTest, OpenCvCallsOnPreallocatedBuffers) {
     const cv::Size size(640, 480);
-    const cv::Mat a = test::scene(size, [](double x) { return 200 + 0.1 * x; }, 200, 2, 120, 8, 1);
+    const cv::Mat a = test::scene(
+        size, [](double x) { return 200 + 0.1 * x; }, 200, 2, 120, 8, 1);
     cv::Mat small(240, 320, CV_8UC1), blurred(240, 320, CV_8UC1), edges(240, 320, CV_8UC1);
     auto run = [&](const char* name, auto&& f) {
         f();
@@ -131,7 +140,8 @@ TEST_F(AllocTest, OpenCvCallsOnPreallocatedBuffers) {
 
 TEST_F(AllocTest, EnhancerAllocatesOnlyInsideOpenCv) {
     const cv::Size size(640, 480);
-    const cv::Mat a = test::scene(size, [](double) { return 200; }, 200, 2, 120, 8, 1);
+    const cv::Mat a = test::scene(
+        size, [](double) { return 200; }, 200, 2, 120, 8, 1);
     Enhancer enh(EnhanceParams{}, size);
     enh.apply(a);
     enh.apply(a);

@@ -128,9 +128,10 @@ TEST(EdgeChains, StopsAtCapacity) {
 // Two regions: sky 200 above row 100, ground 120 below, no noise, so the weights can be
 // computed by hand.
 class WeightsTest : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
-        img_ = test::scene(size_, [](double) { return 99.5; }, 200, 0, 120, 0);
+        img_ = test::scene(
+            size_, [](double) { return 99.5; }, 200, 0, 120, 0);
         params_.sigma_px = 20.0;
         seed_ = {120.0F, 120.0F, 120.0F};
         ASSERT_TRUE(scorer_.setFrame(img_, seed_, params_));
@@ -153,13 +154,15 @@ TEST_F(WeightsTest, ColourBelowMatchesTheSeedOnlyOnTheHorizon) {  // eq. 12
     const double expected = 1.0 - params_.alpha_below * 80.0 * std::sqrt(3.0);
     EXPECT_NEAR(scorer_.weightBelow(seg(50, 50, 150, 50)), expected, 1e-5);
     // At the bottom edge there is no area below: the floor.
-    EXPECT_FLOAT_EQ(scorer_.weightBelow(seg(50, 239, 150, 239)), static_cast<float>(params_.weight_floor));
+    EXPECT_FLOAT_EQ(scorer_.weightBelow(seg(50, 239, 150, 239)),
+                    static_cast<float>(params_.weight_floor));
 }
 
 TEST_F(WeightsTest, ColourAboveDiffersFromTheSeedOnlyOnTheHorizon) {  // eq. 13
     EXPECT_NEAR(scorer_.weightAbove(seg(50, 99.5F, 150, 99.5F)),
                 params_.alpha_above * 80.0 * std::sqrt(3.0), 1e-5);
-    EXPECT_FLOAT_EQ(scorer_.weightAbove(seg(50, 180, 150, 180)), static_cast<float>(params_.weight_floor));
+    EXPECT_FLOAT_EQ(scorer_.weightAbove(seg(50, 180, 150, 180)),
+                    static_cast<float>(params_.weight_floor));
 }
 
 TEST_F(WeightsTest, ColumnCountsSeedColouredPixelsBelow) {  // eq. 14-15
@@ -209,7 +212,8 @@ TEST(Extend, JoinsCollinearCandidatesAndExtendsToTheEdges) {
 }
 
 TEST(Extend, AWeakFarOffCandidateLosesToTheTrajectory) {
-    std::vector<Segment> c = {weighted(100, 50, 200, 60, 1.0F), weighted(210, 140, 240, 140, 0.05F)};
+    std::vector<Segment> c = {weighted(100, 50, 200, 60, 1.0F),
+                              weighted(210, 140, 240, 140, 0.05F)};
     std::vector<cv::Point2f> path;
     std::vector<uint8_t> used;
     EXPECT_EQ(extendHorizon(c, 0, 320, ExtendParams{}, path, used), 0);

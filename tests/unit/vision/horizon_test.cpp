@@ -115,7 +115,8 @@ TEST(HorizonDetector, IgnoresAStrongerCloudEdgeAboveTheHorizon) {
     for (const Segment& c : det.candidates()) {
         const float mid = 0.5F * (c.a.y + c.b.y);
         if (std::abs(mid - 69.5F) < 3.0F) cloud_len = std::max(cloud_len, c.w_len);
-        if (std::abs(mid - static_cast<float>(truth(0.5 * static_cast<double>(c.a.x + c.b.x)))) < 3.0F)
+        if (std::abs(mid - static_cast<float>(truth(0.5 * static_cast<double>(c.a.x + c.b.x)))) <
+            3.0F)
             horizon_len = std::max(horizon_len, c.w_len);
     }
     EXPECT_GT(cloud_len, 0.5F);
@@ -128,7 +129,8 @@ TEST(HorizonDetector, IgnoresAStrongerCloudEdgeAboveTheHorizon) {
 }
 
 TEST(HorizonDetector, FullWhiteoutFallsBackToThePrediction) {
-    const cv::Mat img = test::scene(kSize, [](double) { return -1.0; }, 215, 2, 215, 2, 13);
+    const cv::Mat img = test::scene(
+        kSize, [](double) { return -1.0; }, 215, 2, 215, 2, 13);
     HorizonDetector det(HorizonParams{}, kSize);
     const HorizonLine pred{100.0, 0.1};
     ASSERT_TRUE(det.detect(img, pred));
@@ -191,8 +193,9 @@ TEST(HorizonDetector, RealHorizonUavFrames) {
     std::unique_ptr<HorizonDetector> det;
     for (size_t i = 0; i < images.size(); i += 48) {
         gray = cv::imread(images[i].string(), cv::IMREAD_GRAYSCALE);
-        truth = cv::imread((root / "masks" / "land" / (images[i].stem().string() + ".png")).string(),
-                           cv::IMREAD_GRAYSCALE);
+        truth =
+            cv::imread((root / "masks" / "land" / (images[i].stem().string() + ".png")).string(),
+                       cv::IMREAD_GRAYSCALE);
         ASSERT_FALSE(gray.empty());
         ASSERT_EQ(truth.size(), gray.size());
         cv::threshold(truth, truth, 127, 255, cv::THRESH_BINARY);

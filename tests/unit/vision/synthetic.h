@@ -15,7 +15,8 @@ inline cv::Mat scene(cv::Size size, const std::function<double(double)>& horizon
     for (int y = 0; y < size.height; ++y) {
         for (int x = 0; x < size.width; ++x) {
             const bool is_ground = y > horizon(x);
-            const double v = is_ground ? ground + rng.gaussian(ground_sd) : sky + rng.gaussian(sky_sd);
+            const double v =
+                is_ground ? ground + rng.gaussian(ground_sd) : sky + rng.gaussian(sky_sd);
             img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(v);
         }
     }
