@@ -11,3 +11,6 @@ snomote_add_test(no_alloc_test SOURCES daemon/no_alloc_test.cpp
                  DEPS snomote::daemon snomote_test_support)
 snomote_add_test(daemon_process_test SOURCES daemon/daemon_process_test.cpp DEPS snomote::core)
 add_dependencies(daemon_process_test snomoted)
+
+snomote_add_test(science_log_test SOURCES record/science_log_test.cpp
+                 DEPS snomote::record snomote_test_support LABELS core)
