@@ -8,7 +8,7 @@
 namespace snomote::record {
 
 void UtcReference::update(const msg::GpsFix& fix) {
-    if (fix.utc_days < 0 || fix.receive_time_ns == 0 || !std::isfinite(fix.utc_time_of_day_s))
+    if (fix.utc_days < 0 || !std::isfinite(fix.utc_time_of_day_s))
         return;
     int64_t utc_ns = static_cast<int64_t>(fix.utc_days) * kNsPerDay +
                      static_cast<int64_t>(std::llround(fix.utc_time_of_day_s * 1e9));

@@ -16,3 +16,5 @@ snomote_add_test(science_log_test SOURCES record/science_log_test.cpp
                  DEPS snomote::record snomote_test_support LABELS core)
 snomote_add_test(power_cut_test SOURCES record/power_cut_test.cpp DEPS snomote::record)
 snomote_add_test(track_writer_test SOURCES record/track_writer_test.cpp DEPS snomote::record)
+snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
+                 DEPS snomote::record snomote::opencv snomote_test_support)

@@ -20,7 +20,7 @@ inline constexpr int64_t kUnknownUtc = INT64_MIN;
 // second on NMEA at 1 Hz) is the error of the stamp.
 class UtcReference {
 public:
-    // Takes the offset from a fix that carries a date and a receive time; ignores others.
+    // Takes the offset from a fix that carries a date (utc_days >= 0); ignores others.
     void update(const msg::GpsFix& fix);
     // Sets the offset directly: UTC `utc_ns` (since 1970) at monotonic `mono_ns`.
     void set(int64_t utc_ns, int64_t mono_ns);
