@@ -95,42 +95,43 @@ std::unique_ptr<RawRecorder> RawRecorder::open(const RawRecorderOptions& options
         return nullptr;
     }
     std::unique_ptr<RawRecorder> r(new RawRecorder(options, fs));
-    auto writeFile = [&](const std::string& name, const std::string& text) {
-        const std::string path = options.dir + "/" + name;
-        int fd = fs.open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        bool ok = fd >= 0 && writeAll(fs, fd, text.data(), text.size()) && fs.datasync(fd) == 0;
-        if (fd >= 0) fs.close(fd);
-        if (!ok) error = path + ": cannot write: " + std::strerror(errno);
-        return ok;
-    };
-    char buf[1024];
-    std::snprintf(buf, sizeof buf,
-                  "# snomote dataset (src/record/README.md)\n"
-                  "format = \"snomote-dataset\"\nversion = %d\nsource = \"recorded\"\n"
-                  "frames = \"frames.csv\"\nnmea = \"nmea.csv\"\ncommands = \"commands.csv\"\n"
-                  "adc = \"adc.csv\"\ncamera = \"camera.toml\"\n",
-                  kFormatVersion);
-    if (!writeFile("dataset.toml", buf)) return nullptr;
-    std::snprintf(buf, sizeof buf,
-                  "# Pinhole camera of this dataset (OpenCV conventions: pixel centres on integers)\n"
-                  "[camera]\nwidth_px = %d\nheight_px = %d\nfx_px = %.6f\nfy_px = %.6f\n"
-                  "cx_px = %.6f\ncy_px = %.6f\n"
-                  "# Mounting on the chassis\nheight_m = %.6f\nforward_m = %.6f\ntilt_deg = %.6f\n",
-                  camera.width_px, camera.height_px, camera.fx_px, camera.fy_px, camera.cx_px,
-                  camera.cy_px, camera.height_m, camera.forward_m, camera.tilt_deg);
-    if (!writeFile("camera.toml", buf)) return nullptr;
+    // Metadata in the simulator's layout (OpenCV FileStorage YAML), so replay reads one format.
+    try {
+        cv::FileStorage ds(options.dir + "/dataset.yaml", cv::FileStorage::WRITE);
+        ds << "format" << "snomote-dataset-1";
+        ds << "source" << "recorded";
+        ds << "frame_rate_hz" << options.frame_rate_hz;
+        ds << "frame_format" << (options.jpeg ? "jpg" : "png");
+        ds.release();
+        cv::FileStorage cs(options.dir + "/camera.yaml", cv::FileStorage::WRITE);
+        cs << "width" << camera.width_px << "height" << camera.height_px << "fx" << camera.fx_px
+           << "fy" << camera.fy_px << "cx" << camera.cx_px << "cy" << camera.cy_px;
+        const cv::Matx33d k(camera.fx_px, 0, camera.cx_px, 0, camera.fy_px, camera.cy_px, 0, 0, 1);
+        cs << "camera_matrix" << cv::Mat(k) << "distortion" << cv::Mat::zeros(1, 5, CV_64F);
+        cs << "mount_height_m" << camera.height_m << "mount_forward_m" << camera.forward_m
+           << "tilt_deg" << camera.tilt_deg;
+        cs.release();
+    } catch (const cv::Exception& e) {  // start-up only: FileStorage reports errors by throwing
+        error = "raw dataset '" + options.dir + "': cannot write its metadata: " + e.what();
+        return nullptr;
+    }
 
     const size_t cap = options.buffer_bytes;
-    r->nmea_raw_ = std::make_unique<Stream>(fs, cap);
-    r->nmea_index_ = std::make_unique<Stream>(fs, cap);
-    r->commands_ = std::make_unique<Stream>(fs, cap);
-    r->adc_ = std::make_unique<Stream>(fs, cap);
+    for (auto* s : {&r->nmea_raw_, &r->nmea_sentences_, &r->nmea_chunks_, &r->commands_,
+                    &r->actuators_, &r->adc_})
+        *s = std::make_unique<Stream>(fs, cap);
     const std::string& d = options.dir;
-    if (!r->nmea_raw_->open(d + "/nmea.raw", nullptr) ||
-        !r->nmea_index_->open(d + "/nmea.csv", "receive_time_ns,offset,length\n") ||
+    if (!r->nmea_raw_->open(d + "/nmea.log", nullptr) ||
+        !r->nmea_sentences_->open(d + "/nmea.csv", "receive_time_ns,sentence\n") ||
+        !r->nmea_chunks_->open(d + "/nmea_chunks.csv", "receive_time_ns,offset,length\n") ||
         !r->commands_->open(d + "/commands.csv",
                             "time_ns,speed_mps,yaw_rate_rps,steering_deg,motor_duty,brake\n") ||
-        !r->adc_->open(d + "/adc.csv", "time_ns,channel,volts\n")) {
+        !r->actuators_->open(d + "/actuators.csv",
+                             "time_ns,motor_period_ns,motor_duty_ns,motor_enabled,motor_forward,"
+                             "servo_period_ns,servo_duty_ns,servo_enabled\n") ||
+        !r->adc_->open(d + "/adc.csv",
+                       "time_ns,temperature_v,humidity_v,pressure_v,accel_x_v,accel_y_v,"
+                       "accel_z_v,battery_v\n")) {
         error = "raw dataset '" + d + "': cannot create its files: " + std::strerror(errno);
         return nullptr;
     }
@@ -267,20 +268,35 @@ bool RawRecorder::recordNmea(const uint8_t* bytes, size_t size, int64_t receive_
     w.put(',');
     w.putInt(static_cast<int64_t>(size));
     w.put('\n');
-    // The index row is added only once its bytes are in, so offsets never point past the data.
+    // The chunk row is added only once its bytes are in, so offsets never point past the data.
     if (!nmea_raw_->add(bytes, size)) {
-        ++stats_.records_dropped;
-        return false;
-    }
-    if (!nmea_index_->add(row, w.size())) {
-        // The bytes are in nmea.raw without an index row: account for them so later offsets
-        // stay right; replay skips unindexed bytes.
-        nmea_offset_ += size;
         ++stats_.records_dropped;
         return false;
     }
     nmea_offset_ += size;
     stats_.nmea_bytes += size;
+    if (!nmea_chunks_->add(row, w.size())) ++stats_.records_dropped;
+    // One nmea.csv row per line, stamped with the receive time of the read that ended it.
+    // Control bytes (binary junk between sentences) become '?' there; nmea.log keeps them.
+    char line[sizeof nmea_line_ + 32];
+    for (size_t i = 0; i < size; ++i) {
+        const uint8_t c = bytes[i];
+        if (c == '\r') continue;
+        if (c != '\n') {
+            if (nmea_line_len_ < sizeof nmea_line_)
+                nmea_line_[nmea_line_len_++] = (c < 0x20 || c == 0x7f) ? '?' : static_cast<char>(c);
+            continue;
+        }
+        if (nmea_line_len_ == 0) continue;
+        TextWriter lw(line, sizeof line);
+        lw.putInt(receive_time_ns);
+        lw.put(',');
+        lw.put(nmea_line_, nmea_line_len_);
+        lw.put('\n');
+        nmea_line_len_ = 0;
+        if (lw.overflowed() || !nmea_sentences_->add(line, lw.size())) ++stats_.records_dropped;
+        else ++stats_.nmea_sentences;
+    }
     return true;
 }
 
@@ -311,7 +327,7 @@ bool RawRecorder::recordCommand(const msg::DriveCommand& c, int64_t time_ns) {
     return true;
 }
 
-bool RawRecorder::recordAdc(const char* channel, double volts, int64_t time_ns) {
+bool RawRecorder::recordActuators(const ActuatorOutputs& a, int64_t time_ns) {
     if (stopped_) {
         ++stats_.records_dropped;
         return false;
@@ -319,12 +335,33 @@ bool RawRecorder::recordAdc(const char* channel, double volts, int64_t time_ns) 
     char row[160];
     TextWriter w(row, sizeof row);
     w.putInt(time_ns);
-    w.put(',');
-    // Channel names are identifiers chosen by the caller; keep the row parseable regardless.
-    for (const char* p = channel; *p && w.size() < 64; ++p)
-        w.put(*p == ',' || *p == '\n' || *p == '\r' ? '_' : *p);
-    w.put(',');
-    w.putDouble(volts, 6);
+    for (int64_t v : {int64_t{a.motor_period_ns}, int64_t{a.motor_duty_ns}, int64_t{a.motor_enabled},
+                      int64_t{a.motor_forward}, int64_t{a.servo_period_ns}, int64_t{a.servo_duty_ns},
+                      int64_t{a.servo_enabled}}) {
+        w.put(',');
+        w.putInt(v);
+    }
+    w.put('\n');
+    if (w.overflowed() || !actuators_->add(row, w.size())) {
+        ++stats_.records_dropped;
+        return false;
+    }
+    ++stats_.actuator_samples;
+    return true;
+}
+
+bool RawRecorder::recordAdc(const AdcVolts& adc, int64_t time_ns) {
+    if (stopped_) {
+        ++stats_.records_dropped;
+        return false;
+    }
+    char row[256];
+    TextWriter w(row, sizeof row);
+    w.putInt(time_ns);
+    for (double v : adc.volts) {
+        w.put(',');
+        w.putDouble(v, 5);
+    }
     w.put('\n');
     if (w.overflowed() || !adc_->add(row, w.size())) {
         ++stats_.records_dropped;
@@ -337,7 +374,8 @@ bool RawRecorder::recordAdc(const char* channel, double volts, int64_t time_ns) 
 bool RawRecorder::sync(int64_t now_ns, bool force) {
     if (stopped_) return true;
     bool ok = true;
-    Stream* streams[] = {nmea_raw_.get(), nmea_index_.get(), commands_.get(), adc_.get()};
+    Stream* streams[] = {nmea_raw_.get(), nmea_sentences_.get(), nmea_chunks_.get(),
+                         commands_.get(), actuators_.get(), adc_.get()};
     for (Stream* s : streams) {
         if (!s->flush()) {
             ok = false;
@@ -372,7 +410,8 @@ void RawRecorder::stop(int64_t now_ns) {
     }
     wake_.notify_one();
     if (encoder_.joinable()) encoder_.join();
-    for (auto* s : {nmea_raw_.get(), nmea_index_.get(), commands_.get(), adc_.get()})
+    for (auto* s : {nmea_raw_.get(), nmea_sentences_.get(), nmea_chunks_.get(), commands_.get(),
+                    actuators_.get(), adc_.get()})
         if (s) s->close();
     if (frames_csv_fd_ >= 0) {
         fs_.close(frames_csv_fd_);

@@ -168,12 +168,20 @@ bool Recorder::recordCommand(const msg::DriveCommand& command, int64_t time_ns) 
     return raw_->recordCommand(command, time_ns);
 }
 
-bool Recorder::recordAdc(const char* channel, double volts, int64_t time_ns) {
+bool Recorder::recordActuators(const ActuatorOutputs& outputs, int64_t time_ns) {
     if (!raw_active_) {
         raw_refused_ += raw_stopped_for_disk_;
         return false;
     }
-    return raw_->recordAdc(channel, volts, time_ns);
+    return raw_->recordActuators(outputs, time_ns);
+}
+
+bool Recorder::recordAdc(const AdcVolts& adc, int64_t time_ns) {
+    if (!raw_active_) {
+        raw_refused_ += raw_stopped_for_disk_;
+        return false;
+    }
+    return raw_->recordAdc(adc, time_ns);
 }
 
 void Recorder::stopRaw(int64_t now_ns, const char* why) {

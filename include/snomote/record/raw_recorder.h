@@ -1,23 +1,32 @@
 #pragma once
 // The raw recorder: writes what the sensors delivered, as one dataset directory that
-// `snomoted --replay DIR` plays back through the loop (format: src/record/README.md, shared
-// with the simulator's `snomote-sim render`).
+// `snomoted --replay DIR` plays back through the loop. The layout is the simulator's (written by
+// `snomote-sim render`, documented in src/sim/README.md), minus the ground truth:
 //
-//   DIR/dataset.toml   format name and version, source = "recorded"
-//   DIR/camera.toml    intrinsics and mounting of the camera
-//   DIR/frames.csv     index,capture_time_ns,file            (file relative to DIR)
+//   DIR/dataset.yaml     format: snomote-dataset-1, source: recorded   (OpenCV FileStorage YAML)
+//   DIR/camera.yaml      width, height, fx, fy, cx, cy, camera_matrix, distortion,
+//                        mount_height_m, mount_forward_m, tilt_deg
+//   DIR/frames.csv       index,capture_time_ns,file                  (file relative to DIR)
 //   DIR/frames/NNNNNN.png|jpg
-//   DIR/nmea.raw       the GPS bytes exactly as read, concatenated
-//   DIR/nmea.csv       receive_time_ns,offset,length         (one row per read of nmea.raw)
-//   DIR/commands.csv   time_ns,speed_mps,yaw_rate_rps,steering_deg,motor_duty,brake
-//   DIR/adc.csv        time_ns,channel,volts
-// Times are the loop's monotonic clock in ns (the simulated clock in lockstep runs).
+//   DIR/nmea.log         the GPS bytes exactly as read, concatenated
+//   DIR/nmea.csv         receive_time_ns,sentence                    (one row per line received;
+//                        the sentence is the rest of the row, commas included, without CR LF)
+//   DIR/actuators.csv    time_ns,motor_period_ns,motor_duty_ns,motor_enabled,motor_forward,
+//                        servo_period_ns,servo_duty_ns,servo_enabled (the PWM outputs)
+//   DIR/adc.csv          time_ns,temperature_v,humidity_v,pressure_v,accel_x_v,accel_y_v,
+//                        accel_z_v,battery_v                         (volts at the ADC pins)
+// and, beyond the simulator's files:
+//   DIR/nmea_chunks.csv  receive_time_ns,offset,length  (each read of nmea.log: byte-exact replay)
+//   DIR/commands.csv     time_ns,speed_mps,yaw_rate_rps,steering_deg,motor_duty,brake
+// Times are the loop's monotonic clock in ns (the simulated clock in lockstep runs). An ADC
+// reading that failed is an empty field.
 //
 // The loop thread only copies: frames into one of a few preallocated slots that an encoder
 // thread turns into files; rows and NMEA bytes into preallocated buffers that sync() writes.
 // Nothing is allocated per call once the first frame has sized the slots.
 
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -50,6 +59,32 @@ struct CameraInfo {
     double tilt_deg = 8.0;    // below the chassis' forward axis
 };
 
+// The PWM outputs as the actuate stage last wrote them (columns of actuators.csv).
+struct ActuatorOutputs {
+    uint32_t motor_period_ns = 0;
+    uint32_t motor_duty_ns = 0;
+    bool motor_enabled = false;
+    bool motor_forward = true;
+    uint32_t servo_period_ns = 0;
+    uint32_t servo_duty_ns = 0;
+    bool servo_enabled = false;
+};
+
+// One reading of every weather ADC channel, in volts at the pin (columns of adc.csv).
+enum AdcSignal : int {
+    kAdcTemperature = 0,
+    kAdcHumidity,
+    kAdcPressure,
+    kAdcAccelX,
+    kAdcAccelY,
+    kAdcAccelZ,
+    kAdcBattery,
+    kAdcSignals
+};
+struct AdcVolts {
+    double volts[kAdcSignals] = {NAN, NAN, NAN, NAN, NAN, NAN, NAN};  // NaN = read failed
+};
+
 struct RawRecorderOptions {
     std::string dir;                  // the dataset directory (created)
     double frame_rate_hz = 2.0;       // frames kept per second at most
@@ -65,7 +100,9 @@ struct RawRecorderStats {
     uint64_t frames_skipped = 0;   // above frame_rate_hz
     uint64_t frames_dropped = 0;   // queue full, stopped, or a write error
     uint64_t nmea_bytes = 0;
+    uint64_t nmea_sentences = 0;
     uint64_t commands = 0;
+    uint64_t actuator_samples = 0;
     uint64_t adc_samples = 0;
     uint64_t records_dropped = 0;  // NMEA reads, commands, ADC rows refused (stopped, buffer full)
     uint64_t write_errors = 0;
@@ -87,7 +124,8 @@ public:
     bool recordFrame(const cv::Mat& gray, int64_t capture_time_ns);
     bool recordNmea(const uint8_t* bytes, size_t size, int64_t receive_time_ns);
     bool recordCommand(const msg::DriveCommand& command, int64_t time_ns);
-    bool recordAdc(const char* channel, double volts, int64_t time_ns);
+    bool recordActuators(const ActuatorOutputs& outputs, int64_t time_ns);
+    bool recordAdc(const AdcVolts& adc, int64_t time_ns);
 
     // Per tick: writes buffered rows and bytes, fdatasyncs every sync_interval_s. Returns false
     // on a write error.
@@ -110,7 +148,9 @@ private:
 
     RawRecorderOptions options_;
     FileSystem& fs_;
-    std::unique_ptr<Stream> nmea_raw_, nmea_index_, commands_, adc_;
+    std::unique_ptr<Stream> nmea_raw_, nmea_sentences_, nmea_chunks_, commands_, actuators_, adc_;
+    char nmea_line_[256] = {};  // the sentence being assembled for nmea.csv
+    size_t nmea_line_len_ = 0;
     uint64_t nmea_offset_ = 0;
     int64_t frame_period_ns_;
     int64_t last_frame_ns_ = INT64_MIN;

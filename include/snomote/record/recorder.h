@@ -7,7 +7,8 @@
 //   per GPS fix:         rec->onGpsFix(fix);            (UTC for the stamps)
 //   when a sample is due rec->appendSample(sample, position);   (record.rate_hz)
 //   when a point is due  rec->addTrackPoint(position, now_ns);  (record.track_rate_hz)
-//   raw, as data comes:  rec->recordFrame / recordNmea / recordCommand / recordAdc
+//   raw, as data comes:  rec->recordFrame / recordNmea / recordCommand / recordActuators /
+//                        recordAdc
 //   every tick:          rec->sync(now_ns);
 //   at exit:             rec->close(now_ns);
 //
@@ -102,7 +103,8 @@ public:
     bool recordFrame(const cv::Mat& gray, int64_t capture_time_ns);
     bool recordNmea(const uint8_t* bytes, size_t size, int64_t receive_time_ns);
     bool recordCommand(const msg::DriveCommand& command, int64_t time_ns);
-    bool recordAdc(const char* channel, double volts, int64_t time_ns);
+    bool recordActuators(const ActuatorOutputs& outputs, int64_t time_ns);
+    bool recordAdc(const AdcVolts& adc, int64_t time_ns);
 
     // Every tick: writes buffers, fdatasyncs at record.sync_interval_s, applies the disk policy.
     void sync(int64_t now_ns);

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "record_test_util.h"
@@ -80,12 +81,25 @@ void runTicks(Recorder& rec, int64_t& now, int ticks, const cv::Mat& frame) {
         if (tick % 5 == 0) rec.appendSample(sample(now), position(tick));
         if (tick % 10 == 0) rec.addTrackPoint(position(tick), now);
         rec.recordFrame(frame, now);
-        rec.recordNmea(kNmea, sizeof kNmea - 1, now);
+        // Sentences arrive split across reads: the first half on even ticks, the rest on odd.
+        const size_t half = (sizeof kNmea - 1) / 2;
+        if (tick % 2 == 0) rec.recordNmea(kNmea, half, now);
+        else rec.recordNmea(kNmea + half, sizeof kNmea - 1 - half, now);
         msg::DriveCommand c;
         c.motor_duty = 0.5;
         c.steering_deg = -3.25;
         rec.recordCommand(c, now);
-        rec.recordAdc("temperature", 1.234567, now);
+        AdcVolts adc;
+        for (int k = 0; k < kAdcSignals - 1; ++k) adc.volts[k] = 1.234567 + k;  // battery: NaN
+        rec.recordAdc(adc, now);
+        ActuatorOutputs out;
+        out.motor_period_ns = 50000;
+        out.motor_duty_ns = 25000;
+        out.motor_enabled = true;
+        out.servo_period_ns = 20000000;
+        out.servo_duty_ns = 1500000;
+        out.servo_enabled = true;
+        rec.recordActuators(out, now);
         rec.sync(now);
     }
 }
@@ -122,31 +136,52 @@ TEST(RecorderTest, WritesTheDatasetAndTheScienceOutputs) {
         ASSERT_FALSE(back.empty()) << f[2];
         EXPECT_EQ(cv::norm(back, frame, cv::NORM_INF), 0.0);
     }
-    // NMEA bytes exactly as received, indexed by receive time.
-    const std::string nmea = readFile(raw + "/nmea.raw");
-    auto index = splitLines(readFile(raw + "/nmea.csv"));
-    ASSERT_EQ(index[0], "receive_time_ns,offset,length");
-    ASSERT_EQ(index.size(), 41u);
+    // NMEA bytes exactly as received, indexed by receive time, and one row per sentence.
+    const std::string nmea = readFile(raw + "/nmea.log");
+    auto chunks = splitLines(readFile(raw + "/nmea_chunks.csv"));
+    ASSERT_EQ(chunks[0], "receive_time_ns,offset,length");
+    ASSERT_EQ(chunks.size(), 41u);
     size_t offset = 0;
-    for (size_t i = 1; i < index.size(); ++i) {
-        auto f = splitFields(index[i]);
+    for (size_t i = 1; i < chunks.size(); ++i) {
+        auto f = splitFields(chunks[i]);
         EXPECT_EQ(std::stoll(f[0]), static_cast<long long>(i - 1) * kTickNs);
         EXPECT_EQ(std::stoull(f[1]), offset);
-        EXPECT_EQ(nmea.substr(offset, std::stoull(f[2])).rfind("$GPGGA,120000.00,", 0), 0u);
         offset += std::stoull(f[2]);
     }
     EXPECT_EQ(offset, nmea.size());
+    EXPECT_EQ(nmea.size(), 20 * 66u);  // 20 sentences of 64 characters + CR LF
+    auto sentences = splitLines(readFile(raw + "/nmea.csv"));
+    ASSERT_EQ(sentences[0], "receive_time_ns,sentence");
+    ASSERT_EQ(sentences.size(), 21u);
+    EXPECT_EQ(sentences[1],
+              "100000000,$GPGGA,120000.00,5825.836,N,13433.360,W,1,08,0.9,450.0,M,,M,,*47");
+    EXPECT_EQ(st.raw.nmea_sentences, 20u);
     auto commands = splitLines(readFile(raw + "/commands.csv"));
     ASSERT_EQ(commands.size(), 41u);
     EXPECT_EQ(commands[0], "time_ns,speed_mps,yaw_rate_rps,steering_deg,motor_duty,brake");
     EXPECT_EQ(commands[2], "100000000,0.0000,0.00000,-3.250,0.5000,0");
+    // The simulator's columns (src/sim/README.md) for the PWM outputs and the ADC volts.
+    auto actuators = splitLines(readFile(raw + "/actuators.csv"));
+    ASSERT_EQ(actuators.size(), 41u);
+    EXPECT_EQ(actuators[0], "time_ns,motor_period_ns,motor_duty_ns,motor_enabled,motor_forward,"
+                            "servo_period_ns,servo_duty_ns,servo_enabled");
+    EXPECT_EQ(actuators[1], "0,50000,25000,1,1,20000000,1500000,1");
     auto adc = splitLines(readFile(raw + "/adc.csv"));
     ASSERT_EQ(adc.size(), 41u);
-    EXPECT_EQ(adc[1], "0,temperature,1.234567");
-    const std::string camera = readFile(raw + "/camera.toml");
-    EXPECT_NE(camera.find("fx_px = 555.500000"), std::string::npos);
-    EXPECT_NE(camera.find("tilt_deg = 8.000000"), std::string::npos);
-    EXPECT_NE(readFile(raw + "/dataset.toml").find("format = \"snomote-dataset\""), std::string::npos);
+    EXPECT_EQ(adc[0], "time_ns,temperature_v,humidity_v,pressure_v,accel_x_v,accel_y_v,accel_z_v,battery_v");
+    EXPECT_EQ(adc[1], "0,1.23457,2.23457,3.23457,4.23457,5.23457,6.23457,");
+    cv::FileStorage camera(raw + "/camera.yaml", cv::FileStorage::READ);
+    ASSERT_TRUE(camera.isOpened());
+    EXPECT_EQ(static_cast<int>(camera["width"]), 640);
+    EXPECT_DOUBLE_EQ(static_cast<double>(camera["fx"]), 555.5);
+    EXPECT_DOUBLE_EQ(static_cast<double>(camera["tilt_deg"]), 8.0);
+    cv::Mat k;
+    camera["camera_matrix"] >> k;
+    EXPECT_DOUBLE_EQ(k.at<double>(0, 0), 555.5);
+    cv::FileStorage dataset(raw + "/dataset.yaml", cv::FileStorage::READ);
+    ASSERT_TRUE(dataset.isOpened());
+    EXPECT_EQ(static_cast<std::string>(dataset["format"]), "snomote-dataset-1");
+    EXPECT_EQ(static_cast<std::string>(dataset["source"]), "recorded");
 
     // Science outputs, stamped with the GPS's UTC.
     auto rows = splitLines(readFile(dir / "science-2009-05-20-000.csv"));
@@ -196,7 +231,7 @@ TEST(DiskFullTest, LowFreeSpaceStopsRawFirstThenTheScienceLog) {
     EXPECT_FALSE(st.raw_active);
     EXPECT_TRUE(st.raw_stopped_for_disk);
     EXPECT_TRUE(st.science_active);
-    EXPECT_GT(st.raw_refused, 100u);  // four raw records a tick, refused and counted
+    EXPECT_GT(st.raw_refused, 100u);  // five raw records a tick, refused and counted
     EXPECT_EQ(st.free_bytes, 300ull << 20);
     const size_t commands_stopped = csvRows(raw + "/commands.csv");
     EXPECT_LE(commands_stopped, commands_before + 11);  // at most the ticks until the next check
