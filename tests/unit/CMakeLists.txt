@@ -44,3 +44,10 @@ snomote_add_test(horizon_alloc_test SOURCES vision/horizon_alloc_test.cpp DEPS s
 snomote_add_test(image_folder_camera_test SOURCES capture/image_folder_camera_test.cpp DEPS snomote::capture)
 snomote_add_test(mjpeg_stream_test SOURCES capture/mjpeg_stream_test.cpp DEPS snomote::capture Threads::Threads)
 snomote_add_test(v4l2_camera_test SOURCES v4l2/v4l2_camera_test.cpp DEPS snomote::v4l2)
+
+snomote_add_test(science_log_test SOURCES record/science_log_test.cpp
+                 DEPS snomote::record snomote_test_support LABELS core)
+snomote_add_test(power_cut_test SOURCES record/power_cut_test.cpp DEPS snomote::record)
+snomote_add_test(track_writer_test SOURCES record/track_writer_test.cpp DEPS snomote::record)
+snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
+                 DEPS snomote::record snomote::opencv snomote_test_support)
