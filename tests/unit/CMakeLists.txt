@@ -11,3 +11,7 @@ snomote_add_test(no_alloc_test SOURCES daemon/no_alloc_test.cpp
                  DEPS snomote::daemon snomote_test_support)
 snomote_add_test(daemon_process_test SOURCES daemon/daemon_process_test.cpp DEPS snomote::core)
 add_dependencies(daemon_process_test snomoted)
+
+snomote_add_test(camera_model_test SOURCES slam/camera_model_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(resample_test SOURCES slam/resample_test.cpp DEPS snomote::slam LABELS core)

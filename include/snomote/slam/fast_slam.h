@@ -1,0 +1,171 @@
+#pragma once
+// FastSLAM localizer fused with GPS (thesis 4.3, algorithm 1).
+//
+// Each particle holds a rover pose and its own map of inverse-depth landmarks, one small EKF
+// each. Per frame: project every active landmark, associate features inside its 3-sigma gate
+// by descriptor distance, update the landmark EKFs, weight the particle by the association
+// probabilities (eq. 47) and fixed new/missing probabilities, cull landmarks behind the
+// camera (algorithm 2), create landmarks from unassociated features on a ground plane under
+// the rover (eq. 42-46). GPS fixes weight particles by a Gaussian in local ENU (eq. 48-50).
+// Systematic resampling when the effective sample size falls under a fraction of N.
+//
+// Memory: particles, their landmark slot tables, the landmark pool and every scratch buffer
+// are allocated by the constructor; predict/observe/observeGps/estimate/health perform no heap
+// allocation (they are on the hot path). Not thread-safe: one loop thread calls it.
+
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "snomote/slam/camera_model.h"
+#include "snomote/slam/landmark_pool.h"
+#include "snomote/slam/types.h"
+
+namespace snomote::core {
+struct Config;
+}
+namespace snomote::msg {
+struct GpsFix;
+}
+namespace GeographicLib {
+class LocalCartesian;
+}
+
+namespace snomote::slam {
+
+// The [slam] keys in the units the filter uses (radians, variances per second).
+struct FastSlamParams {
+    int particles = 100;
+    int max_active_landmarks = 500;
+    int max_new_landmarks_per_frame = 40;
+    int max_observations = 600;
+    uint64_t seed = 1;
+    double resample_ess_frac = 0.5;
+    double max_log_weight_drop = 40.0;
+    double p_new = 0.05, p_missing = 0.05;
+    double pixel_sigma_px = 1.5;
+    double gate_sigma = 3.0;
+    int max_descriptor_distance = 80;
+    double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
+    double yaw_rate_sigma_rps = 0.035;
+    double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
+    double tilt_sigma_rad_per_sqrt_s = 0.017, yaw_sigma_rad_per_sqrt_s = 0.005;
+    CameraModel camera;
+    double init_inverse_depth_sigma_frac = 0.5;
+    double infinity_inverse_depth_sigma_per_m = 0.02;
+    double max_init_depth_m = 200.0;
+    double cull_behind_m = 3.0;
+    int max_missed_frames = 8;
+    double converged_sigma_m = 0.5;
+    double gps_uere_m = 5.0;
+    bool origin_from_first_fix = true;
+    double origin_lat_deg = 0.0, origin_lon_deg = 0.0, origin_alt_m = 0.0;
+
+    static FastSlamParams fromConfig(const core::Config& cfg);
+};
+
+class FastSlam {
+public:
+    explicit FastSlam(const FastSlamParams& params);
+    ~FastSlam();
+    FastSlam(const FastSlam&) = delete;
+    FastSlam& operator=(const FastSlam&) = delete;
+
+    // Draws every particle around `pose` (position sigmas in m, then roll/pitch/yaw sigmas in
+    // rad, body axes), clears all maps and weights. Until then the filter is not initialised
+    // and the update calls do nothing but return false.
+    void reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma);
+    bool initialised() const { return initialised_; }
+
+    // Motion model (eq. 35-38): samples each particle's next pose from the commanded speed and
+    // yaw rate over dt_s. Returns false when not initialised or dt_s is not positive/finite.
+    bool predict(const Control& u, double dt_s);
+
+    // One camera frame of features (thesis algorithm 1 body). Features beyond
+    // max_observations are ignored and counted. Returns false when not initialised.
+    bool observe(std::span<const Observation> features);
+
+    // A GPS fix: converted to local ENU (the frame's origin is the configured base camp, or
+    // the first fix), covariance from the fix's sigmas, else DOP times gps_uere_m (eq. 50).
+    // Returns false (counted in health) for fixes without a position.
+    bool observeGps(const msg::GpsFix& fix);
+    // Same with a position already in local ENU and its 1-sigma errors (up <= 0: horizontal
+    // only).
+    bool observeGpsEnu(const Eigen::Vector3d& enu_m, const Eigen::Vector3d& sigma_m);
+    // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
+    // configured). Returns false for fixes without a position.
+    bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);
+
+    Estimate estimate() const;
+    Health health() const;
+    // Copies the best particle's converged landmarks (largest 1-sigma axis under
+    // converged_sigma_m, finite depth) into `out`; returns how many were written.
+    size_t exportConverged(std::span<ExportedLandmark> out) const;
+
+    // Inspection and test access.
+    const FastSlamParams& params() const { return params_; }
+    int particleCount() const { return params_.particles; }
+    const Pose& particlePose(int n) const { return particles_[cur_][n].pose; }
+    double logWeight(int n) const { return log_w_[n]; }
+    void setParticle(int n, const Pose& pose, double log_weight);
+    // Size of particle n's active landmark set, and the pool slot of its i-th landmark.
+    int landmarkCount(int n) const { return particles_[cur_][n].count; }
+    uint32_t landmarkSlot(int n, int i) const { return slots(cur_, n)[i].slot; }
+    const LandmarkPool& pool() const { return pool_; }
+    // Resamples now (systematic, ESS ignored); normally called from the update functions.
+    void resample();
+    // Adds a landmark to particle n's map (for tests and map seeding); false when full.
+    bool addLandmark(int n, const Landmark& landmark);
+
+private:
+    struct Particle {
+        Pose pose;
+        int count = 0;         // active landmarks
+        int associations = 0;  // last frame
+        int created = 0;       // last frame
+    };
+    struct SlotRef {
+        uint32_t slot = LandmarkPool::kNone;
+        uint32_t missed = 0;  // consecutive frames predicted in view but not associated
+    };
+
+    SlotRef* slots(int buffer, int n) {
+        return &slot_refs_[buffer][static_cast<size_t>(n) * params_.max_active_landmarks];
+    }
+    const SlotRef* slots(int buffer, int n) const {
+        return &slot_refs_[buffer][static_cast<size_t>(n) * params_.max_active_landmarks];
+    }
+    void observeParticle(int n, int count);
+    void removeLandmark(int n, int index);
+    void finishUpdate();
+    int bestParticle() const;
+    void buildGrid(int count);
+
+    FastSlamParams params_;
+    bool initialised_ = false;
+    int cur_ = 0;
+    std::vector<Particle> particles_[2];
+    std::vector<SlotRef> slot_refs_[2];
+    LandmarkPool pool_;
+    std::vector<double> log_w_, increments_, weights_;
+    std::vector<uint32_t> ancestors_;
+    // Per-frame feature grid (counting sort of features into cells) and per-particle marks.
+    std::vector<Observation> obs_;
+    std::vector<uint32_t> cell_start_, cell_items_, taken_;
+    uint32_t taken_stamp_ = 0;
+    int grid_cols_ = 0, grid_rows_ = 0;
+    std::mt19937_64 rng_;
+    std::normal_distribution<double> normal_{0.0, 1.0};
+    std::unique_ptr<GeographicLib::LocalCartesian> enu_;
+    bool enu_anchored_ = false;
+    uint32_t next_id_ = 1;
+    double last_ess_ = 0.0;
+    int last_observations_ = 0;
+    Health counters_;
+};
+
+}  // namespace snomote::slam

@@ -1,0 +1,54 @@
+#pragma once
+// Inverse-depth landmarks (thesis 4.3.3-4.3.4): a landmark is the anchor x_a (camera position
+// when first seen, a fixed parameter) plus the EKF state y = (elevation theta, azimuth phi,
+// inverse depth rho) of the ray from the anchor, in world axes. rho = 0 is a point at infinity.
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include "snomote/slam/camera_model.h"
+
+namespace snomote::slam {
+
+// Unit direction m(theta, phi) = (cos theta cos phi, cos theta sin phi, sin theta) (eq. 41).
+Eigen::Vector3d rayDirection(double elevation_rad, double azimuth_rad);
+// Elevation and azimuth of a (not necessarily unit) direction (eq. 43).
+Eigen::Vector2d rayAngles(const Eigen::Vector3d& direction);
+// World position x_a + m / rho (eq. 41). Requires rho > 0.
+Eigen::Vector3d inverseDepthToPoint(const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& y);
+// d(world position)/dy, for the position covariance J P J^T. Requires rho > 0.
+Eigen::Matrix3d inverseDepthPointJacobian(const Eigen::Vector3d& y);
+
+// Predicted pixel of a landmark seen from a camera at x_c with orientation r_cw (world ->
+// camera), and H = d(uv)/dy (eq. 40-41, in the scaled form h_c = R_cw (rho (x_a - x_c) + m),
+// valid at rho = 0). Returns false when the landmark is not in front of the camera.
+bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
+                         const Eigen::Vector3d& x_c, const Eigen::Vector3d& anchor_m,
+                         const Eigen::Vector3d& y, Eigen::Vector2d& uv,
+                         Eigen::Matrix<double, 2, 3>& h);
+
+struct LandmarkInit {
+    Eigen::Vector3d y = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+    bool at_infinity = false;
+};
+
+struct LandmarkInitParams {
+    double pixel_sigma_px = 1.5;
+    double inverse_depth_sigma_frac = 0.5;     // ground-plane landmarks
+    double infinity_inverse_depth_sigma_per_m = 0.02;
+    double max_depth_m = 200.0;                // farther ground intersections go to infinity
+};
+
+// New landmark from pixel uv seen by a camera at x_c with orientation r_wc (camera -> world):
+// angles of the ray (eq. 42-43, 45), inverse depth from the intersection with the ground plane
+// through `ground_point_m` with normal `ground_normal` (eq. 44, 46), or rho = 0 when the ray
+// does not meet the plane ahead (above the horizon). The covariance maps the pixel noise
+// through the ray angles and sets the inverse-depth sigma from the params.
+LandmarkInit initialiseInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_wc,
+                                    const Eigen::Vector3d& x_c, const Eigen::Vector2d& uv,
+                                    const Eigen::Vector3d& ground_point_m,
+                                    const Eigen::Vector3d& ground_normal,
+                                    const LandmarkInitParams& params);
+
+}  // namespace snomote::slam

@@ -1,0 +1,558 @@
+#include "snomote/slam/fast_slam.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <GeographicLib/LocalCartesian.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/msg/gps_fix.h"
+#include "snomote/slam/inverse_depth.h"
+#include "snomote/slam/resample.h"
+
+namespace snomote::slam {
+
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr int kCellPx = 32;  // feature grid cell: a gate a few pixels wide touches 1-4 cells
+
+int hamming(const Descriptor& a, const Descriptor& b) {
+    int d = 0;
+    for (size_t i = 0; i < a.size(); i += 8) {
+        uint64_t x, y;
+        std::memcpy(&x, a.data() + i, 8);
+        std::memcpy(&y, b.data() + i, 8);
+        d += std::popcount(x ^ y);
+    }
+    return d;
+}
+
+Eigen::Vector2d pixel(const Observation& o) {
+    return Eigen::Vector2d(static_cast<double>(o.u_px), static_cast<double>(o.v_px));
+}
+
+// Rotation vector of a unit quaternion (angle in [0, pi]).
+Eigen::Vector3d rotationVector(Eigen::Quaterniond q) {
+    if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+    const double n = q.vec().norm();
+    if (n < 1e-12) return 2.0 * q.vec();
+    return q.vec() * (2.0 * std::atan2(n, q.w()) / n);
+}
+
+Eigen::Quaterniond smallRotation(const Eigen::Vector3d& rv) {
+    const double a = rv.norm();
+    if (a < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * rv.x(), 0.5 * rv.y(), 0.5 * rv.z()).normalized();
+    return Eigen::Quaterniond(Eigen::AngleAxisd(a, rv / a));
+}
+
+}  // namespace
+
+Eigen::Vector3d rollPitchYaw(const Eigen::Quaterniond& q) {
+    const Eigen::Matrix3d r = q.toRotationMatrix();
+    const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+    return Eigen::Vector3d(std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0)));
+}
+
+FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
+    const auto& s = cfg.slam;
+    FastSlamParams p;
+    p.particles = static_cast<int>(s.particles);
+    p.max_active_landmarks = static_cast<int>(s.max_active_landmarks);
+    p.max_new_landmarks_per_frame = static_cast<int>(s.max_new_landmarks_per_frame);
+    p.max_observations = static_cast<int>(s.max_observations);
+    p.seed = static_cast<uint64_t>(s.seed);
+    p.resample_ess_frac = s.resample_ess_frac;
+    p.max_log_weight_drop = s.max_log_weight_drop;
+    p.p_new = s.p_new;
+    p.p_missing = s.p_missing;
+    p.pixel_sigma_px = s.pixel_sigma_px;
+    p.gate_sigma = s.gate_sigma;
+    p.max_descriptor_distance = static_cast<int>(s.max_descriptor_distance);
+    p.speed_sigma_frac = s.speed_sigma_frac;
+    p.speed_sigma_min_mps = s.speed_sigma_min_mps;
+    p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
+    p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;
+    p.z_sigma_m_per_sqrt_s = s.z_sigma_m_per_sqrt_s;
+    p.tilt_sigma_rad_per_sqrt_s = s.tilt_sigma_deg_per_sqrt_s * kDegToRad;
+    p.yaw_sigma_rad_per_sqrt_s = s.yaw_sigma_deg_per_sqrt_s * kDegToRad;
+    p.camera = CameraModel::mounted(s.camera_fx_px, s.camera_fy_px, s.camera_cx_px,
+                                    s.camera_cy_px, static_cast<int>(s.camera_width_px),
+                                    static_cast<int>(s.camera_height_px), s.camera_forward_m,
+                                    s.camera_up_m, s.camera_pitch_down_deg * kDegToRad);
+    p.init_inverse_depth_sigma_frac = s.init_inverse_depth_sigma_frac;
+    p.infinity_inverse_depth_sigma_per_m = s.infinity_inverse_depth_sigma_per_m;
+    p.max_init_depth_m = s.max_init_depth_m;
+    p.cull_behind_m = s.cull_behind_m;
+    p.max_missed_frames = static_cast<int>(s.max_missed_frames);
+    p.converged_sigma_m = s.converged_sigma_m;
+    p.gps_uere_m = s.gps_uere_m;
+    p.origin_from_first_fix = s.origin_from_first_fix;
+    p.origin_lat_deg = s.origin_lat_deg;
+    p.origin_lon_deg = s.origin_lon_deg;
+    p.origin_alt_m = s.origin_alt_m;
+    return p;
+}
+
+FastSlam::FastSlam(const FastSlamParams& params)
+    : params_(params),
+      // Every live slot is held by some particle's table, so N * M slots always suffice; one
+      // more covers the moment a copy-on-write holds both the original and its copy.
+      pool_(static_cast<uint32_t>(params.particles) *
+                static_cast<uint32_t>(params.max_active_landmarks) +
+            1),
+      rng_(params.seed) {
+    const size_t n = static_cast<size_t>(params_.particles);
+    const size_t m = static_cast<size_t>(params_.max_active_landmarks);
+    for (int b = 0; b < 2; ++b) {
+        particles_[b].resize(n);
+        slot_refs_[b].resize(n * m);
+    }
+    log_w_.assign(n, 0.0);
+    increments_.assign(n, 0.0);
+    weights_.assign(n, 1.0 / static_cast<double>(n));
+    ancestors_.assign(n, 0);
+    const size_t k = static_cast<size_t>(params_.max_observations);
+    obs_.resize(k);
+    cell_items_.resize(k);
+    taken_.assign(k, 0);
+    grid_cols_ = (params_.camera.width_px + kCellPx - 1) / kCellPx;
+    grid_rows_ = (params_.camera.height_px + kCellPx - 1) / kCellPx;
+    cell_start_.assign(static_cast<size_t>(grid_cols_ * grid_rows_) + 1, 0);
+    enu_ = std::make_unique<GeographicLib::LocalCartesian>();
+    if (!params_.origin_from_first_fix) {
+        enu_->Reset(params_.origin_lat_deg, params_.origin_lon_deg, params_.origin_alt_m);
+        enu_anchored_ = true;
+    }
+    last_ess_ = static_cast<double>(n);
+}
+
+FastSlam::~FastSlam() = default;
+
+void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma) {
+    // Only the current buffer holds references.
+    for (int n = 0; n < params_.particles; ++n) {
+        const SlotRef* refs = slots(cur_, n);
+        for (int i = 0; i < particles_[cur_][n].count; ++i) pool_.release(refs[i].slot);
+        particles_[0][n] = Particle{};
+        particles_[1][n] = Particle{};
+    }
+    for (int n = 0; n < params_.particles; ++n) {
+        Particle& p = particles_[cur_][n];
+        p.pose.position_m = pose.position_m;
+        for (int a = 0; a < 3; ++a) p.pose.position_m[a] += sigma[a] * normal_(rng_);
+        // The first particle keeps the given pose exactly, so a perfect prior stays available.
+        if (n == 0) p.pose.position_m = pose.position_m;
+        Eigen::Vector3d rv(sigma[3] * normal_(rng_), sigma[4] * normal_(rng_),
+                           sigma[5] * normal_(rng_));
+        if (n == 0) rv.setZero();
+        p.pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
+        log_w_[n] = 0.0;
+    }
+    last_ess_ = params_.particles;
+    initialised_ = true;
+}
+
+bool FastSlam::predict(const Control& u, double dt) {
+    if (!initialised_ || !(dt > 0.0) || !std::isfinite(dt) || !std::isfinite(u.speed_mps) ||
+        !std::isfinite(u.yaw_rate_rps))
+        return false;
+    const double sq = std::sqrt(dt);
+    const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
+                               params_.speed_sigma_min_mps);
+    for (int n = 0; n < params_.particles; ++n) {
+        Pose& pose = particles_[cur_][n].pose;
+        // Eq. 35-38: the executed (v, omega) are the commanded ones plus Gaussian errors, the
+        // pose adds slip and terrain-induced random walks.
+        const double v = u.speed_mps + sv * normal_(rng_);
+        const double w = u.yaw_rate_rps + params_.yaw_rate_sigma_rps * normal_(rng_);
+        const Eigen::Matrix3d r = pose.orientation.toRotationMatrix();
+        pose.position_m += r.col(0) * (v * dt);
+        pose.position_m.x() += params_.position_sigma_m_per_sqrt_s * sq * normal_(rng_);
+        pose.position_m.y() += params_.position_sigma_m_per_sqrt_s * sq * normal_(rng_);
+        pose.position_m.z() += params_.z_sigma_m_per_sqrt_s * sq * normal_(rng_);
+        const Eigen::Vector3d rv(params_.tilt_sigma_rad_per_sqrt_s * sq * normal_(rng_),
+                                 params_.tilt_sigma_rad_per_sqrt_s * sq * normal_(rng_),
+                                 w * dt + params_.yaw_sigma_rad_per_sqrt_s * sq * normal_(rng_));
+        pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
+    }
+    return true;
+}
+
+void FastSlam::buildGrid(int count) {
+    std::fill(cell_start_.begin(), cell_start_.end(), 0u);
+    auto cellOf = [&](const Observation& o) {
+        const int cx = std::clamp(static_cast<int>(o.u_px) / kCellPx, 0, grid_cols_ - 1);
+        const int cy = std::clamp(static_cast<int>(o.v_px) / kCellPx, 0, grid_rows_ - 1);
+        return static_cast<size_t>(cy * grid_cols_ + cx);
+    };
+    for (int k = 0; k < count; ++k) ++cell_start_[cellOf(obs_[k]) + 1];
+    for (size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+    // Fill using taken_ as a temporary cursor per cell would alias; walk cells instead.
+    for (int k = 0; k < count; ++k) {
+        const size_t c = cellOf(obs_[k]);
+        cell_items_[cell_start_[c]++] = static_cast<uint32_t>(k);
+    }
+    // cell_start_[c] now holds the end of cell c; shift back to starts.
+    for (size_t c = cell_start_.size() - 1; c > 0; --c) cell_start_[c] = cell_start_[c - 1];
+    cell_start_[0] = 0;
+}
+
+bool FastSlam::observe(std::span<const Observation> features) {
+    if (!initialised_) return false;
+    int count = static_cast<int>(features.size());
+    if (count > params_.max_observations) {
+        counters_.observations_dropped += static_cast<uint64_t>(count - params_.max_observations);
+        count = params_.max_observations;
+    }
+    int valid = 0;
+    for (int k = 0; k < count; ++k) {
+        const Observation& o = features[static_cast<size_t>(k)];
+        if (!std::isfinite(o.u_px) || !std::isfinite(o.v_px)) {
+            ++counters_.observations_dropped;
+            continue;
+        }
+        obs_[valid++] = o;
+    }
+    count = valid;
+    last_observations_ = count;
+    buildGrid(count);
+    for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
+    ++counters_.frames;
+    finishUpdate();
+    return true;
+}
+
+void FastSlam::removeLandmark(int n, int index) {
+    Particle& p = particles_[cur_][n];
+    SlotRef* refs = slots(cur_, n);
+    pool_.release(refs[index].slot);
+    refs[index] = refs[p.count - 1];
+    --p.count;
+}
+
+void FastSlam::observeParticle(int n, int count) {
+    Particle& p = particles_[cur_][n];
+    SlotRef* refs = slots(cur_, n);
+    const CameraModel& cam = params_.camera;
+    const Eigen::Matrix3d r_wb = p.pose.orientation.toRotationMatrix();
+    const Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
+    const Eigen::Matrix3d r_cw = r_wc.transpose();
+    const Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
+    const Eigen::Vector3d view = r_wc.col(2);
+    const Eigen::Vector3d cull_point = x_c - params_.cull_behind_m * view;  // algorithm 2
+
+    if (++taken_stamp_ == 0) {  // wrapped: clear the marks once every 2^32 particle updates
+        std::fill(taken_.begin(), taken_.end(), 0u);
+        taken_stamp_ = 1;
+    }
+    const uint32_t stamp = taken_stamp_;
+    const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
+    const double g = params_.gate_sigma;
+    const double g2 = g * g;
+    const double log_missing = std::log(params_.p_missing);
+    const double log_new = std::log(params_.p_new);
+    const double log_2pi = std::log(2.0 * std::numbers::pi);
+    double logl = 0.0;
+    int assoc = 0;
+
+    for (int i = p.count - 1; i >= 0; --i) {
+        const Landmark& lm = pool_[refs[i].slot];
+        // Algorithm 2: a plane cull_behind_m behind the camera; points at infinity by their
+        // direction alone.
+        const Eigen::Vector3d m = rayDirection(lm.y[0], lm.y[1]);
+        const double ahead = lm.y[2] > 1e-9
+                                 ? (lm.anchor_m + m / lm.y[2] - cull_point).dot(view)
+                                 : m.dot(view);
+        if (ahead < 0.0) {
+            removeLandmark(n, i);
+            continue;
+        }
+        Eigen::Vector2d uv;
+        Eigen::Matrix<double, 2, 3> h;
+        if (!predictInverseDepth(cam, r_cw, x_c, lm.anchor_m, lm.y, uv, h) || !cam.inImage(uv))
+            continue;  // not expected in this frame: neither observed nor missed
+        Eigen::Matrix2d s = h * lm.covariance * h.transpose();
+        s(0, 0) += var_px;
+        s(1, 1) += var_px;
+        const double det = s.determinant();
+        if (!(det > 0.0)) continue;
+        const Eigen::Matrix2d s_inv = s.inverse();
+        // 3-sigma gate (4.3.6): scan the grid cells the ellipse's bounding box touches, keep
+        // the candidate with the smallest descriptor distance.
+        const double hw = g * std::sqrt(s(0, 0)), hh = g * std::sqrt(s(1, 1));
+        const int c0 = std::clamp(static_cast<int>((uv.x() - hw) / kCellPx), 0, grid_cols_ - 1);
+        const int c1 = std::clamp(static_cast<int>((uv.x() + hw) / kCellPx), 0, grid_cols_ - 1);
+        const int r0 = std::clamp(static_cast<int>((uv.y() - hh) / kCellPx), 0, grid_rows_ - 1);
+        const int r1 = std::clamp(static_cast<int>((uv.y() + hh) / kCellPx), 0, grid_rows_ - 1);
+        int best = -1, best_dist = params_.max_descriptor_distance + 1;
+        double best_d2 = 0.0;
+        for (int r = r0; r <= r1; ++r) {
+            for (int c = c0; c <= c1; ++c) {
+                const size_t cell = static_cast<size_t>(r * grid_cols_ + c);
+                for (uint32_t it = cell_start_[cell]; it < cell_start_[cell + 1]; ++it) {
+                    const uint32_t k = cell_items_[it];
+                    if (taken_[k] == stamp) continue;
+                    const Eigen::Vector2d nu = pixel(obs_[k]) - uv;
+                    const double d2 = nu.dot(s_inv * nu);
+                    if (d2 > g2) continue;
+                    const int dist = hamming(obs_[k].descriptor, lm.descriptor);
+                    if (dist < best_dist || (dist == best_dist && d2 < best_d2)) {
+                        best = static_cast<int>(k);
+                        best_dist = dist;
+                        best_d2 = d2;
+                    }
+                }
+            }
+        }
+        if (best < 0) {
+            logl += log_missing;
+            if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames))
+                removeLandmark(n, i);
+            continue;
+        }
+        taken_[static_cast<size_t>(best)] = stamp;
+        ++assoc;
+        refs[i].missed = 0;
+        logl += -0.5 * best_d2 - log_2pi - 0.5 * std::log(det);  // eq. 47
+        const uint32_t slot = pool_.makeUnique(refs[i].slot);
+        if (slot == LandmarkPool::kNone) {
+            ++counters_.pool_exhausted;
+            continue;
+        }
+        refs[i].slot = slot;
+        Landmark& w = pool_[slot];
+        // Landmark EKF update (algorithm 1); P - K S K^T keeps P symmetric.
+        const Eigen::Matrix<double, 3, 2> k = w.covariance * h.transpose() * s_inv;
+        const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(best)]) - uv;
+        w.y += k * nu;
+        if (w.y[2] < 0.0) w.y[2] = 0.0;  // a negative inverse depth is behind the anchor
+        w.covariance -= k * s * k.transpose();
+        w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
+    }
+
+    // Unassociated features: p_new each; the first few become landmarks (eq. 42-46).
+    LandmarkInitParams ip;
+    ip.pixel_sigma_px = params_.pixel_sigma_px;
+    ip.inverse_depth_sigma_frac = params_.init_inverse_depth_sigma_frac;
+    ip.infinity_inverse_depth_sigma_per_m = params_.infinity_inverse_depth_sigma_per_m;
+    ip.max_depth_m = params_.max_init_depth_m;
+    int created = 0;
+    for (int k = 0; k < count; ++k) {
+        if (taken_[static_cast<size_t>(k)] == stamp) continue;
+        logl += log_new;
+        if (created >= params_.max_new_landmarks_per_frame || p.count >= params_.max_active_landmarks)
+            continue;
+        const uint32_t slot = pool_.allocate();
+        if (slot == LandmarkPool::kNone) {
+            ++counters_.pool_exhausted;
+            continue;
+        }
+        const LandmarkInit init = initialiseInverseDepth(
+            cam, r_wc, x_c, pixel(obs_[static_cast<size_t>(k)]), p.pose.position_m,
+            r_wb.col(2), ip);
+        Landmark& lm = pool_[slot];
+        lm.anchor_m = x_c;
+        lm.y = init.y;
+        lm.covariance = init.covariance;
+        lm.descriptor = obs_[k].descriptor;
+        lm.id = next_id_++;
+        refs[p.count].slot = slot;
+        refs[p.count].missed = 0;
+        ++p.count;
+        ++created;
+    }
+    p.associations = assoc;
+    p.created = created;
+    increments_[n] = logl;
+}
+
+void FastSlam::finishUpdate() {
+    const int raised = addLogLikelihoods(log_w_, increments_, params_.max_log_weight_drop);
+    if (raised != 0) ++counters_.guarded_updates;
+    last_ess_ = normaliseLogWeights(log_w_, weights_);
+    if (last_ess_ < params_.resample_ess_frac * params_.particles) resample();
+}
+
+void FastSlam::resample() {
+    normaliseLogWeights(log_w_, weights_);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    systematicResample(weights_, uniform(rng_), ancestors_);
+    const int nxt = 1 - cur_;
+    for (int j = 0; j < params_.particles; ++j) {
+        const int a = static_cast<int>(ancestors_[j]);
+        const Particle& src = particles_[cur_][a];
+        particles_[nxt][j] = src;
+        const SlotRef* from = slots(cur_, a);
+        SlotRef* to = slots(nxt, j);
+        std::copy(from, from + src.count, to);
+        // The copy shares the ancestor's landmarks (copy on write), it does not clone them.
+        for (int i = 0; i < src.count; ++i) pool_.retain(to[i].slot);
+    }
+    for (int n = 0; n < params_.particles; ++n) {
+        const SlotRef* refs = slots(cur_, n);
+        for (int i = 0; i < particles_[cur_][n].count; ++i) pool_.release(refs[i].slot);
+        particles_[cur_][n].count = 0;
+    }
+    cur_ = nxt;
+    std::fill(log_w_.begin(), log_w_.end(), 0.0);
+    std::fill(weights_.begin(), weights_.end(), 1.0 / params_.particles);
+    ++counters_.resamples;
+}
+
+bool FastSlam::fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu, Eigen::Vector3d& sigma) {
+    if (fix.mode < 2 || !std::isfinite(fix.lat_deg) || !std::isfinite(fix.lon_deg) ||
+        std::abs(fix.lat_deg) > 90.0 || std::abs(fix.lon_deg) > 180.0)
+        return false;
+    const bool has_h = fix.mode >= 3 && fix.has_alt && std::isfinite(fix.alt_m);
+    // LocalCartesian wants height above the ellipsoid: MSL altitude plus geoid separation.
+    const double h = has_h ? fix.alt_m + fix.geoid_sep_m : 0.0;
+    if (!enu_anchored_) {
+        enu_->Reset(fix.lat_deg, fix.lon_deg, h);
+        enu_anchored_ = true;
+    }
+    enu_->Forward(fix.lat_deg, fix.lon_deg, h, enu.x(), enu.y(), enu.z());
+    // Eq. 50: the driver's sigmas (GST), else DOP times the rated error.
+    const double uere = params_.gps_uere_m;
+    const double horiz = (fix.hdop > 0.0 ? fix.hdop : 1.0) * uere;
+    sigma.x() = fix.sigma_east_m > 0.0 ? fix.sigma_east_m : horiz;
+    sigma.y() = fix.sigma_north_m > 0.0 ? fix.sigma_north_m : horiz;
+    // Without VDOP a vertical error 1.5 times the horizontal one is typical of GPS geometry.
+    sigma.z() = fix.sigma_up_m > 0.0 ? fix.sigma_up_m
+                                     : (fix.vdop > 0.0 ? fix.vdop * uere : 1.5 * horiz);
+    if (!has_h) sigma.z() = 0.0;
+    return true;
+}
+
+bool FastSlam::observeGps(const msg::GpsFix& fix) {
+    Eigen::Vector3d enu, sigma;
+    if (!fixToEnu(fix, enu, sigma)) {
+        ++counters_.gps_rejected;
+        return false;
+    }
+    return observeGpsEnu(enu, sigma);
+}
+
+bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& sigma) {
+    if (!initialised_ || !z.allFinite() || !(sigma.x() > 0.0) || !(sigma.y() > 0.0)) {
+        ++counters_.gps_rejected;
+        return false;
+    }
+    const bool use_up = sigma.z() > 0.0;
+    for (int n = 0; n < params_.particles; ++n) {
+        // Eq. 48-49: Gaussian of the particle position against the fix; the normaliser is the
+        // same for every particle and drops out.
+        const Eigen::Vector3d dx = particles_[cur_][n].pose.position_m - z;
+        double q = dx.x() * dx.x() / (sigma.x() * sigma.x()) +
+                   dx.y() * dx.y() / (sigma.y() * sigma.y());
+        if (use_up) q += dx.z() * dx.z() / (sigma.z() * sigma.z());
+        increments_[n] = -0.5 * q;
+    }
+    ++counters_.gps_updates;
+    finishUpdate();
+    return true;
+}
+
+int FastSlam::bestParticle() const {
+    int best = 0;
+    for (int n = 1; n < params_.particles; ++n)
+        if (log_w_[n] > log_w_[best]) best = n;
+    return best;
+}
+
+Estimate FastSlam::estimate() const {
+    Estimate e;
+    const int best = bestParticle();
+    e.best = particles_[cur_][best].pose;
+    double top = log_w_[best], sum = 0.0;
+    for (int n = 0; n < params_.particles; ++n) sum += std::exp(log_w_[n] - top);
+    Eigen::Vector3d mean_p = Eigen::Vector3d::Zero();
+    Eigen::Vector4d mean_q = Eigen::Vector4d::Zero();
+    const Eigen::Vector4d ref = e.best.orientation.coeffs();
+    for (int n = 0; n < params_.particles; ++n) {
+        const double w = std::exp(log_w_[n] - top) / sum;
+        const Pose& pose = particles_[cur_][n].pose;
+        mean_p += w * pose.position_m;
+        const Eigen::Vector4d q = pose.orientation.coeffs();
+        mean_q += (q.dot(ref) < 0.0 ? -w : w) * q;
+    }
+    e.mean.position_m = mean_p;
+    e.mean.orientation = Eigen::Quaterniond(mean_q[3], mean_q[0], mean_q[1], mean_q[2]).normalized();
+    const Eigen::Quaterniond inv = e.mean.orientation.conjugate();
+    for (int n = 0; n < params_.particles; ++n) {
+        const double w = std::exp(log_w_[n] - top) / sum;
+        const Pose& pose = particles_[cur_][n].pose;
+        Eigen::Matrix<double, 6, 1> d;
+        d.head<3>() = pose.position_m - mean_p;
+        d.tail<3>() = rotationVector(inv * pose.orientation);
+        e.covariance += w * d * d.transpose();
+    }
+    return e;
+}
+
+Health FastSlam::health() const {
+    Health h = counters_;
+    const int best = bestParticle();
+    const Particle& p = particles_[cur_][best];
+    h.ess = last_ess_;
+    h.particles = params_.particles;
+    h.active_landmarks = p.count;
+    h.associations = p.associations;
+    h.new_landmarks = p.created;
+    h.observations = last_observations_;
+    h.pool_used = static_cast<int>(pool_.used());
+    h.pool_capacity = static_cast<int>(pool_.capacity());
+    return h;
+}
+
+size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
+    const int best = bestParticle();
+    const Particle& p = particles_[cur_][best];
+    const SlotRef* refs = slots(cur_, best);
+    size_t written = 0;
+    const double limit2 = params_.converged_sigma_m * params_.converged_sigma_m;
+    for (int i = 0; i < p.count && written < out.size(); ++i) {
+        const Landmark& lm = pool_[refs[i].slot];
+        if (!(lm.y[2] > 1e-6)) continue;
+        const Eigen::Matrix3d j = inverseDepthPointJacobian(lm.y);
+        const Eigen::Matrix3d c = j * lm.covariance * j.transpose();
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c, Eigen::EigenvaluesOnly);
+        const double largest = es.eigenvalues()[2];
+        if (!(largest < limit2)) continue;
+        ExportedLandmark& x = out[written++];
+        x.position_m = inverseDepthToPoint(lm.anchor_m, lm.y);
+        x.sigma_m = std::sqrt(std::max(largest, 0.0));
+        x.id = lm.id;
+        x.descriptor = lm.descriptor;
+    }
+    return written;
+}
+
+void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
+    particles_[cur_][n].pose = pose;
+    log_w_[n] = log_weight;
+    initialised_ = true;
+}
+
+bool FastSlam::addLandmark(int n, const Landmark& landmark) {
+    Particle& p = particles_[cur_][n];
+    if (p.count >= params_.max_active_landmarks) return false;
+    const uint32_t slot = pool_.allocate();
+    if (slot == LandmarkPool::kNone) return false;
+    pool_[slot] = landmark;
+    pool_[slot].refs = 1;
+    if (pool_[slot].id == 0) pool_[slot].id = next_id_++;
+    SlotRef* refs = slots(cur_, n);
+    refs[p.count].slot = slot;
+    refs[p.count].missed = 0;
+    ++p.count;
+    return true;
+}
+
+}  // namespace snomote::slam

@@ -1,0 +1,99 @@
+#include "snomote/slam/inverse_depth.h"
+
+#include <cmath>
+
+namespace snomote::slam {
+
+namespace {
+
+Eigen::Vector3d dDirectionDElevation(double th, double ph) {
+    return Eigen::Vector3d(-std::sin(th) * std::cos(ph), -std::sin(th) * std::sin(ph),
+                           std::cos(th));
+}
+Eigen::Vector3d dDirectionDAzimuth(double th, double ph) {
+    return Eigen::Vector3d(-std::cos(th) * std::sin(ph), std::cos(th) * std::cos(ph), 0.0);
+}
+
+}  // namespace
+
+Eigen::Vector3d rayDirection(double th, double ph) {
+    return Eigen::Vector3d(std::cos(th) * std::cos(ph), std::cos(th) * std::sin(ph),
+                           std::sin(th));
+}
+
+Eigen::Vector2d rayAngles(const Eigen::Vector3d& d) {
+    return Eigen::Vector2d(std::atan2(d.z(), std::hypot(d.x(), d.y())), std::atan2(d.y(), d.x()));
+}
+
+Eigen::Vector3d inverseDepthToPoint(const Eigen::Vector3d& anchor, const Eigen::Vector3d& y) {
+    return anchor + rayDirection(y[0], y[1]) / y[2];
+}
+
+Eigen::Matrix3d inverseDepthPointJacobian(const Eigen::Vector3d& y) {
+    Eigen::Matrix3d j;
+    j.col(0) = dDirectionDElevation(y[0], y[1]) / y[2];
+    j.col(1) = dDirectionDAzimuth(y[0], y[1]) / y[2];
+    j.col(2) = -rayDirection(y[0], y[1]) / (y[2] * y[2]);
+    return j;
+}
+
+bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
+                         const Eigen::Vector3d& x_c, const Eigen::Vector3d& anchor,
+                         const Eigen::Vector3d& y, Eigen::Vector2d& uv,
+                         Eigen::Matrix<double, 2, 3>& h) {
+    const Eigen::Vector3d m = rayDirection(y[0], y[1]);
+    const Eigen::Vector3d baseline = anchor - x_c;
+    const Eigen::Vector3d hc = r_cw * (y[2] * baseline + m);
+    Eigen::Matrix<double, 2, 3> jp;
+    if (!camera.project(hc, uv, &jp)) return false;
+    Eigen::Matrix3d dhc;
+    dhc.col(0) = dDirectionDElevation(y[0], y[1]);
+    dhc.col(1) = dDirectionDAzimuth(y[0], y[1]);
+    dhc.col(2) = baseline;
+    h = jp * r_cw * dhc;
+    return true;
+}
+
+LandmarkInit initialiseInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_wc,
+                                    const Eigen::Vector3d& x_c, const Eigen::Vector2d& uv,
+                                    const Eigen::Vector3d& ground_point,
+                                    const Eigen::Vector3d& ground_normal,
+                                    const LandmarkInitParams& params) {
+    LandmarkInit out;
+    const Eigen::Vector3d d = r_wc * camera.ray(uv);  // eq. 45
+    const Eigen::Vector2d angles = rayAngles(d);      // eq. 43
+    out.y.head<2>() = angles;
+
+    // Angles' covariance from the pixel noise: J = d(angles)/d(d_w) * R_wc * d(ray)/d(uv).
+    const double r2 = d.x() * d.x() + d.y() * d.y();
+    const double r = std::sqrt(r2);
+    const double n2 = d.squaredNorm();
+    Eigen::Matrix<double, 2, 3> da;
+    da << -d.z() * d.x() / (r * n2), -d.z() * d.y() / (r * n2), r / n2,  //
+        -d.y() / r2, d.x() / r2, 0.0;
+    Eigen::Matrix<double, 3, 2> dray = Eigen::Matrix<double, 3, 2>::Zero();
+    dray(0, 0) = 1.0 / camera.fx_px;
+    dray(1, 1) = 1.0 / camera.fy_px;
+    const Eigen::Matrix2d j = da * r_wc * dray;
+    out.covariance.setZero();
+    out.covariance.topLeftCorner<2, 2>() =
+        params.pixel_sigma_px * params.pixel_sigma_px * j * j.transpose();
+
+    // Depth from the ground plane under the rover (eq. 44, 46).
+    const double denom = ground_normal.dot(d);
+    double depth = -1.0;
+    if (denom < 0.0) depth = ground_normal.dot(ground_point - x_c) / denom * std::sqrt(n2);
+    if (depth > 0.0 && depth <= params.max_depth_m) {
+        out.y[2] = 1.0 / depth;
+        const double s = params.inverse_depth_sigma_frac * out.y[2];
+        out.covariance(2, 2) = s * s;
+    } else {
+        out.y[2] = 0.0;
+        out.at_infinity = true;
+        const double s = params.infinity_inverse_depth_sigma_per_m;
+        out.covariance(2, 2) = s * s;
+    }
+    return out;
+}
+
+}  // namespace snomote::slam

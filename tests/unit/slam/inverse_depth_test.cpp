@@ -1,0 +1,157 @@
+#include "snomote/slam/inverse_depth.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+namespace snomote::slam {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+TEST(InverseDepth, PointFromHandComputedStates) {
+    const Eigen::Vector3d a(1, 2, 3);
+    // Eq. 41: x_a + m(theta, phi) / rho.
+    EXPECT_TRUE(inverseDepthToPoint(a, Eigen::Vector3d(0, 0, 0.5)).isApprox(Eigen::Vector3d(3, 2, 3)));
+    EXPECT_TRUE(inverseDepthToPoint(a, Eigen::Vector3d(0, kPi / 2, 0.25))
+                    .isApprox(Eigen::Vector3d(1, 6, 3)));
+    EXPECT_TRUE(inverseDepthToPoint(a, Eigen::Vector3d(kPi / 2, 0, 1.0))
+                    .isApprox(Eigen::Vector3d(1, 2, 4)));
+    const Eigen::Vector3d p = inverseDepthToPoint(a, Eigen::Vector3d(kPi / 4, kPi / 4, 0.5));
+    EXPECT_NEAR(p.x(), 2.0, 1e-12);
+    EXPECT_NEAR(p.y(), 3.0, 1e-12);
+    EXPECT_NEAR(p.z(), 3.0 + std::sqrt(2.0), 1e-12);
+}
+
+TEST(InverseDepth, AnglesInvertDirection) {
+    const Eigen::Vector2d a = rayAngles(Eigen::Vector3d(1, 1, std::sqrt(2.0)));
+    EXPECT_NEAR(a[0], kPi / 4, 1e-12);
+    EXPECT_NEAR(a[1], kPi / 4, 1e-12);
+    const Eigen::Vector2d b = rayAngles(Eigen::Vector3d(-3, 0, -3));
+    EXPECT_NEAR(b[0], -kPi / 4, 1e-12);
+    EXPECT_NEAR(std::abs(b[1]), kPi, 1e-12);
+    EXPECT_TRUE(rayDirection(a[0], a[1]).isApprox(Eigen::Vector3d(1, 1, std::sqrt(2.0)).normalized()));
+}
+
+TEST(InverseDepth, PointJacobianMatchesFiniteDifferences) {
+    const Eigen::Vector3d a(1, 2, 3), y(0.2, -0.7, 0.1);
+    const Eigen::Matrix3d j = inverseDepthPointJacobian(y);
+    for (int k = 0; k < 3; ++k) {
+        Eigen::Vector3d d = Eigen::Vector3d::Zero();
+        d[k] = 1e-7;
+        const Eigen::Vector3d num =
+            (inverseDepthToPoint(a, y + d) - inverseDepthToPoint(a, y - d)) / 2e-7;
+        EXPECT_TRUE(num.isApprox(j.col(k), 1e-5)) << k;
+    }
+}
+
+// A level camera 1 m up at the world origin looking east (camera z = world x).
+struct Rig {
+    CameraModel cam = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0.0, 1.0, 0.0);
+    Eigen::Matrix3d r_wc = cam.r_body_cam;  // body = world
+    Eigen::Vector3d x_c = Eigen::Vector3d(0, 0, 1);
+};
+
+TEST(InverseDepth, PredictsHandComputedPixel) {
+    const Rig rig;
+    // Landmark anchored at the camera, 10 m east, 1 m below it (on the ground): pixel
+    // (320, 240 + 500 * 1 / 10).
+    const Eigen::Vector3d p(10, 0, 0);
+    const Eigen::Vector3d d = p - rig.x_c;
+    const Eigen::Vector2d ang = rayAngles(d);
+    const Eigen::Vector3d y(ang[0], ang[1], 1.0 / d.norm());
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> h;
+    ASSERT_TRUE(predictInverseDepth(rig.cam, rig.r_wc.transpose(), rig.x_c, rig.x_c, y, uv, h));
+    EXPECT_NEAR(uv.x(), 320.0, 1e-9);
+    EXPECT_NEAR(uv.y(), 290.0, 1e-9);
+    // Seen from 5 m further east (camera moved, anchor kept): 1 m below at 5 m -> v = 340;
+    // 2 m to the north is 2 m to the left -> u = 320 - 500 * 2 / 5 = 120.
+    const Eigen::Vector3d p2(10, 2, 0);
+    const Eigen::Vector3d d2 = p2 - rig.x_c;
+    const Eigen::Vector2d ang2 = rayAngles(d2);
+    const Eigen::Vector3d y2(ang2[0], ang2[1], 1.0 / d2.norm());
+    ASSERT_TRUE(predictInverseDepth(rig.cam, rig.r_wc.transpose(), Eigen::Vector3d(5, 0, 1),
+                                    rig.x_c, y2, uv, h));
+    EXPECT_NEAR(uv.x(), 120.0, 1e-9);
+    EXPECT_NEAR(uv.y(), 340.0, 1e-9);
+}
+
+TEST(InverseDepth, PointAtInfinityIgnoresTranslation) {
+    const Rig rig;
+    const Eigen::Vector3d y(0.05, 0.1, 0.0);
+    Eigen::Vector2d a, b;
+    Eigen::Matrix<double, 2, 3> h;
+    ASSERT_TRUE(predictInverseDepth(rig.cam, rig.r_wc.transpose(), rig.x_c, rig.x_c, y, a, h));
+    ASSERT_TRUE(predictInverseDepth(rig.cam, rig.r_wc.transpose(), Eigen::Vector3d(50, -20, 3),
+                                    rig.x_c, y, b, h));
+    EXPECT_NEAR((a - b).norm(), 0.0, 1e-9);
+    // Above the horizon (up is image -v) and left (north is image -u).
+    EXPECT_LT(a.y(), 240.0);
+    EXPECT_LT(a.x(), 320.0);
+}
+
+TEST(InverseDepth, MeasurementJacobianMatchesFiniteDifferences) {
+    const Rig rig;
+    const Eigen::Vector3d anchor(-2, 1, 1.2), y(-0.1, 0.15, 0.08);
+    const Eigen::Vector3d x_c(3, 0.5, 1.0);
+    const Eigen::Matrix3d r_cw = rig.r_wc.transpose();
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> h;
+    ASSERT_TRUE(predictInverseDepth(rig.cam, r_cw, x_c, anchor, y, uv, h));
+    for (int k = 0; k < 3; ++k) {
+        Eigen::Vector3d d = Eigen::Vector3d::Zero();
+        d[k] = 1e-7;
+        Eigen::Vector2d a, b;
+        Eigen::Matrix<double, 2, 3> unused;
+        ASSERT_TRUE(predictInverseDepth(rig.cam, r_cw, x_c, anchor, y + d, a, unused));
+        ASSERT_TRUE(predictInverseDepth(rig.cam, r_cw, x_c, anchor, y - d, b, unused));
+        EXPECT_TRUE(((a - b) / 2e-7).isApprox(h.col(k), 1e-5)) << k;
+    }
+}
+
+TEST(InverseDepth, GroundPlaneInitialisationHandComputed) {
+    // Camera 1 m up, tilted 45 degrees down: the principal ray meets the ground sqrt(2) m away
+    // (eq. 44), at elevation -45 degrees, azimuth 0.
+    const CameraModel cam = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0, 1.0, kPi / 4);
+    const Eigen::Vector3d x_c(0, 0, 1);
+    LandmarkInitParams p;
+    const LandmarkInit init = initialiseInverseDepth(cam, cam.r_body_cam, x_c,
+                                                     Eigen::Vector2d(320, 240), Eigen::Vector3d::Zero(),
+                                                     Eigen::Vector3d::UnitZ(), p);
+    EXPECT_FALSE(init.at_infinity);
+    EXPECT_NEAR(init.y[0], -kPi / 4, 1e-12);
+    EXPECT_NEAR(init.y[1], 0.0, 1e-12);
+    EXPECT_NEAR(init.y[2], 1.0 / std::sqrt(2.0), 1e-12);
+    EXPECT_TRUE(inverseDepthToPoint(x_c, init.y).isApprox(Eigen::Vector3d(1, 0, 0)));
+    EXPECT_NEAR(std::sqrt(init.covariance(2, 2)), p.inverse_depth_sigma_frac * init.y[2], 1e-12);
+    // Pixel noise of 1.5 px at f = 500 maps to about 1.5 / 500 rad of elevation (the horizontal
+    // angle shrinks by cos(elevation) in azimuth: 1.5 / 500 / cos 45).
+    EXPECT_NEAR(std::sqrt(init.covariance(0, 0)), 1.5 / 500, 1e-5);
+    EXPECT_NEAR(std::sqrt(init.covariance(1, 1)), 1.5 / 500 / std::cos(kPi / 4), 1e-5);
+}
+
+TEST(InverseDepth, AboveTheHorizonInitialisesAtInfinity) {
+    const Rig rig;
+    LandmarkInitParams p;
+    const LandmarkInit up = initialiseInverseDepth(rig.cam, rig.r_wc, rig.x_c,
+                                                   Eigen::Vector2d(300, 100), Eigen::Vector3d::Zero(),
+                                                   Eigen::Vector3d::UnitZ(), p);
+    EXPECT_TRUE(up.at_infinity);
+    EXPECT_EQ(up.y[2], 0.0);
+    EXPECT_GT(up.y[0], 0.0);
+    // Just below the horizon, 1 m up: the ground is 500 m away, beyond max_depth_m.
+    const LandmarkInit far = initialiseInverseDepth(rig.cam, rig.r_wc, rig.x_c,
+                                                    Eigen::Vector2d(320, 241), Eigen::Vector3d::Zero(),
+                                                    Eigen::Vector3d::UnitZ(), p);
+    EXPECT_TRUE(far.at_infinity);
+    const LandmarkInit near = initialiseInverseDepth(rig.cam, rig.r_wc, rig.x_c,
+                                                     Eigen::Vector2d(320, 265), Eigen::Vector3d::Zero(),
+                                                     Eigen::Vector3d::UnitZ(), p);
+    EXPECT_FALSE(near.at_infinity);
+    EXPECT_NEAR(1.0 / near.y[2], std::hypot(20.0, 1.0), 1e-9);
+}
+
+}  // namespace
+}  // namespace snomote::slam
