@@ -15,3 +15,8 @@ add_dependencies(daemon_process_test snomoted)
 snomote_add_test(camera_model_test SOURCES slam/camera_model_test.cpp DEPS snomote::slam LABELS core)
 snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS snomote::slam LABELS core)
 snomote_add_test(resample_test SOURCES slam/resample_test.cpp DEPS snomote::slam LABELS core)
+
+snomote_add_test(landmark_pool_test SOURCES slam/landmark_pool_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(fast_slam_test SOURCES slam/fast_slam_test.cpp
+                 DEPS snomote::slam snomote_test_support LABELS core)
+target_include_directories(fast_slam_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

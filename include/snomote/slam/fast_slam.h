@@ -53,7 +53,7 @@ struct FastSlamParams {
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
     double yaw_rate_sigma_rps = 0.035;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
-    double tilt_sigma_rad_per_sqrt_s = 0.017, yaw_sigma_rad_per_sqrt_s = 0.005;
+    double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
     CameraModel camera;
     double init_inverse_depth_sigma_frac = 0.5;
     double infinity_inverse_depth_sigma_per_m = 0.02;

@@ -1,0 +1,356 @@
+#include "snomote/slam/fast_slam.h"
+
+#include <cmath>
+#include <numbers>
+#include <set>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "slam/synthetic_world.h"
+#include "snomote/msg/gps_fix.h"
+#include "snomote/slam/inverse_depth.h"
+#include "support/alloc_counter.h"
+
+namespace snomote::slam {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Pose poseAt(double x, double y, double yaw = 0.0) {
+    Pose p;
+    p.position_m = Eigen::Vector3d(x, y, 0.0);
+    p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    return p;
+}
+
+FastSlamParams smallParams(int particles) {
+    FastSlamParams p;
+    p.particles = particles;
+    p.max_active_landmarks = 300;
+    p.max_new_landmarks_per_frame = 15;
+    p.max_observations = 80;
+    p.camera = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0.0, 0.5, 10.0 * kPi / 180);
+    return p;
+}
+
+// The landmark of particle n at index i, as a world point.
+Eigen::Vector3d landmarkPoint(const FastSlam& f, int n, int i) {
+    const Landmark& lm = f.pool()[f.landmarkSlot(n, i)];
+    return inverseDepthToPoint(lm.anchor_m, lm.y);
+}
+
+// A landmark on the ground `ahead_m` in front of a rover at the origin facing east, anchored at
+// its camera.
+Landmark groundLandmark(const FastSlam& f, double ahead_m, double left_m, uint8_t tag) {
+    const CameraModel& cam = f.params().camera;
+    Landmark lm;
+    lm.anchor_m = cam.t_body_m;
+    const Eigen::Vector3d d = Eigen::Vector3d(ahead_m, left_m, 0.0) - lm.anchor_m;
+    lm.y.head<2>() = rayAngles(d);
+    lm.y[2] = 1.0 / d.norm();
+    lm.covariance = Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal();
+    lm.descriptor.fill(tag);
+    return lm;
+}
+
+Observation featureOf(const FastSlam& f, const Pose& pose, const Landmark& lm) {
+    const CameraModel& cam = f.params().camera;
+    const Eigen::Matrix3d r_wb = pose.orientation.toRotationMatrix();
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> h;
+    EXPECT_TRUE(predictInverseDepth(cam, (r_wb * cam.r_body_cam).transpose(),
+                                    pose.position_m + r_wb * cam.t_body_m, lm.anchor_m, lm.y, uv, h));
+    Observation o;
+    o.u_px = static_cast<float>(uv.x());
+    o.v_px = static_cast<float>(uv.y());
+    o.descriptor = lm.descriptor;
+    return o;
+}
+
+TEST(FastSlam, NotInitialisedDoesNothing) {
+    FastSlam f(smallParams(4));
+    EXPECT_FALSE(f.initialised());
+    EXPECT_FALSE(f.predict(Control{1.0, 0.0}, 0.1));
+    std::vector<Observation> none;
+    EXPECT_FALSE(f.observe(none));
+    EXPECT_FALSE(f.observeGpsEnu(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones()));
+}
+
+TEST(FastSlam, MotionModelFollowsCommandAndKeepsUnitQuaternions) {
+    FastSlamParams p = smallParams(50);
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    // 10 s at 1 m/s while turning 9 deg/s: a quarter circle of radius 6.37 m.
+    for (int k = 0; k < 100; ++k) ASSERT_TRUE(f.predict(Control{1.0, kPi / 20}, 0.1));
+    const double r = 1.0 / (kPi / 20);
+    const Estimate e = f.estimate();
+    EXPECT_NEAR(e.mean.position_m.x(), r, 0.6);
+    EXPECT_NEAR(e.mean.position_m.y(), r, 0.6);
+    EXPECT_NEAR(rollPitchYaw(e.mean.orientation)[2], kPi / 2, 0.1);
+    for (int n = 0; n < f.particleCount(); ++n)
+        EXPECT_NEAR(f.particlePose(n).orientation.norm(), 1.0, 1e-12);
+    // The spread grows from the configured noise.
+    EXPECT_GT(e.covariance(0, 0) + e.covariance(1, 1), 0.01);
+    EXPECT_FALSE(f.predict(Control{1.0, 0.0}, 0.0));
+    EXPECT_FALSE(f.predict(Control{std::nan(""), 0.0}, 0.1));
+}
+
+TEST(FastSlam, LandmarkEkfConvergesFromKnownStraightPath) {
+    FastSlamParams p = smallParams(1);
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    // 0.2 m above the ground plane the initialisation assumes: its ray meets the plane at 50 m,
+    // 2.5 times too far (3 sigma of the initial inverse depth).
+    test::SyntheticWorld world(3, 0, 0, 0, 0, 0.0, 0);
+    world.add(Eigen::Vector3d(20.0, 3.0, 0.3));
+    std::vector<Observation> obs;
+    double first_error = -1.0;
+    for (int k = 0; k <= 60; ++k) {
+        const Pose pose = poseAt(0.2 * k, 0.0);
+        f.setParticle(0, pose, 0.0);
+        ASSERT_EQ(world.observe(p.camera, pose, 1.0, 100.0, 10, obs), 1u) << k;
+        ASSERT_TRUE(f.observe(obs));
+        ASSERT_EQ(f.landmarkCount(0), 1);
+        if (k == 0) {
+            first_error = (landmarkPoint(f, 0, 0) - world.points[0]).norm();
+            EXPECT_EQ(f.health().new_landmarks, 1);
+        } else {
+            EXPECT_EQ(f.health().associations, 1) << k;
+        }
+    }
+    const double error = (landmarkPoint(f, 0, 0) - world.points[0]).norm();
+    EXPECT_GT(first_error, 20.0);
+    EXPECT_LT(error, 0.3);
+    ExportedLandmark out[4];
+    ASSERT_EQ(f.exportConverged(out), 1u);
+    EXPECT_LT(out[0].sigma_m, p.converged_sigma_m);
+    EXPECT_LT((out[0].position_m - world.points[0]).norm(), 3.0 * out[0].sigma_m + 0.05);
+}
+
+TEST(FastSlam, GpsWeightsParticlesByEnuDistanceAndResamples) {
+    FastSlam f(smallParams(3));
+    f.setParticle(0, poseAt(0, 0), 0.0);
+    f.setParticle(1, poseAt(3, 4), 0.0);
+    f.setParticle(2, poseAt(30, 0), 0.0);
+    // Horizontal-only fix at the origin, 5 m sigma (eq. 48): -0.5 * d^2 / 25.
+    ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d::Zero(), Eigen::Vector3d(5, 5, 0)));
+    EXPECT_NEAR(f.logWeight(0), 0.0, 1e-12);
+    EXPECT_NEAR(f.logWeight(1), -0.5, 1e-12);
+    EXPECT_NEAR(f.logWeight(2), -18.0, 1e-12);
+    EXPECT_EQ(f.health().resamples, 0u);  // ESS 1.89 >= 0.5 * 3
+    EXPECT_NEAR(f.health().ess, 2.5809 / 1.3679, 1e-3);
+    // A 1 m fix at (30, 0): increments -450, -372.5, 0 are floored at -40 (the guard), so the
+    // other particles survive with finite weights; then ESS ~ 1 forces resampling onto the
+    // third particle.
+    ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(30, 0, 0), Eigen::Vector3d(1, 1, 0)));
+    EXPECT_EQ(f.health().resamples, 1u);
+    EXPECT_EQ(f.health().guarded_updates, 1u);
+    for (int n = 0; n < 3; ++n) {
+        EXPECT_TRUE(f.particlePose(n).position_m.isApprox(Eigen::Vector3d(30, 0, 0))) << n;
+        EXPECT_EQ(f.logWeight(n), 0.0);
+    }
+    EXPECT_FALSE(f.observeGpsEnu(Eigen::Vector3d(std::nan(""), 0, 0), Eigen::Vector3d::Ones()));
+    EXPECT_EQ(f.health().gps_rejected, 1u);
+}
+
+TEST(FastSlam, GpsFixConvertsToLocalEnuWithDopSigmas) {
+    FastSlam f(smallParams(2));
+    msg::GpsFix fix;
+    fix.mode = 3;
+    fix.lat_deg = 58.5;
+    fix.lon_deg = -134.4;
+    fix.has_alt = true;
+    fix.alt_m = 100.0;
+    fix.geoid_sep_m = 10.0;
+    fix.hdop = 1.2;
+    fix.vdop = 2.0;
+    Eigen::Vector3d enu, sigma;
+    ASSERT_TRUE(f.fixToEnu(fix, enu, sigma));  // anchors the frame
+    EXPECT_NEAR(enu.norm(), 0.0, 1e-6);
+    EXPECT_TRUE(sigma.isApprox(Eigen::Vector3d(6.0, 6.0, 10.0)));  // DOP * 5 m (eq. 50)
+    fix.lat_deg += 0.001;
+    fix.alt_m += 2.0;
+    fix.sigma_east_m = 2.0;
+    fix.sigma_north_m = 3.0;
+    fix.sigma_up_m = 4.0;
+    ASSERT_TRUE(f.fixToEnu(fix, enu, sigma));
+    EXPECT_NEAR(enu.x(), 0.0, 0.01);
+    EXPECT_NEAR(enu.y(), 111.6, 0.5);  // one milli-degree of latitude at 58.5 N
+    EXPECT_NEAR(enu.z(), 2.0, 0.01);
+    EXPECT_TRUE(sigma.isApprox(Eigen::Vector3d(2.0, 3.0, 4.0)));
+    fix.mode = 2;  // 2D: horizontal only
+    ASSERT_TRUE(f.fixToEnu(fix, enu, sigma));
+    EXPECT_EQ(sigma.z(), 0.0);
+    fix.mode = 1;
+    EXPECT_FALSE(f.fixToEnu(fix, enu, sigma));
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    EXPECT_FALSE(f.observeGps(fix));
+    EXPECT_EQ(f.health().gps_rejected, 1u);
+}
+
+TEST(FastSlam, ResampledDuplicatesShareMapsAndCopyOnWrite) {
+    FastSlam f(smallParams(4));
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    for (int n = 0; n < 4; ++n) {
+        ASSERT_TRUE(f.addLandmark(n, groundLandmark(f, 10.0 + n, 0.5 * n, static_cast<uint8_t>(n))));
+        f.setParticle(n, poseAt(0, 0), n == 2 ? 0.0 : -100.0);
+    }
+    EXPECT_EQ(f.pool().used(), 4u);
+    f.resample();
+    const uint32_t shared = f.landmarkSlot(0, 0);
+    for (int n = 0; n < 4; ++n) {
+        ASSERT_EQ(f.landmarkCount(n), 1);
+        EXPECT_EQ(f.landmarkSlot(n, 0), shared);
+    }
+    EXPECT_EQ(f.pool()[shared].refs, 4u);
+    EXPECT_EQ(f.pool().used(), 1u);  // the other three maps were released, nothing deep-copied
+    const uint32_t id = f.pool()[shared].id;
+    const Eigen::Vector3d before = f.pool()[shared].y;
+
+    // Particle 0 drifts 5 cm left; all see the landmark 0.3 px off its prediction and update.
+    f.setParticle(0, poseAt(0, 0.05), 0.0);
+    Observation o = featureOf(f, poseAt(0, 0), f.pool()[shared]);
+    o.u_px += 0.3f;
+    std::vector<Observation> obs = {o};
+    ASSERT_TRUE(f.observe(obs));
+    std::set<uint32_t> slots;
+    for (int n = 0; n < 4; ++n) {
+        ASSERT_EQ(f.landmarkCount(n), 1);
+        slots.insert(f.landmarkSlot(n, 0));
+        EXPECT_EQ(f.pool()[f.landmarkSlot(n, 0)].id, id);
+        EXPECT_EQ(f.pool()[f.landmarkSlot(n, 0)].refs, 1u);
+    }
+    EXPECT_EQ(slots.size(), 4u);
+    EXPECT_EQ(f.pool().used(), 4u);
+    const Eigen::Vector3d y0 = f.pool()[f.landmarkSlot(0, 0)].y;
+    const Eigen::Vector3d y1 = f.pool()[f.landmarkSlot(1, 0)].y;
+    EXPECT_FALSE(y1.isApprox(before));
+    EXPECT_TRUE(f.pool()[f.landmarkSlot(2, 0)].y.isApprox(y1));
+    EXPECT_TRUE(f.pool()[f.landmarkSlot(3, 0)].y.isApprox(y1));
+    EXPECT_GT((y0 - y1).norm(), 1e-6);  // particle 0 updated its own copy differently
+}
+
+TEST(FastSlam, CullsLandmarksBehindTheCameraAndLongMissed) {
+    FastSlamParams p = smallParams(1);
+    p.cull_behind_m = 3.0;
+    p.max_missed_frames = 5;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(f.addLandmark(0, groundLandmark(f, 10.0, 0.0, 1)));   // in view
+    ASSERT_TRUE(f.addLandmark(0, groundLandmark(f, -10.0, 0.0, 2)));  // far behind: culled
+    ASSERT_TRUE(f.addLandmark(0, groundLandmark(f, -1.0, 0.0, 3)));   // behind, within 3 m
+    Landmark sky = groundLandmark(f, -10.0, 0.0, 4);                  // at infinity, behind
+    sky.y[2] = 0.0;
+    ASSERT_TRUE(f.addLandmark(0, sky));
+    Landmark side = groundLandmark(f, 2.0, 30.0, 5);  // ahead of the plane, out of the image
+    ASSERT_TRUE(f.addLandmark(0, side));
+    std::vector<Observation> none;
+    ASSERT_TRUE(f.observe(none));
+    ASSERT_EQ(f.landmarkCount(0), 3);
+    std::set<uint8_t> tags;
+    for (int i = 0; i < 3; ++i) tags.insert(f.pool()[f.landmarkSlot(0, i)].descriptor[0]);
+    EXPECT_EQ(tags, (std::set<uint8_t>{1, 3, 5}));
+    EXPECT_EQ(f.pool().used(), 3u);
+    // The one in view is missed every frame and goes after max_missed_frames; the two not
+    // expected in the image are not counted as missed.
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE(f.observe(none));
+    EXPECT_EQ(f.landmarkCount(0), 3);
+    ASSERT_TRUE(f.observe(none));
+    EXPECT_EQ(f.landmarkCount(0), 2);
+    // Driving 10 m east puts the landmark 1 m behind the rover more than 3 m behind the camera.
+    f.setParticle(0, poseAt(10, 0), 0.0);
+    ASSERT_TRUE(f.observe(none));
+    EXPECT_EQ(f.landmarkCount(0), 0);
+    EXPECT_EQ(f.pool().used(), 0u);
+}
+
+// Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
+// in the executed motion, camera frames at 5 Hz and noisy GPS at 1 Hz.
+struct ClosedLoopResult {
+    double filter_rmse_h_m = 0, gps_rmse_h_m = 0, final_yaw_error_deg = 0;
+    double max_yaw_error_deg = 0;
+    int max_active = 0;
+    double mean_associations = 0;
+};
+
+ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_after_warmup) {
+    test::SyntheticWorld world(11, -40, 100, -40, 100, 0.08, 40);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const double dt = 0.2, gps_sigma = 3.0;
+    Pose truth = poseAt(0, 0);
+    f.reset(truth, (Eigen::Matrix<double, 6, 1>() << 0.3, 0.3, 0.1, 0.01, 0.01, 0.02).finished());
+    std::vector<Observation> obs;
+    obs.reserve(200);
+    ClosedLoopResult r;
+    double se_f = 0, se_g = 0;
+    int n_f = 0, n_g = 0;
+    long assoc = 0;
+    std::unique_ptr<snomote::test::AllocCounter> counter;
+    const int steps = static_cast<int>(seconds / dt);
+    for (int k = 1; k <= steps; ++k) {
+        const double t = k * dt;
+        const Control u{1.0, (t > 20 && t <= 40) ? 0.1 : 0.0};
+        // Executed motion: 4% faster than commanded, 0.01 rad/s yaw-rate bias.
+        const double v = 1.04 * u.speed_mps, w = u.yaw_rate_rps + 0.01;
+        truth.position_m += truth.orientation.toRotationMatrix().col(0) * v * dt;
+        truth.orientation = (truth.orientation *
+                             Eigen::Quaterniond(Eigen::AngleAxisd(w * dt, Eigen::Vector3d::UnitZ())))
+                                .normalized();
+        world.observe(f.params().camera, truth, 1.0, 40.0, 80, obs);
+        if (k == 25 && allocs_after_warmup) counter = std::make_unique<snomote::test::AllocCounter>();
+        f.predict(u, dt);
+        f.observe(obs);
+        if (k % 5 == 0) {
+            const Eigen::Vector3d gps = truth.position_m + Eigen::Vector3d(gps_sigma * n01(rng),
+                                                                            gps_sigma * n01(rng),
+                                                                            4.0 * n01(rng));
+            f.observeGpsEnu(gps, Eigen::Vector3d(gps_sigma, gps_sigma, 4.0));
+            se_g += (gps - truth.position_m).head<2>().squaredNorm();
+            ++n_g;
+        }
+        const Estimate e = f.estimate();
+        const Health h = f.health();
+        if (counter) {
+            *allocs_after_warmup = counter->count();
+        }
+        se_f += (e.mean.position_m - truth.position_m).head<2>().squaredNorm();
+        ++n_f;
+        assoc += h.associations;
+        r.max_active = std::max(r.max_active, h.active_landmarks);
+        double dyaw = rollPitchYaw(e.mean.orientation)[2] - rollPitchYaw(truth.orientation)[2];
+        dyaw = std::remainder(dyaw, 2 * kPi) * 180 / kPi;
+        r.max_yaw_error_deg = std::max(r.max_yaw_error_deg, std::abs(dyaw));
+        r.final_yaw_error_deg = dyaw;
+    }
+    counter.reset();
+    r.filter_rmse_h_m = std::sqrt(se_f / n_f);
+    r.gps_rmse_h_m = std::sqrt(se_g / std::max(n_g, 1));
+    r.mean_associations = static_cast<double>(assoc) / n_f;
+    return r;
+}
+
+TEST(FastSlam, SyntheticClosedLoopBeatsGps) {
+    FastSlam f(smallParams(30));
+    const ClosedLoopResult r = runClosedLoop(f, 60.0, nullptr);
+    std::printf("filter %.3f m, gps %.3f m, yaw max %.2f final %.2f deg, active %d, assoc %.1f\n",
+                r.filter_rmse_h_m, r.gps_rmse_h_m, r.max_yaw_error_deg, r.final_yaw_error_deg,
+                r.max_active, r.mean_associations);
+    EXPECT_LT(r.filter_rmse_h_m, 0.5 * r.gps_rmse_h_m);
+    EXPECT_LT(r.max_yaw_error_deg, 5.0);
+    EXPECT_LE(r.max_active, f.params().max_active_landmarks);
+    EXPECT_GT(r.mean_associations, 20.0);
+    ExportedLandmark out[200];
+    EXPECT_GT(f.exportConverged(out), 10u);
+}
+
+TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
+    FastSlam f(smallParams(10));
+    uint64_t allocs = 99;
+    runClosedLoop(f, 10.0, &allocs);
+    EXPECT_EQ(allocs, 0u);
+}
+
+}  // namespace
+}  // namespace snomote::slam
