@@ -13,6 +13,10 @@
 #include "snomote/core/config.h"
 #include "snomote/core/scheduler.h"
 
+namespace snomote::sim {
+class World;
+}
+
 namespace snomote::daemon {
 
 class Daemon {
@@ -24,7 +28,8 @@ public:
     int run();
 
     // The steps of run(), separate so tests can look at a running loop (no allocation per tick).
-    void start();
+    // Returns false (logged) when the simulated world cannot be built.
+    bool start();
     // Runs up to `ticks` ticks (0 = until stopped); returns false when stopped by a signal.
     bool runTicks(uint64_t ticks);
     int finish();
@@ -44,6 +49,7 @@ private:
     std::unique_ptr<core::Clock> clock_;
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
+    std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;
 };

@@ -20,3 +20,9 @@ snomote_add_test(landmark_pool_test SOURCES slam/landmark_pool_test.cpp DEPS sno
 snomote_add_test(fast_slam_test SOURCES slam/fast_slam_test.cpp
                  DEPS snomote::slam snomote_test_support LABELS core)
 target_include_directories(fast_slam_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
