@@ -33,6 +33,16 @@ snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::visi
 snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
+
+snomote_add_test(camera_model_test SOURCES slam/camera_model_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(resample_test SOURCES slam/resample_test.cpp DEPS snomote::slam LABELS core)
+
+snomote_add_test(landmark_pool_test SOURCES slam/landmark_pool_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(fast_slam_test SOURCES slam/fast_slam_test.cpp
+                 DEPS snomote::slam snomote_test_support LABELS core)
+target_include_directories(fast_slam_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
 snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
