@@ -2,3 +2,5 @@
 # in the aarch64 CI job.
 snomote_add_test(scheduler_test SOURCES core/scheduler_test.cpp DEPS snomote::core LABELS core)
 snomote_add_test(config_test SOURCES core/config_test.cpp DEPS snomote::core snomote::tomlpp LABELS core)
+snomote_add_test(dense_slope_test SOURCES slope/dense_slope_test.cpp DEPS snomote::slope snomote::core)
+snomote_add_test(sparse_slope_test SOURCES slope/sparse_slope_test.cpp DEPS snomote::slope)

@@ -1,0 +1,116 @@
+#pragma once
+// The two DAMN behaviours of thesis 3.3: goal pursuit (3.3.1) and slope avoidance (3.3.2).
+
+#include <vector>
+
+#include "snomote/control/arbiter.h"
+#include "snomote/control/camera_geometry.h"
+
+namespace snomote::slope {
+struct SlopeGrid;
+}
+
+namespace snomote::control {
+
+// Rover pose in the local East-North-Up frame; yaw counter-clockwise from east.
+struct Pose2D {
+    double east_m = 0.0;
+    double north_m = 0.0;
+    double yaw_rad = 0.0;
+};
+
+struct GoalPursuitParams {
+    double gain_per_s = 0.5;              // desired yaw rate per radian of error angle
+    double vote_variance_dps2 = 1.5;      // sigma^2 of the Gaussian vote, (deg/s)^2
+};
+
+// Goal pursuit (3.3.1, equation 26): error angle e between the rover's heading and the bearing
+// to the goal; desired yaw rate K e (clamped to the candidates' range); the vote is a unit
+// Gaussian around it, weight(w) = exp(-(w - K e)^2 / (2 sigma^2)).
+class GoalPursuit {
+public:
+    void setParams(const GoalPursuitParams& p) { params_ = p; }
+    // Writes one value per candidate of `arbiter` into `out`. Hot path.
+    void vote(const Pose2D& pose, double goal_east_m, double goal_north_m, const Arbiter& arbiter,
+              Votes& out);
+    double errorRad() const { return error_rad_; }
+    double desiredYawRate() const { return desired_rps_; }
+
+private:
+    GoalPursuitParams params_;
+    double error_rad_ = 0.0;
+    double desired_rps_ = 0.0;
+};
+
+struct SlopeAvoidanceParams {
+    double speed_mps = 1.0;         // speed the candidate arcs are simulated at
+    double arc_time_min_s = 2.0;    // bounds on the common simulation time
+    double arc_time_max_s = 12.0;
+    double sample_step_m = 0.02;    // integration step along the arcs
+    double roll_max_deg = 15.0;     // roll_max of equation 27
+    double roll_free_deg = 0.0;     // the roll/path knob: average roll below this costs nothing
+    double veto_roll_deg = 25.0;    // platform limits: an arc exceeding either over
+    double veto_pitch_deg = 25.0;   //   veto_length_m of its length is vetoed
+    double veto_length_m = 0.3;
+    double min_confidence = 0.05;   // slope estimates below this coherence are ignored
+};
+
+// Slope avoidance (3.3.2, equation 27, figure 37).
+//
+// At start-up each candidate arc is simulated forward on a plane for a common time (the time
+// the extreme arcs need to leave the image, bounded by arc_time_min_s/max_s) and projected
+// into the image; every trajectory pixel stores the distance it spans and the rover's yaw at
+// its centre, and the direction of its camera ray. Per frame, at each trajectory pixel the
+// terrain is taken as the ground plane rotated by the slope estimate alpha about the camera
+// ray (its horizontal projection: the slope is the inclination across the line of sight, so
+// this plane reproduces it exactly); the chassis normal is that plane's normal and the yaw
+// comes from the arc, so
+//     roll  = asin(sin(alpha) cos(gamma - psi)),   pitch = atan(tan(alpha) sin(gamma - psi))
+// (gamma the ray's azimuth, psi the rover's yaw, both in the rover's start frame). The
+// distance-weighted average |roll| over the arc gives the vote
+//     weight(w) = 1 - max(0, roll_avg - roll_free) / (roll_max - roll_free)      (eq. 27)
+// clamped to [0, 1] (roll_free = 0 is the thesis). roll_free is the knob that trades roll
+// for path length: the rover accepts that much average roll before it turns off its course.
+// Arcs without any usable estimate abstain (they get the mean vote of the others).
+class SlopeAvoidance {
+public:
+    struct ArcPixel {
+        double u = 0.0;
+        double v = 0.0;
+        double length_m = 0.0;
+        double yaw_rad = 0.0;
+        double cos_rel = 0.0;  // cos(gamma - psi)
+        double sin_rel = 0.0;  // sin(gamma - psi)
+    };
+
+    // Precomputes the arcs for the candidates of `arbiter`. Allocates; call at start-up and
+    // whenever the number of candidates changes. Returns false on invalid parameters.
+    bool init(const CameraGeometry& camera, const Arbiter& arbiter, const SlopeAvoidanceParams& p);
+    // Reloadable thresholds (roll_max, roll_free, veto limits, min_confidence).
+    void setTuning(const SlopeAvoidanceParams& p);
+    // Votes from a slope grid. slope_offset_deg is added to every estimate (e.g. the camera's
+    // own roll, to turn image-relative slopes into gravity-relative ones). Hot path.
+    void vote(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out);
+
+    double arcTime() const { return arc_time_s_; }
+    int arcs() const { return static_cast<int>(arcBegin_.size()) - 1; }
+    int arcPixelCount(int i) const { return arcBegin_[i + 1] - arcBegin_[i]; }
+    const ArcPixel* arcPixels(int i) const { return pixels_.data() + arcBegin_[i]; }
+    // Results of the last vote(), per candidate.
+    float avgRollDeg(int i) const { return avgRoll_[static_cast<size_t>(i)]; }
+    float maxRollDeg(int i) const { return maxRoll_[static_cast<size_t>(i)]; }
+    float coverage(int i) const { return coverage_[static_cast<size_t>(i)]; }  // usable length fraction
+    const SlopeAvoidanceParams& params() const { return params_; }
+
+private:
+    SlopeAvoidanceParams params_;
+    double arc_time_s_ = 0.0;
+    std::vector<ArcPixel> pixels_;
+    std::vector<int> arcBegin_;  // arc i is pixels_[arcBegin_[i], arcBegin_[i + 1])
+    std::vector<double> arcLength_;
+    std::vector<float> avgRoll_;
+    std::vector<float> maxRoll_;
+    std::vector<float> coverage_;
+};
+
+}  // namespace snomote::control

@@ -1,0 +1,69 @@
+#pragma once
+// The control stage: goal pursuit and slope avoidance voting in a DAMN arbiter, the speed
+// policy, and the vehicle mapping to a DriveCommand (thesis 3.3).
+
+#include "snomote/control/arbiter.h"
+#include "snomote/control/behaviours.h"
+#include "snomote/control/camera_geometry.h"
+#include "snomote/control/vehicle.h"
+#include "snomote/msg/command.h"
+
+namespace snomote::core {
+struct Config;
+}
+
+namespace snomote::control {
+
+struct ControllerParams {
+    int candidates = 21;
+    double max_yaw_rate_rps = 0.2618;  // 15 deg/s
+    double cruise_speed_mps = 1.0;
+    double min_speed_mps = 0.3;
+    double full_speed_vote = 0.6;
+    double slow_roll_deg = 10.0;
+    double goal_weight = 1.0;
+    double slope_weight = 1.0;
+    double smoothing_sigma_candidates = 1.0;
+    double goal_radius_m = 3.0;
+    GoalPursuitParams goal;
+    SlopeAvoidanceParams slope;
+    VehicleParams vehicle;
+};
+ControllerParams controllerParamsFromConfig(const core::Config& cfg);
+
+class Controller {
+public:
+    // Builds the arbiter and precomputes the slope arcs. Allocates; start-up only.
+    bool init(const CameraGeometry& camera, const ControllerParams& params);
+    // Applies the reloadable keys (weights, smoothing, speeds, goal and slope tuning).
+    void setTuning(const ControllerParams& params);
+
+    // One control tick. `grid` may be null (no slope information: goal pursuit alone, the
+    // thesis' "direct" runs). slope_offset_deg: see SlopeAvoidance::vote. Fills `out`; at the
+    // goal (within goal_radius_m) or when every candidate is vetoed it commands a stop with
+    // the brake on. Hot path, no allocation. Returns true while driving.
+    bool step(const Pose2D& pose, double goal_east_m, double goal_north_m,
+              const slope::SlopeGrid* grid, double slope_offset_deg, msg::DriveCommand& out);
+
+    const Decision& decision() const { return decision_; }
+    bool reached() const { return reached_; }
+    // Predicted maximum |roll| on the chosen candidate (0 without slope information).
+    double predictedRollDeg() const { return predicted_roll_deg_; }
+    Arbiter& arbiter() { return arbiter_; }
+    const GoalPursuit& goal() const { return goal_; }
+    const SlopeAvoidance& slopeAvoidance() const { return slope_; }
+    const ControllerParams& params() const { return params_; }
+
+private:
+    ControllerParams params_;
+    Arbiter arbiter_;
+    GoalPursuit goal_;
+    SlopeAvoidance slope_;
+    int goalId_ = -1;
+    int slopeId_ = -1;
+    Decision decision_;
+    bool reached_ = false;
+    double predicted_roll_deg_ = 0.0;
+};
+
+}  // namespace snomote::control

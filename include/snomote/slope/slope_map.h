@@ -1,0 +1,149 @@
+#pragma once
+// Visual terrain slope from the texture of the snow in one image (thesis 3.2).
+//
+// Wind erosion leaves ripples and sastrugi on the snow. Seen from a rover, the ground's
+// perspective stretches that texture along the image's horizontal, and a terrain that slopes
+// across the line of sight rotates the stretched texture by about the slope angle. The dense
+// estimator measures the dominant texture orientation on a grid (structure tensor, thesis
+// equations 23-25); the sparse one takes the dominant Hough line of each image block (3.2.2).
+// A linear calibration (SlopeCalibration) maps orientation to slope.
+//
+// Conventions (shared with the simulator's ground truth and the control module):
+//   - orientation_deg: angle of the texture lines in the image, counter-clockwise as seen on
+//     screen, 0 = horizontal, in (-90, 90].
+//   - slope_deg: inclination of the terrain across the line of sight at that pixel, positive
+//     when the terrain rises toward the right of the image (thesis 3.2.2, figure 29).
+//   - masks: 8-bit, one channel, nonzero = ground.
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+namespace snomote::core {
+struct Config;
+}
+
+namespace snomote::slope {
+
+// slope_deg = gain * orientation_deg + offset_deg. The default (1, 0) is the ideal geometry;
+// the shipped values come from `snomote-bench slope --calibrate` against simulator truth.
+struct SlopeCalibration {
+    double gain = 1.0;
+    double offset_deg = 0.0;
+    double apply(double orientation_deg) const { return gain * orientation_deg + offset_deg; }
+};
+
+// A regular grid of slope estimates over the image. Cell (row, col) is centred on pixel
+// (centerX(col), centerY(row)). All planes are rows x cols, allocated once by allocate().
+struct SlopeGrid {
+    int image_width = 0;
+    int image_height = 0;
+    int spacing_px = 0;
+    int rows = 0;
+    int cols = 0;
+    cv::Mat orientation_deg;  // CV_32F, raw texture orientation
+    cv::Mat slope_deg;        // CV_32F, calibrated slope
+    cv::Mat confidence;       // CV_32F, coherence in [0, 1] (0 where invalid)
+    cv::Mat variance_deg2;    // CV_32F, spread of the slope within the window, deg^2
+    cv::Mat valid;            // CV_8U, 1 = estimate present
+
+    // Sizes the planes for an image and spacing and marks every cell invalid. Allocates; call
+    // at start-up (or when the image size changes).
+    void allocate(int width, int height, int spacing);
+    int centerX(int col) const { return spacing_px / 2 + col * spacing_px; }
+    int centerY(int row) const { return spacing_px / 2 + row * spacing_px; }
+    // The cell nearest pixel (u, v); false when outside the grid or invalid. Hot path.
+    bool lookup(double u, double v, float& slope, float& conf) const;
+    int validCount() const;
+};
+
+struct DenseParams {
+    int spacing_px = 8;
+    int neighbourhood_px = 25;
+    double min_ground_fraction = 0.6;
+    double min_gradient_energy = 4.0;
+    double min_coherence = 0.02;
+    SlopeCalibration calibration;
+};
+DenseParams denseParamsFromConfig(const core::Config& cfg);
+
+// Dense slope estimates (thesis 3.2.3). For every grid point whose window lies mostly on
+// ground, from the Scharr gradients (gx, gy, scaled by 1/8) of ground pixels in the window:
+//   Vx = sum 2 gx gy,  Vy = sum (gx^2 - gy^2)                         (eqs. 23, 24)
+//   dominant gradient angle = 1/2 atan2(Vx, Vy), texture lines perpendicular  (eq. 25)
+//   coherence = sqrt(Vx^2 + Vy^2) / sum (gx^2 + gy^2)
+//   variance  = gain^2 * (-ln(coherence) / 2) in deg^2: the circular variance of the
+//               orientations inside the window (a wrapped-normal model of the doubled angles).
+// Window sums come from summed-area tables kept in 32-bit unsigned wrap-around arithmetic,
+// exact because with the scaled gradients (|g| <= 510) and neighbourhood_px <= 81 no window
+// sum of gx gy or gx^2 - gy^2 exceeds 2^31 in magnitude, nor one of gx^2 + gy^2 2^32.
+class DenseSlopeEstimator {
+public:
+    // Preallocates every buffer for width x height frames. Returns false (and leaves the
+    // estimator unusable) when the sizes or parameters are out of range.
+    bool init(int width, int height, const DenseParams& params);
+    // Reloadable thresholds and calibration (the grid geometry stays).
+    void setTuning(const DenseParams& params);
+    // Hot path, no allocation. `gray`: CV_8U (CLAHE-enhanced), `ground`: CV_8U mask or empty
+    // (= everything ground), both width x height. Fills `out` (allocated here on first use or
+    // size change). Returns false on a size or type mismatch.
+    bool estimate(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out);
+    const DenseParams& params() const { return params_; }
+
+private:
+    DenseParams params_;
+    int width_ = 0;
+    int height_ = 0;
+    // Summed-area tables, (height+1) x (width+1): ground count, gx^2+gy^2, gx gy, gx^2-gy^2.
+    std::vector<uint32_t> satCount_;
+    std::vector<uint32_t> satEnergy_;
+    std::vector<uint32_t> satGxy_;
+    std::vector<uint32_t> satVy_;
+};
+
+struct SparseParams {
+    int block_px = 64;
+    double canny_low = 40.0;
+    double canny_high = 120.0;
+    int min_votes = 12;
+    double min_ground_fraction = 0.6;
+    SlopeCalibration calibration;
+};
+SparseParams sparseParamsFromConfig(const core::Config& cfg);
+
+struct SparseEstimate {
+    int center_x = 0;
+    int center_y = 0;
+    double orientation_deg = 0.0;
+    double slope_deg = 0.0;
+    int votes = 0;
+};
+
+// Sparse slope estimates (thesis 3.2.2): Canny edges of the enhanced frame restricted to the
+// ground, then in each block the strongest Hough line (eqs. 21-22). A comparison baseline for
+// the benchmark, not a loop stage: OpenCV's Canny and Hough allocate internally.
+class SparseSlopeEstimator {
+public:
+    bool init(int width, int height, const SparseParams& params);
+    // Appends one estimate per block with enough ground and votes to `out` (cleared first).
+    bool estimate(const cv::Mat& gray, const cv::Mat& ground, std::vector<SparseEstimate>& out);
+
+private:
+    SparseParams params_;
+    int width_ = 0;
+    int height_ = 0;
+    cv::Mat edges_;
+    cv::Mat block_;
+};
+
+// Least-squares line y = slope * x + intercept and Pearson's r over n pairs.
+struct LinearFit {
+    double slope = 0.0;
+    double intercept = 0.0;
+    double r = 0.0;
+    int64_t n = 0;
+};
+LinearFit fitLine(const std::vector<double>& x, const std::vector<double>& y);
+
+}  // namespace snomote::slope

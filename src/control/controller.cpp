@@ -1,0 +1,118 @@
+// The control stage: DAMN arbitration, speed policy and vehicle mapping (thesis 3.3).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "snomote/control/controller.h"
+#include "snomote/core/config.h"
+
+namespace snomote::control {
+
+ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
+    const auto& c = cfg.control;
+    ControllerParams p;
+    p.candidates = static_cast<int>(c.candidates);
+    p.max_yaw_rate_rps = c.max_yaw_rate_dps * std::numbers::pi / 180.0;
+    p.cruise_speed_mps = c.cruise_speed_mps;
+    p.min_speed_mps = c.min_speed_mps;
+    p.full_speed_vote = c.full_speed_vote;
+    p.slow_roll_deg = c.slow_roll_deg;
+    p.goal_weight = c.goal_weight;
+    p.slope_weight = c.slope_weight;
+    p.smoothing_sigma_candidates = c.smoothing_sigma_candidates;
+    p.goal_radius_m = c.goal_radius_m;
+    p.goal.gain_per_s = c.goal_gain_per_s;
+    p.goal.vote_variance_dps2 = c.goal_vote_variance_dps2;
+    p.slope.speed_mps = c.cruise_speed_mps;
+    p.slope.arc_time_min_s = c.arc_time_min_s;
+    p.slope.arc_time_max_s = c.arc_time_max_s;
+    p.slope.roll_max_deg = c.roll_max_deg;
+    p.slope.roll_free_deg = c.roll_free_deg;
+    p.slope.veto_roll_deg = c.veto_roll_deg;
+    p.slope.veto_pitch_deg = c.veto_pitch_deg;
+    p.slope.veto_length_m = c.veto_length_m;
+    p.slope.min_confidence = c.min_confidence;
+    p.vehicle.wheelbase_m = c.wheelbase_m;
+    p.vehicle.max_steering_deg = c.max_steering_deg;
+    p.vehicle.speed_at_full_duty_mps = c.speed_at_full_duty_mps;
+    p.vehicle.duty_deadband = c.duty_deadband;
+    p.vehicle.max_duty = c.max_duty;
+    return p;
+}
+
+bool Controller::init(const CameraGeometry& camera, const ControllerParams& params) {
+    params_ = params;
+    if (!arbiter_.init(params.candidates, params.max_yaw_rate_rps)) return false;
+    goalId_ = arbiter_.addBehaviour(params.goal_weight);
+    slopeId_ = arbiter_.addBehaviour(params.slope_weight);
+    arbiter_.setSmoothing(params.smoothing_sigma_candidates);
+    goal_.setParams(params.goal);
+    if (!slope_.init(camera, arbiter_, params.slope)) return false;
+    reached_ = false;
+    return true;
+}
+
+void Controller::setTuning(const ControllerParams& p) {
+    params_.cruise_speed_mps = p.cruise_speed_mps;
+    params_.min_speed_mps = p.min_speed_mps;
+    params_.full_speed_vote = p.full_speed_vote;
+    params_.slow_roll_deg = p.slow_roll_deg;
+    params_.goal_weight = p.goal_weight;
+    params_.slope_weight = p.slope_weight;
+    params_.smoothing_sigma_candidates = p.smoothing_sigma_candidates;
+    params_.goal_radius_m = p.goal_radius_m;
+    params_.goal = p.goal;
+    params_.vehicle.speed_at_full_duty_mps = p.vehicle.speed_at_full_duty_mps;
+    params_.vehicle.duty_deadband = p.vehicle.duty_deadband;
+    params_.vehicle.max_duty = p.vehicle.max_duty;
+    arbiter_.setWeight(goalId_, p.goal_weight);
+    arbiter_.setWeight(slopeId_, p.slope_weight);
+    arbiter_.setSmoothing(p.smoothing_sigma_candidates);
+    goal_.setParams(p.goal);
+    slope_.setTuning(p.slope);
+}
+
+bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_m,
+                      const slope::SlopeGrid* grid, double slope_offset_deg,
+                      msg::DriveCommand& out) {
+    out = msg::DriveCommand{};
+    predicted_roll_deg_ = 0.0;
+    const double dist = std::hypot(goal_east_m - pose.east_m, goal_north_m - pose.north_m);
+    if (dist <= params_.goal_radius_m) {
+        reached_ = true;
+        decision_ = Decision{};
+        out.brake = true;
+        return false;
+    }
+    reached_ = false;
+    goal_.vote(pose, goal_east_m, goal_north_m, arbiter_, arbiter_.votes(goalId_));
+    Votes& sv = arbiter_.votes(slopeId_);
+    if (grid) {
+        slope_.vote(*grid, slope_offset_deg, sv);
+    } else {
+        sv.reset(1.0f);  // no information: every candidate equally good
+    }
+    decision_ = arbiter_.arbitrate();
+    if (decision_.all_vetoed) {
+        out.brake = true;
+        return false;
+    }
+    if (grid) predicted_roll_deg_ = std::max(0.0f, slope_.maxRollDeg(decision_.index));
+
+    // Speed: full when the winner is clear and the arc is gentle, down to min_speed otherwise.
+    const double fVote = std::clamp(decision_.vote / params_.full_speed_vote, 0.0, 1.0);
+    const double rollSpan = std::max(1e-6, params_.slope.veto_roll_deg - params_.slow_roll_deg);
+    const double fRoll =
+        std::clamp(1.0 - (predicted_roll_deg_ - params_.slow_roll_deg) / rollSpan, 0.0, 1.0);
+    const double speed = std::max(params_.min_speed_mps,
+                                  params_.cruise_speed_mps * std::min(fVote, fRoll));
+    const SteeringResult st = steeringForYawRate(speed, decision_.yaw_rate_rps, params_.vehicle);
+    out.speed_mps = speed;
+    out.yaw_rate_rps = st.yaw_rate_rps;
+    out.steering_deg = st.steering_deg;
+    out.motor_duty = dutyForSpeed(speed, params_.vehicle);
+    out.brake = false;
+    return true;
+}
+
+}  // namespace snomote::control

@@ -1,0 +1,211 @@
+// Dense slope estimates from the structure tensor (thesis 3.2.3, equations 23-25).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <opencv2/core.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/slope/slope_map.h"
+
+namespace snomote::slope {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+// Wraps an orientation (period 180 degrees) into (-90, 90].
+double wrapOrientationDeg(double a) {
+    while (a > 90.0) a -= 180.0;
+    while (a <= -90.0) a += 180.0;
+    return a;
+}
+
+}  // namespace
+
+void SlopeGrid::allocate(int width, int height, int spacing) {
+    image_width = width;
+    image_height = height;
+    spacing_px = spacing;
+    rows = spacing > 0 ? height / spacing : 0;
+    cols = spacing > 0 ? width / spacing : 0;
+    orientation_deg.create(rows, cols, CV_32F);
+    slope_deg.create(rows, cols, CV_32F);
+    confidence.create(rows, cols, CV_32F);
+    variance_deg2.create(rows, cols, CV_32F);
+    valid.create(rows, cols, CV_8U);
+    orientation_deg.setTo(0);
+    slope_deg.setTo(0);
+    confidence.setTo(0);
+    variance_deg2.setTo(0);
+    valid.setTo(0);
+}
+
+bool SlopeGrid::lookup(double u, double v, float& slope, float& conf) const {
+    if (spacing_px <= 0) return false;
+    const int col = static_cast<int>(std::floor(u / spacing_px));
+    const int row = static_cast<int>(std::floor(v / spacing_px));
+    if (col < 0 || row < 0 || col >= cols || row >= rows) return false;
+    if (!valid.at<uint8_t>(row, col)) return false;
+    slope = slope_deg.at<float>(row, col);
+    conf = confidence.at<float>(row, col);
+    return true;
+}
+
+int SlopeGrid::validCount() const { return rows > 0 ? cv::countNonZero(valid) : 0; }
+
+DenseParams denseParamsFromConfig(const core::Config& cfg) {
+    DenseParams p;
+    p.spacing_px = static_cast<int>(cfg.slope.grid_spacing_px);
+    p.neighbourhood_px = static_cast<int>(cfg.slope.neighbourhood_px);
+    p.min_ground_fraction = cfg.slope.min_ground_fraction;
+    p.min_gradient_energy = cfg.slope.min_gradient_energy;
+    p.min_coherence = cfg.slope.min_coherence;
+    p.calibration.gain = cfg.slope.calib_gain;
+    p.calibration.offset_deg = cfg.slope.calib_offset_deg;
+    return p;
+}
+
+bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params) {
+    width_ = 0;
+    height_ = 0;
+    if (width < 3 || height < 3 || params.spacing_px < 2 || params.neighbourhood_px < 3 ||
+        params.neighbourhood_px > 81)
+        return false;
+    params_ = params;
+    width_ = width;
+    height_ = height;
+    const size_t n = static_cast<size_t>(width + 1) * static_cast<size_t>(height + 1);
+    satCount_.assign(n, 0);
+    satEnergy_.assign(n, 0);
+    satGxy_.assign(n, 0);
+    satVy_.assign(n, 0);
+    return true;
+}
+
+void DenseSlopeEstimator::setTuning(const DenseParams& params) {
+    params_.min_ground_fraction = params.min_ground_fraction;
+    params_.min_gradient_energy = params.min_gradient_energy;
+    params_.min_coherence = params.min_coherence;
+    params_.calibration = params.calibration;
+}
+
+bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out) {
+    if (width_ == 0 || gray.type() != CV_8UC1 || gray.cols != width_ || gray.rows != height_)
+        return false;
+    const bool useMask = !ground.empty();
+    if (useMask && (ground.type() != CV_8UC1 || ground.cols != width_ || ground.rows != height_))
+        return false;
+    if (out.image_width != width_ || out.image_height != height_ ||
+        out.spacing_px != params_.spacing_px)
+        out.allocate(width_, height_, params_.spacing_px);
+
+    // Pass 1: Scharr gradients of pixels whose whole 3x3 support is ground, accumulated
+    // into summed-area tables. Gradients across the mask border (the horizon) are excluded:
+    // they would dominate the texture.
+    const int W = width_;
+    const int H = height_;
+    const size_t stride = static_cast<size_t>(W) + 1;
+    for (int y = 0; y < H; ++y) {
+        uint32_t rowCount = 0;
+        uint32_t rowEnergy = 0;
+        uint32_t rowGxy = 0;
+        uint32_t rowVy = 0;
+        const bool inner = y >= 1 && y < H - 1;
+        const uint8_t* pm = inner ? gray.ptr<uint8_t>(y - 1) : nullptr;
+        const uint8_t* p0 = gray.ptr<uint8_t>(y);
+        const uint8_t* pp = inner ? gray.ptr<uint8_t>(y + 1) : nullptr;
+        const uint8_t* mm = (useMask && inner) ? ground.ptr<uint8_t>(y - 1) : nullptr;
+        const uint8_t* m0 = useMask ? ground.ptr<uint8_t>(y) : nullptr;
+        const uint8_t* mp = (useMask && inner) ? ground.ptr<uint8_t>(y + 1) : nullptr;
+        const uint32_t* above = &satCount_[static_cast<size_t>(y) * stride];
+        uint32_t* cur = &satCount_[static_cast<size_t>(y + 1) * stride];
+        const uint32_t* aboveE = &satEnergy_[static_cast<size_t>(y) * stride];
+        uint32_t* curE = &satEnergy_[static_cast<size_t>(y + 1) * stride];
+        const uint32_t* aboveX = &satGxy_[static_cast<size_t>(y) * stride];
+        uint32_t* curX = &satGxy_[static_cast<size_t>(y + 1) * stride];
+        const uint32_t* aboveY = &satVy_[static_cast<size_t>(y) * stride];
+        uint32_t* curY = &satVy_[static_cast<size_t>(y + 1) * stride];
+        cur[0] = curE[0] = curX[0] = curY[0] = 0;
+        for (int x = 0; x < W; ++x) {
+            bool use = inner && x >= 1 && x < W - 1;
+            if (use && useMask) {
+                use = mm[x - 1] && mm[x] && mm[x + 1] && m0[x - 1] && m0[x] && m0[x + 1] &&
+                      mp[x - 1] && mp[x] && mp[x + 1];
+            }
+            if (use) {
+                // Scharr kernels (3, 10, 3): markedly less orientation bias than Sobel at the
+                // short wavelengths of snow texture. Scaled by 1/8 with rounding so |g| <= 510.
+                const int gxs = 3 * (pm[x + 1] - pm[x - 1]) + 10 * (p0[x + 1] - p0[x - 1]) +
+                                3 * (pp[x + 1] - pp[x - 1]);
+                const int gys = 3 * (pp[x - 1] - pm[x - 1]) + 10 * (pp[x] - pm[x]) +
+                                3 * (pp[x + 1] - pm[x + 1]);
+                const int gx = (gxs + 4) >> 3;
+                const int gy = (gys + 4) >> 3;
+                rowCount += 1u;
+                rowEnergy += static_cast<uint32_t>(gx * gx + gy * gy);
+                rowGxy += static_cast<uint32_t>(gx * gy);
+                rowVy += static_cast<uint32_t>(gx * gx - gy * gy);
+            }
+            cur[x + 1] = above[x + 1] + rowCount;
+            curE[x + 1] = aboveE[x + 1] + rowEnergy;
+            curX[x + 1] = aboveX[x + 1] + rowGxy;
+            curY[x + 1] = aboveY[x + 1] + rowVy;
+        }
+    }
+
+    // Pass 2: one orientation per grid point from its window sums.
+    const int half = params_.neighbourhood_px / 2;
+    const double gain = params_.calibration.gain;
+    const double varScale = gain * gain * kRadToDeg * kRadToDeg * 0.5;
+    auto windowSum = [&](const std::vector<uint32_t>& sat, int x0, int y0, int x1, int y1) {
+        const uint32_t s = sat[static_cast<size_t>(y1) * stride + static_cast<size_t>(x1)] -
+                           sat[static_cast<size_t>(y0) * stride + static_cast<size_t>(x1)] -
+                           sat[static_cast<size_t>(y1) * stride + static_cast<size_t>(x0)] +
+                           sat[static_cast<size_t>(y0) * stride + static_cast<size_t>(x0)];
+        return s;
+    };
+    for (int r = 0; r < out.rows; ++r) {
+        const int cy = out.centerY(r);
+        const int y0 = std::max(0, cy - half);
+        const int y1 = std::min(H, cy + half + 1);
+        float* orient = out.orientation_deg.ptr<float>(r);
+        float* slope = out.slope_deg.ptr<float>(r);
+        float* conf = out.confidence.ptr<float>(r);
+        float* var = out.variance_deg2.ptr<float>(r);
+        uint8_t* ok = out.valid.ptr<uint8_t>(r);
+        const uint8_t* mrow = useMask ? ground.ptr<uint8_t>(cy) : nullptr;
+        for (int c = 0; c < out.cols; ++c) {
+            const int cx = out.centerX(c);
+            ok[c] = 0;
+            conf[c] = 0.0f;
+            if (useMask && !mrow[cx]) continue;
+            const int x0 = std::max(0, cx - half);
+            const int x1 = std::min(W, cx + half + 1);
+            const uint32_t count = windowSum(satCount_, x0, y0, x1, y1);
+            const double area = static_cast<double>((x1 - x0) * (y1 - y0));
+            if (count == 0 || static_cast<double>(count) < params_.min_ground_fraction * area)
+                continue;
+            const double energy = static_cast<double>(windowSum(satEnergy_, x0, y0, x1, y1));
+            if (energy < params_.min_gradient_energy * static_cast<double>(count)) continue;
+            const double vx =
+                2.0 * static_cast<double>(static_cast<int32_t>(windowSum(satGxy_, x0, y0, x1, y1)));
+            const double vy =
+                static_cast<double>(static_cast<int32_t>(windowSum(satVy_, x0, y0, x1, y1)));
+            const double coherence = std::sqrt(vx * vx + vy * vy) / energy;
+            if (!(coherence > params_.min_coherence) || coherence <= 0.0) continue;
+            // Dominant gradient angle in image axes (x right, y down); texture lines are
+            // perpendicular to it; the screen's counter-clockwise sense flips y.
+            const double gradientDeg = 0.5 * std::atan2(vx, vy) * kRadToDeg;
+            const double lineDeg = wrapOrientationDeg(-(gradientDeg + 90.0));
+            const double rc = std::min(coherence, 1.0);
+            orient[c] = static_cast<float>(lineDeg);
+            slope[c] = static_cast<float>(params_.calibration.apply(lineDeg));
+            conf[c] = static_cast<float>(rc);
+            var[c] = static_cast<float>(-std::log(rc) * varScale);
+            ok[c] = 1;
+        }
+    }
+    return true;
+}
+
+}  // namespace snomote::slope

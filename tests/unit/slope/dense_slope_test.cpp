@@ -1,0 +1,238 @@
+// Dense structure-tensor slope estimates (thesis 3.2.3) on synthetic oriented textures.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/slope/slope_map.h"
+
+namespace snomote::slope {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// A sinusoidal grating whose lines run at `deg` counter-clockwise on screen, plus noise.
+cv::Mat grating(int w, int h, double deg, double period_px, double noise, uint64_t seed) {
+    cv::Mat img(h, w, CV_8U);
+    const double a = deg * kPi / 180.0;
+    // Lines along (cos a, -sin a) in image axes; intensity varies along the normal.
+    const double nx = std::sin(a);
+    const double ny = std::cos(a);
+    cv::RNG rng(seed);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            const double phase = 2.0 * kPi * (x * nx + y * ny) / period_px;
+            const double v = 128.0 + 60.0 * std::sin(phase) + rng.gaussian(noise);
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(v);
+        }
+    }
+    return img;
+}
+
+// Noise smeared along direction `deg` (counter-clockwise on screen): a texture like wind
+// ripples, oriented but irregular. Smeared horizontally, then rotated (no staircase bias).
+cv::Mat streaks(int w, int h, double deg, uint64_t seed) {
+    const int big = 2 * std::max(w, h);
+    cv::Mat noise(big, big, CV_32F);
+    cv::RNG rng(seed);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, 40.0);
+    cv::Mat smeared;
+    cv::blur(noise, smeared, cv::Size(21, 1));
+    cv::GaussianBlur(smeared, smeared, cv::Size(0, 0), 1.0);
+    // getRotationMatrix2D: positive angles turn counter-clockwise on screen.
+    const cv::Mat rot = cv::getRotationMatrix2D(cv::Point2f(big / 2.0f, big / 2.0f), deg, 1.0);
+    cv::Mat rotated;
+    cv::warpAffine(smeared, rotated, rot, smeared.size(), cv::INTER_LINEAR);
+    cv::Mat out;
+    rotated(cv::Rect((big - w) / 2, (big - h) / 2, w, h)).convertTo(out, CV_8U, 6.0, 128.0);
+    return out;
+}
+
+double signedAngleDiff(double a, double b) {
+    double d = a - b;
+    while (d > 90.0) d -= 180.0;
+    while (d <= -90.0) d += 180.0;
+    return d;
+}
+double angleDiff(double a, double b) { return std::abs(signedAngleDiff(a, b)); }
+
+struct Errors {
+    int valid = 0;
+    double median = 0.0;
+    double max = 0.0;
+    double bias = 0.0;  // mean signed error
+};
+
+Errors orientationErrors(const SlopeGrid& g, double truth) {
+    std::vector<double> e;
+    Errors out;
+    for (int r = 0; r < g.rows; ++r) {
+        for (int c = 0; c < g.cols; ++c) {
+            if (!g.valid.at<uint8_t>(r, c)) continue;
+            const double d =
+                signedAngleDiff(static_cast<double>(g.orientation_deg.at<float>(r, c)), truth);
+            e.push_back(std::abs(d));
+            out.bias += d;
+        }
+    }
+    out.valid = static_cast<int>(e.size());
+    if (e.empty()) return out;
+    out.bias /= static_cast<double>(e.size());
+    std::sort(e.begin(), e.end());
+    out.median = e[e.size() / 2];
+    out.max = e.back();
+    return out;
+}
+
+TEST(DenseSlope, GratingOrientationAtKnownAngles) {
+    DenseSlopeEstimator est;
+    DenseParams p;
+    ASSERT_TRUE(est.init(320, 240, p));
+    SlopeGrid grid;
+    for (const double deg : {-75.0, -40.0, -20.0, -5.0, 0.0, 3.0, 12.5, 30.0, 60.0, 90.0}) {
+        const cv::Mat img = grating(320, 240, deg, 9.0, 4.0, 7);
+        ASSERT_TRUE(est.estimate(img, cv::Mat(), grid));
+        const Errors e = orientationErrors(grid, deg);
+        EXPECT_GT(e.valid, grid.rows * grid.cols * 8 / 10) << deg;
+        // A box window over a grating of non-integral period leaves ~0.5 degree of bias.
+        EXPECT_LT(e.median, 0.8) << deg;
+        EXPECT_LT(std::abs(e.bias), 0.2) << deg << " bias " << e.bias;
+        EXPECT_LT(e.max, 2.0) << deg;
+    }
+}
+
+TEST(DenseSlope, IrregularStreaksAtKnownAngles) {
+    DenseSlopeEstimator est;
+    DenseParams p;
+    ASSERT_TRUE(est.init(320, 240, p));
+    SlopeGrid grid;
+    for (const double deg : {-30.0, -10.0, 0.0, 8.0, 25.0}) {
+        const cv::Mat img = streaks(320, 240, deg, 11);
+        ASSERT_TRUE(est.estimate(img, cv::Mat(), grid));
+        const Errors e = orientationErrors(grid, deg);
+        EXPECT_GT(e.valid, grid.rows * grid.cols / 2) << deg;
+        // Irregular texture: each window scatters by a degree or two; the bias left is mostly
+        // the bilinear rotation that made the texture.
+        EXPECT_LT(e.median, 2.0) << deg;
+        EXPECT_LT(std::abs(e.bias), 1.0) << deg << " bias " << e.bias << " median " << e.median;
+    }
+}
+
+TEST(DenseSlope, CalibrationMapsOrientationToSlope) {
+    DenseSlopeEstimator est;
+    DenseParams p;
+    p.calibration.gain = 0.8;
+    p.calibration.offset_deg = 2.0;
+    ASSERT_TRUE(est.init(160, 120, p));
+    SlopeGrid grid;
+    ASSERT_TRUE(est.estimate(grating(160, 120, 20.0, 8.0, 2.0, 3), cv::Mat(), grid));
+    ASSERT_GT(grid.validCount(), 0);
+    for (int r = 0; r < grid.rows; ++r) {
+        for (int c = 0; c < grid.cols; ++c) {
+            if (!grid.valid.at<uint8_t>(r, c)) continue;
+            EXPECT_NEAR(grid.slope_deg.at<float>(r, c),
+                        0.8 * static_cast<double>(grid.orientation_deg.at<float>(r, c)) + 2.0, 1e-4);
+        }
+    }
+}
+
+TEST(DenseSlope, MaskExcludesSkyAndTheHorizonEdge) {
+    // A bright sky above a tilted horizon, a grating at -15 degrees below it: the horizon is the
+    // strongest edge in the frame and must not pull the estimates toward its own angle.
+    const int w = 320, h = 240;
+    cv::Mat img = grating(w, h, -15.0, 8.0, 3.0, 5);
+    cv::Mat mask(h, w, CV_8U, cv::Scalar(0));
+    for (int x = 0; x < w; ++x) {
+        const int horizon = 80 + x / 4;  // a 14 degree step edge, 1 degree off the texture
+        for (int y = 0; y < h; ++y) {
+            if (y < horizon) img.at<uint8_t>(y, x) = 250;
+            else mask.at<uint8_t>(y, x) = 255;
+        }
+    }
+    DenseSlopeEstimator est;
+    DenseParams p;
+    ASSERT_TRUE(est.init(w, h, p));
+    SlopeGrid grid;
+    ASSERT_TRUE(est.estimate(img, mask, grid));
+    int valid = 0;
+    for (int r = 0; r < grid.rows; ++r) {
+        for (int c = 0; c < grid.cols; ++c) {
+            if (!grid.valid.at<uint8_t>(r, c)) continue;
+            ++valid;
+            EXPECT_NE(mask.at<uint8_t>(grid.centerY(r), grid.centerX(c)), 0);
+            EXPECT_LT(angleDiff(static_cast<double>(grid.orientation_deg.at<float>(r, c)), -15.0), 1.5);
+        }
+    }
+    EXPECT_GT(valid, 300);
+    // Every cell whose window is at least 60% ground near the border exists; cells in the sky
+    // do not.
+    EXPECT_EQ(grid.valid.at<uint8_t>(0, 0), 0);
+}
+
+TEST(DenseSlope, CoherenceSeparatesTextureFromNoise) {
+    DenseSlopeEstimator est;
+    DenseParams p;
+    p.min_coherence = 0.0;
+    ASSERT_TRUE(est.init(160, 120, p));
+    SlopeGrid oriented, isotropic;
+    ASSERT_TRUE(est.estimate(grating(160, 120, 10.0, 8.0, 2.0, 1), cv::Mat(), oriented));
+    cv::Mat noise(120, 160, CV_8U);
+    cv::RNG rng(9);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+    ASSERT_TRUE(est.estimate(noise, cv::Mat(), isotropic));
+    const double cOriented = cv::mean(oriented.confidence, oriented.valid)[0];
+    const double cNoise = cv::mean(isotropic.confidence, isotropic.valid)[0];
+    EXPECT_GT(cOriented, 0.9);
+    EXPECT_LT(cNoise, 0.2);
+    EXPECT_LT(cv::mean(oriented.variance_deg2, oriented.valid)[0],
+              cv::mean(isotropic.variance_deg2, isotropic.valid)[0]);
+}
+
+TEST(DenseSlope, TexturelessAndBadInput) {
+    DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(160, 120, DenseParams{}));
+    SlopeGrid grid;
+    const cv::Mat flat(120, 160, CV_8U, cv::Scalar(200));
+    ASSERT_TRUE(est.estimate(flat, cv::Mat(), grid));
+    EXPECT_EQ(grid.validCount(), 0);
+    EXPECT_FALSE(est.estimate(cv::Mat(100, 160, CV_8U, cv::Scalar(0)), cv::Mat(), grid));
+    EXPECT_FALSE(est.estimate(cv::Mat(120, 160, CV_8UC3, cv::Scalar(0)), cv::Mat(), grid));
+    EXPECT_FALSE(est.estimate(flat, cv::Mat(120, 100, CV_8U), grid));
+    DenseParams bad;
+    bad.neighbourhood_px = 99;
+    EXPECT_FALSE(DenseSlopeEstimator().init(160, 120, bad));
+}
+
+TEST(DenseSlope, ParamsFromConfig) {
+    core::Config cfg;
+    cfg.slope.grid_spacing_px = 12;
+    cfg.slope.calib_gain = 0.9;
+    const DenseParams p = denseParamsFromConfig(cfg);
+    EXPECT_EQ(p.spacing_px, 12);
+    EXPECT_DOUBLE_EQ(p.calibration.gain, 0.9);
+}
+
+TEST(SlopeGrid, LookupNearestCell) {
+    SlopeGrid g;
+    g.allocate(64, 48, 8);
+    EXPECT_EQ(g.rows, 6);
+    EXPECT_EQ(g.cols, 8);
+    g.valid.at<uint8_t>(2, 3) = 1;
+    g.slope_deg.at<float>(2, 3) = 7.5f;
+    g.confidence.at<float>(2, 3) = 0.5f;
+    float s = 0.0f, c = 0.0f;
+    EXPECT_TRUE(g.lookup(3 * 8 + 1.0, 2 * 8 + 7.9, s, c));
+    EXPECT_FLOAT_EQ(s, 7.5f);
+    EXPECT_FALSE(g.lookup(4 * 8 + 0.1, 2 * 8, s, c));
+    EXPECT_FALSE(g.lookup(-1.0, 0.0, s, c));
+    EXPECT_FALSE(g.lookup(64.0, 10.0, s, c));
+}
+
+}  // namespace
+}  // namespace snomote::slope
