@@ -22,7 +22,7 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.smoothing_sigma_candidates = c.smoothing_sigma_candidates;
     p.goal_radius_m = c.goal_radius_m;
     p.goal.gain_per_s = c.goal_gain_per_s;
-    p.goal.vote_variance_dps2 = c.goal_vote_variance_dps2;
+    p.goal.vote_variance = c.goal_vote_variance;
     p.slope.speed_mps = c.cruise_speed_mps;
     p.slope.arc_time_min_s = c.arc_time_min_s;
     p.slope.arc_time_max_s = c.arc_time_max_s;

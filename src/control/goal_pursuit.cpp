@@ -13,7 +13,7 @@ void GoalPursuit::vote(const Pose2D& pose, double goal_east_m, double goal_north
     error_rad_ = std::remainder(bearing - pose.yaw_rad, 2.0 * std::numbers::pi);
     desired_rps_ = std::clamp(params_.gain_per_s * error_rad_, -arbiter.maxYawRate(),
                               arbiter.maxYawRate());
-    const double sigma_rps = std::sqrt(params_.vote_variance_dps2) * std::numbers::pi / 180.0;
+    const double sigma_rps = std::sqrt(params_.vote_variance) * arbiter.maxYawRate();
     const double inv2s2 = 1.0 / (2.0 * sigma_rps * sigma_rps);
     for (int i = 0; i < arbiter.candidates(); ++i) {
         const double d = arbiter.yawRate(i) - desired_rps_;

@@ -21,12 +21,16 @@ struct Pose2D {
 
 struct GoalPursuitParams {
     double gain_per_s = 0.5;              // desired yaw rate per radian of error angle
-    double vote_variance_dps2 = 1.5;      // sigma^2 of the Gaussian vote, (deg/s)^2
+    // sigma^2 of the Gaussian vote, with yaw rates measured in units of the candidates' range
+    // (the largest candidate = 1). The thesis' 1.5 does not state its unit; in these units it
+    // makes goal pursuit a broad preference that slope avoidance can outvote, which is the
+    // behaviour the thesis reports (switch-backs, 17-77% less roll).
+    double vote_variance = 1.5;
 };
 
 // Goal pursuit (3.3.1, equation 26): error angle e between the rover's heading and the bearing
 // to the goal; desired yaw rate K e (clamped to the candidates' range); the vote is a unit
-// Gaussian around it, weight(w) = exp(-(w - K e)^2 / (2 sigma^2)).
+// Gaussian around it, weight(w) = exp(-((w - K e) / w_max)^2 / (2 sigma^2)).
 class GoalPursuit {
 public:
     void setParams(const GoalPursuitParams& p) { params_ = p; }

@@ -1,0 +1,134 @@
+// The control stage end to end on constructed slope maps, and its allocation budget.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <numbers>
+
+#include <opencv2/core.hpp>
+
+#include "snomote/control/controller.h"
+#include "snomote/core/config.h"
+#include "snomote/slope/slope_map.h"
+
+// Counts heap allocations in this test binary (the "zero allocations per tick" rule).
+namespace {
+std::atomic<long> g_allocations{0};
+}
+void* operator new(std::size_t n) {
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace snomote::control {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+slope::SlopeGrid uniformGrid(double slope_deg) {
+    slope::SlopeGrid g;
+    g.allocate(640, 480, 8);
+    g.valid.setTo(1);
+    g.confidence.setTo(1.0);
+    g.slope_deg.setTo(slope_deg);
+    return g;
+}
+
+ControllerParams defaults() { return controllerParamsFromConfig(core::Config{}); }
+
+TEST(Controller, DirectDrivesTowardTheGoal) {
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
+    msg::DriveCommand cmd;
+    // Goal 30 degrees to the left, no slope information.
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0 * std::cos(30 * kDeg), 100.0 * std::sin(30 * kDeg),
+                       nullptr, 0.0, cmd));
+    EXPECT_GT(cmd.yaw_rate_rps, 0.0);
+    EXPECT_GT(cmd.steering_deg, 0.0);
+    EXPECT_NEAR(cmd.speed_mps, 1.0, 1e-9);
+    EXPECT_GT(cmd.motor_duty, 0.0);
+    EXPECT_FALSE(cmd.brake);
+    // Goal straight ahead: straight.
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, nullptr, 0.0, cmd));
+    EXPECT_NEAR(cmd.yaw_rate_rps, 0.0, 1e-6);
+}
+
+TEST(Controller, SlopeTurnsOffACrossSlopeCourse) {
+    ControllerParams p = defaults();
+    p.slope.roll_free_deg = 0.0;
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, p));
+    msg::DriveCommand cmd;
+    // Steep (12 degrees) on the right of the image and ahead, flat on the left.
+    slope::SlopeGrid g = uniformGrid(12.0);
+    g.slope_deg.colRange(0, 280 / 8).setTo(0.0);
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_GT(c.decision().yaw_rate_rps, 2.0 * kDeg);
+    EXPECT_NEAR(cmd.speed_mps, p.cruise_speed_mps, 1e-9);  // the flat side: full speed
+    // High predicted roll everywhere slows the rover down.
+    const slope::SlopeGrid steep = uniformGrid(16.0);
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &steep, 0.0, cmd));
+    EXPECT_GT(c.predictedRollDeg(), p.slow_roll_deg);
+    EXPECT_LT(cmd.speed_mps, p.cruise_speed_mps);
+    EXPECT_GE(cmd.speed_mps, p.min_speed_mps);
+    // Without the slope behaviour (weight 0) it goes straight again.
+    ControllerParams off = p;
+    off.slope_weight = 0.0;
+    c.setTuning(off);
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_NEAR(c.decision().yaw_rate_rps, 0.0, 1e-6);
+}
+
+TEST(Controller, StopsAtTheGoalAndWhenEverythingIsVetoed) {
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
+    msg::DriveCommand cmd;
+    EXPECT_FALSE(c.step({10.0, 10.0, 0.0}, 11.0, 11.0, nullptr, 0.0, cmd));
+    EXPECT_TRUE(c.reached());
+    EXPECT_TRUE(cmd.brake);
+    EXPECT_EQ(cmd.motor_duty, 0.0);
+    const slope::SlopeGrid cliff = uniformGrid(40.0);
+    EXPECT_FALSE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &cliff, 0.0, cmd));
+    EXPECT_TRUE(c.decision().all_vetoed);
+    EXPECT_TRUE(cmd.brake);
+    EXPECT_EQ(cmd.speed_mps, 0.0);
+}
+
+TEST(Controller, NoHeapAllocationPerTick) {
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
+    const slope::SlopeGrid g = uniformGrid(5.0);
+    msg::DriveCommand cmd;
+    c.step({0.0, 0.0, 0.0}, 100.0, 20.0, &g, 0.0, cmd);  // warm-up
+    const long before = g_allocations.load();
+    for (int i = 0; i < 50; ++i) {
+        c.step({0.1 * i, 0.0, 0.01 * i}, 100.0, 20.0, &g, 0.5, cmd);
+        c.step({0.1 * i, 0.0, 0.01 * i}, 100.0, 20.0, nullptr, 0.0, cmd);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(DenseSlope, NoHeapAllocationPerFrame) {
+    slope::DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(640, 480, slope::DenseParams{}));
+    cv::Mat img(480, 640, CV_8U);
+    cv::randu(img, 0, 256);
+    cv::Mat mask(480, 640, CV_8U, cv::Scalar(0));
+    mask.rowRange(200, 480).setTo(255);
+    slope::SlopeGrid grid;
+    ASSERT_TRUE(est.estimate(img, mask, grid));  // warm-up sizes the grid
+    const long before = g_allocations.load();
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(est.estimate(img, mask, grid));
+    EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+}  // namespace
+}  // namespace snomote::control
