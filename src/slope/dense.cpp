@@ -194,9 +194,9 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
             const double coherence = std::sqrt(vx * vx + vy * vy) / energy;
             if (!(coherence > params_.min_coherence) || coherence <= 0.0) continue;
             // Dominant gradient angle in image axes (x right, y down); texture lines are
-            // perpendicular to it; the screen's counter-clockwise sense flips y.
+            // perpendicular to it.
             const double gradientDeg = 0.5 * std::atan2(vx, vy) * kRadToDeg;
-            const double lineDeg = wrapOrientationDeg(-(gradientDeg + 90.0));
+            const double lineDeg = wrapOrientationDeg(gradientDeg + 90.0);
             const double rc = std::min(coherence, 1.0);
             orient[c] = static_cast<float>(lineDeg);
             slope[c] = static_cast<float>(params_.calibration.apply(lineDeg));

@@ -65,7 +65,7 @@ bool SparseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground,
             // Lines come sorted by votes, strongest first. theta is the angle of the line's
             // normal in image axes (y down); the line runs 90 degrees from it.
             const double thetaDeg = static_cast<double>(lines[0][1]) * 180.0 / std::numbers::pi;
-            double lineDeg = -(thetaDeg + 90.0);
+            double lineDeg = thetaDeg + 90.0;
             while (lineDeg > 90.0) lineDeg -= 180.0;
             while (lineDeg <= -90.0) lineDeg += 180.0;
             SparseEstimate e;

@@ -92,8 +92,9 @@ public:
     bool init(const CameraGeometry& camera, const Arbiter& arbiter, const SlopeAvoidanceParams& p);
     // Reloadable thresholds (roll_max, roll_free, veto limits, min_confidence).
     void setTuning(const SlopeAvoidanceParams& p);
-    // Votes from a slope grid. slope_offset_deg is added to every estimate (e.g. the camera's
-    // own roll, to turn image-relative slopes into gravity-relative ones). Hot path.
+    // Votes from a slope grid. slope_offset_deg is added to every estimate: the camera's own
+    // roll (right side down positive) turns image-relative visual slopes into
+    // gravity-relative ones; 0 for true slopes. Hot path.
     void vote(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out);
 
     double arcTime() const { return arc_time_s_; }

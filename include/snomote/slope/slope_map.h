@@ -9,10 +9,13 @@
 // A linear calibration (SlopeCalibration) maps orientation to slope.
 //
 // Conventions (shared with the simulator's ground truth and the control module):
-//   - orientation_deg: angle of the texture lines in the image, counter-clockwise as seen on
-//     screen, 0 = horizontal, in (-90, 90].
+//   - orientation_deg: angle of the texture lines in image axes (x right, y down), i.e.
+//     clockwise as seen on screen, 0 = horizontal, in (-90, 90]; positive = lines falling to
+//     the right.
 //   - slope_deg: inclination of the terrain across the line of sight at that pixel, positive
-//     when the terrain rises toward the right of the image (thesis 3.2.2, figure 29).
+//     when the terrain falls toward the right of the image (thesis 3.2.2, figure 29; the
+//     simulator's GroundTruth::slope_deg and the sign of the roll, right side down, of a rover
+//     driving along the line of sight).
 //   - masks: 8-bit, one channel, nonzero = ground.
 
 #include <cstdint>

@@ -17,10 +17,10 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-// A sinusoidal grating whose lines run at `deg` counter-clockwise on screen, plus noise.
+// A sinusoidal grating whose lines run at `deg` clockwise on screen (image axes), plus noise.
 cv::Mat grating(int w, int h, double deg, double period_px, double noise, uint64_t seed) {
     cv::Mat img(h, w, CV_8U);
-    const double a = deg * kPi / 180.0;
+    const double a = -deg * kPi / 180.0;  // clockwise on screen = counter-clockwise of -deg
     // Lines along (cos a, -sin a) in image axes; intensity varies along the normal.
     const double nx = std::sin(a);
     const double ny = std::cos(a);
@@ -35,7 +35,7 @@ cv::Mat grating(int w, int h, double deg, double period_px, double noise, uint64
     return img;
 }
 
-// Noise smeared along direction `deg` (counter-clockwise on screen): a texture like wind
+// Noise smeared along direction `deg` (clockwise on screen): a texture like wind
 // ripples, oriented but irregular. Smeared horizontally, then rotated (no staircase bias).
 cv::Mat streaks(int w, int h, double deg, uint64_t seed) {
     const int big = 2 * std::max(w, h);
@@ -46,7 +46,7 @@ cv::Mat streaks(int w, int h, double deg, uint64_t seed) {
     cv::blur(noise, smeared, cv::Size(21, 1));
     cv::GaussianBlur(smeared, smeared, cv::Size(0, 0), 1.0);
     // getRotationMatrix2D: positive angles turn counter-clockwise on screen.
-    const cv::Mat rot = cv::getRotationMatrix2D(cv::Point2f(big / 2.0f, big / 2.0f), deg, 1.0);
+    const cv::Mat rot = cv::getRotationMatrix2D(cv::Point2f(big / 2.0f, big / 2.0f), -deg, 1.0);
     cv::Mat rotated;
     cv::warpAffine(smeared, rotated, rot, smeared.size(), cv::INTER_LINEAR);
     cv::Mat out;

@@ -11,10 +11,10 @@
 namespace snomote::slope {
 namespace {
 
-// Dark straight lines at `deg` (counter-clockwise on screen) on a bright background.
+// Dark straight lines at `deg` (clockwise on screen, image axes) on a bright background.
 cv::Mat lines(int w, int h, double deg, double spacing) {
     cv::Mat img(h, w, CV_8U, cv::Scalar(220));
-    const double a = deg * std::numbers::pi / 180.0;
+    const double a = -deg * std::numbers::pi / 180.0;  // clockwise on screen
     const cv::Point2d dir(std::cos(a), -std::sin(a));
     const cv::Point2d normal(std::sin(a), std::cos(a));
     const double reach = w + h;
