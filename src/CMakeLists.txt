@@ -2,4 +2,5 @@
 add_subdirectory(core)
 add_subdirectory(slope)
 add_subdirectory(control)
+add_subdirectory(sim)
 add_subdirectory(daemon)

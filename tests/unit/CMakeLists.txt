@@ -8,3 +8,8 @@ snomote_add_test(arbiter_test SOURCES control/arbiter_test.cpp DEPS snomote::con
 snomote_add_test(vehicle_test SOURCES control/vehicle_test.cpp DEPS snomote::control)
 snomote_add_test(slope_avoidance_test SOURCES control/slope_avoidance_test.cpp DEPS snomote::control)
 snomote_add_test(controller_test SOURCES control/controller_test.cpp DEPS snomote::control snomote::slope snomote::core)
+snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
