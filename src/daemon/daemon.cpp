@@ -78,7 +78,7 @@ int Daemon::start() {
         sim_ = sim::World::create(cfg_, error);
         if (!sim_) {
             SNOMOTE_ERROR(kLog, "%s", error.c_str());
-            return false;
+            return kExitConfig;
         }
     }
     ActuateStage::SimIo sim_io;

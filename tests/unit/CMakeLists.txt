@@ -43,6 +43,12 @@ snomote_add_test(fast_slam_test SOURCES slam/fast_slam_test.cpp
                  DEPS snomote::slam snomote_test_support LABELS core)
 target_include_directories(fast_slam_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
+snomote_add_test(dense_slope_test SOURCES slope/dense_slope_test.cpp DEPS snomote::slope snomote::core)
+snomote_add_test(sparse_slope_test SOURCES slope/sparse_slope_test.cpp DEPS snomote::slope)
+snomote_add_test(arbiter_test SOURCES control/arbiter_test.cpp DEPS snomote::control)
+snomote_add_test(vehicle_test SOURCES control/vehicle_test.cpp DEPS snomote::control)
+snomote_add_test(slope_avoidance_test SOURCES control/slope_avoidance_test.cpp DEPS snomote::control)
+snomote_add_test(controller_test SOURCES control/controller_test.cpp DEPS snomote::control snomote::slope snomote::core)
 snomote_add_test(sim_terrain_test SOURCES sim/terrain_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
