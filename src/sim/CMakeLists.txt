@@ -6,3 +6,9 @@ snomote_add_module(sim
           world.cpp features.cpp
   PUBLIC_DEPS snomote::core Eigen3::Eigen snomote::opencv
   PRIVATE_DEPS snomote::geographiclib)
+
+# snomote-sim render: writes a dataset (src/sim/README.md) from a scenario.
+add_executable(snomote-sim tools/snomote_sim.cpp)
+target_link_libraries(snomote-sim PRIVATE snomote::sim snomote_warnings)
+target_compile_definitions(snomote-sim PRIVATE SNOMOTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+install(TARGETS snomote-sim DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -272,9 +272,14 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
     m.sky = Eigen::Vector3d(0.5 * std::sin(sa), 0.5 * std::cos(sa), 1.0).normalized();
     m.direct = a_.direct_light * (1.0 - w);
     m.diffuse = 1.0 - m.direct;
-    // 1.5: calibrated so the default scene meets thesis table 4 (raw SIFT ~150, CLAHE ~9x).
-    m.micro_scale = 1.5 * a_.texture_contrast * (1.0 - 0.85 * w);
-    const double flat_snow = 0.95 * (m.diffuse * (0.75 + 0.25 * m.sky.z()) + m.direct * std::max(0.0, m.sun.z()));
+    // 1.1: calibrated so the default scene meets thesis table 4 (raw SIFT ~300, CLAHE ~9.6x).
+    m.micro_scale = 1.1 * a_.texture_contrast * (1.0 - 0.85 * w);
+    // Normalise the light so flat snow has the same radiance (0.78) in any light: the fixed
+    // exposure then shows snow near gray 235 and whiteout is not overexposed.
+    const double light = 0.95 * (m.diffuse * (0.75 + 0.25 * m.sky.z()) + m.direct * std::max(0.0, m.sun.z()));
+    m.diffuse *= 0.78 / light;
+    m.direct *= 0.78 / light;
+    const double flat_snow = 0.78;
     // In a whiteout the sky at the horizon is as bright as the snow: no visible horizon.
     m.haze = (1.0 - w) * 0.80 + w * flat_snow;
     m.fog_m = 2500.0 * (1.0 - w) * (1.0 - w) + 35.0;
@@ -465,8 +470,11 @@ PixelClass Renderer::classify(const Eigen::Vector3d& o, const Eigen::Vector3d& d
     double t0 = 0.0, t1 = 0.0;
     const double t_exit = gridSpan(terrain_, o, d, t0, t1) ? t1 : 0.0;
     if (d.z() < 0.0) {
-        // The plain beyond the grid, up to the mountains.
-        const double tf = std::max((o.z() - terrain_.borderHeight()) / (-d.z()), t_exit);
+        // The plain beyond the grid, continuing at the height of the border where the ray
+        // leaves it (so there is no wall at the edge), up to the mountains.
+        const Eigen::Vector3d exit = o + t_exit * d;
+        const double edge_h = std::min(terrain_.height(exit.x(), exit.y()), exit.z() - 1e-6);
+        const double tf = std::max((o.z() - edge_h) / (-d.z()), t_exit);
         if (a_.mountain_ring_deg <= 0.0 || tf * std::hypot(d.x(), d.y()) < kRingDistanceM) {
             t = tf;
             return kTerrain;

@@ -59,8 +59,8 @@ Terrain Terrain::procedural(const TerrainParams& p) {
         // Alternate hills and basins so the site undulates around its mean like figure 57.
         h.a = (i % 2 == 0 ? 1.0 : -1.0) * p.hill_height_m * rng.uniform(0.5, 1.5);
         const double r = p.hill_radius_m * rng.uniform(0.6, 1.5);
-        h.sx = r * rng.uniform(0.7, 1.8);  // elongated along a random axis
-        h.sy = r * rng.uniform(0.5, 1.0);
+        h.sx = r * rng.uniform(0.8, 1.6);  // elongated along a random axis
+        h.sy = r * rng.uniform(0.6, 1.0);
         const double ang = rng.uniform(0.0, kPi);
         h.c = std::cos(ang);
         h.s = std::sin(ang);
@@ -70,11 +70,11 @@ Terrain Terrain::procedural(const TerrainParams& p) {
     std::vector<Wave> waves;
     const int kWaves = 12;
     for (int i = 0; i < kWaves; ++i) {
-        const double lambda = rng.uniform(10.0, 40.0);
+        const double lambda = rng.uniform(20.0, 60.0);
         const double dir = rng.uniform(0.0, kPi);
         const double k = 2.0 * kPi / lambda;
         waves.push_back({k * std::cos(dir), k * std::sin(dir),
-                         p.undulation_m * rng.uniform(0.5, 1.5) / std::sqrt(kWaves / 2.0),
+                         p.undulation_m * rng.uniform(0.5, 1.5) / std::sqrt(2.0 * kWaves),
                          rng.uniform(0.0, 2.0 * kPi)});
     }
     struct Crevasse { double e, n, c, s, half_len, w, d; };
