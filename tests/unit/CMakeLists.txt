@@ -67,3 +67,4 @@ snomote_add_test(power_cut_test SOURCES record/power_cut_test.cpp DEPS snomote::
 snomote_add_test(track_writer_test SOURCES record/track_writer_test.cpp DEPS snomote::record)
 snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
                  DEPS snomote::record snomote::opencv snomote_test_support)
+snomote_add_test(sim_world_test SOURCES sim/world_test.cpp DEPS snomote::sim)
