@@ -5,6 +5,7 @@
 
 #include "snomote/core/log.h"
 #include "snomote/core/realtime.h"
+#include "pipeline.h"
 #include "sim_hardware.h"
 #include "snomote/sim/world.h"
 
@@ -23,7 +24,21 @@ Daemon::Daemon(core::Config cfg, Options options, SignalFlags& flags)
 
 Daemon::~Daemon() = default;
 
-const char* Daemon::stateName() const { return "running"; }
+const char* Daemon::stateName() const { return pipeline_ ? pipeline_->stateName() : "running"; }
+
+// In the simulator the scenario ([sim]) defines where the base camp, the goal and the start
+// heading are; the mission takes them from there so the two can never disagree.
+void Daemon::adoptSimScenario(core::Config& cfg) const {
+    if (!sim_) return;
+    const sim::EnuFrame& enu = sim_->enu();
+    cfg.mission.base_lat_deg = cfg.sim.base_lat_deg;
+    cfg.mission.base_lon_deg = cfg.sim.base_lon_deg;
+    cfg.mission.base_alt_m = cfg.sim.base_alt_m;
+    enu.toGeodetic(Eigen::Vector3d(cfg.sim.goal_east_m, cfg.sim.goal_north_m, 0.0),
+                   cfg.mission.goal_lat_deg, cfg.mission.goal_lon_deg, cfg.mission.goal_alt_m);
+    cfg.mission.goal_alt_m = cfg.sim.base_alt_m;
+    cfg.mission.start_heading_deg = cfg.sim.start_heading_deg;
+}
 
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
@@ -31,10 +46,18 @@ std::vector<core::StageSpec> Daemon::buildStages() {
     // of the previous tick, so the stages below read sensors of the current time.
     if (sim_)
         stages.push_back({"sim", 1, 0, [this](const core::TickInfo& t) { sim_->step(t.period_ns); }});
-    // Outputs (PWM, GPIO, CAN heartbeat). Failsafe inputs arrive when the estimator stages do.
+    stages.push_back({"sense", 1, 2000, [this](const core::TickInfo& t) { pipeline_->sense(t.start_ns); }});
+    stages.push_back(
+        {"localize", 1, 20000, [this](const core::TickInfo& t) { pipeline_->localize(t.start_ns); }});
+    stages.push_back({"mission", 1, 500,
+                      [this](const core::TickInfo& t) { pipeline_->updateMission(t.start_ns); }});
+    stages.push_back({"control", 1, 5000, [this](const core::TickInfo&) { pipeline_->control(command_); }});
+    // Outputs (PWM, GPIO, CAN heartbeat) after the failsafe verdict on this tick's estimates.
     stages.push_back({"actuate", 1, 2000, [this](const core::TickInfo& t) {
-                          actuate_->tick(t.start_ns, command_, nullptr);
+                          actuate_->tick(t.start_ns, command_, &pipeline_->failsafeInputs());
                       }});
+    stages.push_back({"record", 1, 5000,
+                      [this](const core::TickInfo& t) { pipeline_->record(t.start_ns, command_); }});
     // Last in the tick: tell systemd the loop is alive (WATCHDOG=1) and what it is doing.
     stages.push_back({"notify", 1, 200, [this](const core::TickInfo& t) {
                           notifier_.tick(t.start_ns, stateName(), scheduler_->loadPercent());
@@ -49,16 +72,24 @@ void Daemon::reloadConfig() {
         SNOMOTE_ERROR(kLog, "reload refused, keeping the running config: %s", err.message.c_str());
         return;
     }
+    adoptSimScenario(fresh);
     for (const std::string& key : core::applyReload(fresh, cfg_))
         SNOMOTE_WARN(kLog, "reload: %s is not reloadable; the new value applies after a restart",
                      key.c_str());
     core::Severity sev{};
     if (!options_.verbose && core::parseSeverity(cfg_.log.level.c_str(), sev))
         core::setLogLevel(sev);
+    if (pipeline_) pipeline_->applyReload(cfg_);
     SNOMOTE_INFO(kLog, "reloaded %s", cfg_.source_path.c_str());
 }
 
 void Daemon::betweenTicks() {
+    if (pipeline_ && pipeline_->missionComplete(clock_->nowNs()) && !mission_done_) {
+        mission_done_ = true;
+        SNOMOTE_INFO(kLog, "mission complete: arrived and logged at the goal for %.0f s",
+                     cfg_.mission.exit_after_arrival_s);
+        flags_.stop.store(true);
+    }
     if (flags_.reload.exchange(false)) reloadConfig();
     if (flags_.dump.exchange(false)) scheduler_->logStatistics();
     if (cfg_.loop.stats_interval_s > 0.0) {
@@ -80,6 +111,15 @@ int Daemon::start() {
             SNOMOTE_ERROR(kLog, "%s", error.c_str());
             return kExitConfig;
         }
+    }
+    adoptSimScenario(cfg_);
+    std::string pipeline_error;
+    pipeline_ = Pipeline::create(cfg_, sim_.get(),
+                                 static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz)),
+                                 pipeline_error);
+    if (!pipeline_) {
+        SNOMOTE_ERROR(kLog, "%s", pipeline_error.c_str());
+        return kExitHardware;
     }
     ActuateStage::SimIo sim_io;
     if (sim_) sim_io.outputs = simActuatorHardware(*sim_);
@@ -108,8 +148,9 @@ bool Daemon::runTicks(uint64_t ticks) {
 int Daemon::finish() {
     notifier_.stopping();
     actuate_->shutdown();  // SIGTERM, SIGINT and --duration all end here: neutral, disarmed
+    pipeline_->close(clock_->nowNs());
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,
-                 flags_.stop.load() ? " (signal)" : "");
+                 mission_done_ ? " (mission complete)" : flags_.stop.load() ? " (signal)" : "");
     scheduler_->logStatistics();
     return kExitOk;
 }

@@ -21,6 +21,8 @@ class World;
 
 namespace snomote::daemon {
 
+class Pipeline;
+
 class Daemon {
 public:
     Daemon(core::Config cfg, Options options, SignalFlags& flags);
@@ -44,6 +46,7 @@ private:
     std::vector<core::StageSpec> buildStages();
     void betweenTicks();
     void reloadConfig();
+    void adoptSimScenario(core::Config& cfg) const;
     const char* stateName() const;
 
     core::Config cfg_;
@@ -55,6 +58,8 @@ private:
     ServiceNotifier notifier_;
     std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
     msg::DriveCommand command_;              // written by the control stage, read by actuate
+    std::unique_ptr<Pipeline> pipeline_;      // sensing, localizer, mission, control, record
+    bool mission_done_ = false;
     std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;

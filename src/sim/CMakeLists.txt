@@ -4,7 +4,7 @@
 snomote_add_module(sim
   SOURCES terrain.cpp camera_model.cpp renderer.cpp rover.cpp actuators.cpp gps.cpp sensors.cpp
           world.cpp features.cpp
-  PUBLIC_DEPS snomote::core Eigen3::Eigen snomote::opencv
+  PUBLIC_DEPS snomote::core snomote::weather Eigen3::Eigen snomote::opencv
   PRIVATE_DEPS snomote::geographiclib)
 
 # snomote-sim render: writes a dataset (src/sim/README.md) from a scenario.

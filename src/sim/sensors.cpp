@@ -15,6 +15,7 @@ WeatherParams WeatherParams::fromConfig(const core::Config& cfg) {
     p.pressure_kpa = cfg.sim.pressure_kpa;
     p.humidity_pct = cfg.sim.humidity_pct;
     p.battery_v = cfg.sim.battery_v;
+    p.transfer = weather::transferParamsFromConfig(cfg);
     return p;
 }
 
@@ -58,14 +59,17 @@ void WeatherModel::sample(double t, const Eigen::Vector3d& enu, const Eigen::Vec
     // The battery sags with use: 0.5 V per hour at full load, 0.1 V idle.
     w.battery_v = p_.battery_v - (0.1 + 0.4 * std::clamp(battery_load, 0.0, 1.0)) * t / 3600.0;
     const double sd = 0.002;  // volts of pin noise
-    using namespace adc_model;
-    ch[static_cast<int>(AdcSignal::Temperature)].setVolts(quantise(temperatureVolts(w.temperature_c), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::Humidity)].setVolts(quantise(humidityVolts(w.humidity_pct), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::Pressure)].setVolts(quantise(pressureVolts(w.pressure_kpa), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::AccelX)].setVolts(quantise(accelVolts(accel_g.x()), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::AccelY)].setVolts(quantise(accelVolts(accel_g.y()), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::AccelZ)].setVolts(quantise(accelVolts(accel_g.z()), sd * rng.normal()));
-    ch[static_cast<int>(AdcSignal::Battery)].setVolts(quantise(batteryVolts(w.battery_v), sd * rng.normal()));
+    const weather::TransferParams& tp = p_.transfer;
+    auto set = [&](AdcSignal sig, double volts) {
+        ch[static_cast<int>(sig)].setVolts(quantise(volts, sd * rng.normal()));
+    };
+    set(AdcSignal::Temperature, weather::temperatureVolts(w.temperature_c, tp));
+    set(AdcSignal::Humidity, weather::humidityVolts(w.humidity_pct, w.temperature_c, tp));
+    set(AdcSignal::Pressure, weather::pressureVolts(w.pressure_kpa, tp));
+    set(AdcSignal::AccelX, weather::accelVolts(accel_g.x(), tp));
+    set(AdcSignal::AccelY, weather::accelVolts(accel_g.y(), tp));
+    set(AdcSignal::AccelZ, weather::accelVolts(accel_g.z(), tp));
+    set(AdcSignal::Battery, weather::batteryVolts(w.battery_v, tp));
 }
 
 }  // namespace snomote::sim

@@ -1,15 +1,10 @@
 #pragma once
 // The simulated weather package and accelerometer (thesis table 1) behind hal::AdcChannel.
 //
-// Volts at the ADC pin. PROVISIONAL mapping, defined here and only here, until the drivers
-// branch lands the real transfer functions (which the simulator will then invert):
-//   temperature   V = 0.500 + 0.010 * T[degC]            (10 mV/degC, 0.5 V at 0 degC)
-//   humidity      V = 0.800 + 0.031 * RH[%]              (0.8 V at 0 %, 3.9 V at 100 %)
-//   pressure      V = 0.045 * P[kPa] - 0.475             (4.475 V at 110 kPa)
-//   accel x/y/z   V = 1.500 + 0.300 * a[g]               (1.5 V at 0 g, 300 mV/g)
-//   battery       V = V_battery / 4                       (resistor divider)
-// Each reading adds Gaussian noise and is quantised to a 10-bit ADC on a 5 V reference
-// (thesis table 1: Atmel 10-bit ADC), clipped to 0..5 V.
+// Volts at the ADC pin: the true weather through the inverse of the drivers' transfer
+// functions (include/snomote/weather/transfer.h, the [adc] keys), with Gaussian pin noise,
+// quantised to a 10-bit ADC on a 5 V reference (thesis table 1: Atmel 10-bit ADC).
+// adc_model keeps only the ADC's reference and resolution.
 
 #include <array>
 #include <cstdint>
@@ -17,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "snomote/hal/adc.h"
+#include "snomote/weather/transfer.h"
 
 namespace snomote::core {
 struct Config;
@@ -27,16 +23,6 @@ namespace snomote::sim {
 namespace adc_model {
 constexpr double kRefV = 5.0;
 constexpr int kBits = 10;
-inline double temperatureVolts(double c) { return 0.500 + 0.010 * c; }
-inline double humidityVolts(double pct) { return 0.800 + 0.031 * pct; }
-inline double pressureVolts(double kpa) { return 0.045 * kpa - 0.475; }
-inline double accelVolts(double g) { return 1.500 + 0.300 * g; }
-inline double batteryVolts(double v) { return v / 4.0; }
-inline double voltsToTemperature(double v) { return (v - 0.500) / 0.010; }
-inline double voltsToHumidity(double v) { return (v - 0.800) / 0.031; }
-inline double voltsToPressure(double v) { return (v + 0.475) / 0.045; }
-inline double voltsToAccel(double v) { return (v - 1.500) / 0.300; }
-inline double voltsToBattery(double v) { return 4.0 * v; }
 }  // namespace adc_model
 
 enum class AdcSignal : int { Temperature = 0, Humidity, Pressure, AccelX, AccelY, AccelZ, Battery };
@@ -64,7 +50,10 @@ struct WeatherParams {
     double temperature_c = -5.0;  // at the base camp, t = 0
     double pressure_kpa = 95.0;
     double humidity_pct = 80.0;
-    double battery_v = 12.6;
+    double battery_v = 8.2;
+    // The sensors' transfer functions ([adc] keys), inverted to make the pin volts: the same
+    // functions the daemon's ADC driver applies, so the science log reads back the truth.
+    weather::TransferParams transfer;
     static WeatherParams fromConfig(const core::Config& cfg);
 };
 

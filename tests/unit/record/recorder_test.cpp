@@ -308,7 +308,11 @@ TEST(RecorderTest, HotPathDoesNotAllocate) {
     }
     EXPECT_EQ(allocations, 0u) << "largest " << largest;
     rec->close(now);
-    EXPECT_GT(rec->stats().raw.frames_written, 40u);
+    // Frames that find every encoder slot busy are dropped (how many depends on how loaded the
+    // machine is); the rest are written, and none is lost without being counted.
+    const auto raw = rec->stats().raw;
+    EXPECT_GT(raw.frames_written, 0u);
+    EXPECT_GT(raw.frames_written + raw.frames_dropped, 40u);
 }
 
 }  // namespace

@@ -3,6 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+
+#include "snomote/weather/transfer.h"
+
+#include <cmath>
 #include <opencv2/core.hpp>
 
 #include "snomote/core/config.h"
@@ -29,20 +33,28 @@ TEST(WorldTest, AdcChannelsCarryWeatherAndAttitude) {
     auto world = sim::World::create(smallWorld(), err);
     ASSERT_TRUE(world) << err;
     world->step(100'000'000);
-    const double lsb = 5.0 / 1024.0;
+    // The pin volts are the drivers' transfer functions inverted: converting them back gives
+    // the truth within one ADC step (plus 2 mV of pin noise, 3 sigma).
+    const double lsb = 5.0 / 1024.0 + 0.006;
+    const weather::TransferParams tp = weather::transferParamsFromConfig(smallWorld());
+    auto within = [&](double (*f)(double, const weather::TransferParams&), double v) {
+        return std::abs(f(v + lsb, tp) - f(v, tp));
+    };
     double v = 0;
     ASSERT_TRUE(world->adc(sim::AdcSignal::Temperature).readVolts(v));
     const sim::WeatherTruth w = world->weather().at(0.1, world->pose().position_enu);
-    EXPECT_NEAR(sim::adc_model::voltsToTemperature(v), w.temperature_c, (lsb + 0.01) / 0.010);
+    EXPECT_NEAR(weather::temperatureC(v, tp), w.temperature_c, within(weather::temperatureC, v));
     ASSERT_TRUE(world->adc(sim::AdcSignal::Pressure).readVolts(v));
-    EXPECT_NEAR(sim::adc_model::voltsToPressure(v), w.pressure_kpa, (lsb + 0.01) / 0.045);
+    EXPECT_NEAR(weather::pressureKpa(v, tp), w.pressure_kpa, within(weather::pressureKpa, v));
+    ASSERT_TRUE(world->adc(sim::AdcSignal::Battery).readVolts(v));
+    EXPECT_NEAR(weather::batteryV(v, tp), 8.2, within(weather::batteryV, v) + 0.01);
     // At rest the accelerometer reads gravity's reaction in body axes.
     const sim::Pose& p = world->pose();
     const Eigen::Vector3d up = p.orientation.toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
     ASSERT_TRUE(world->adc(sim::AdcSignal::AccelZ).readVolts(v));
-    EXPECT_NEAR(sim::adc_model::voltsToAccel(v), up.z(), 0.05);
+    EXPECT_NEAR(weather::accelG(v, tp), up.z(), 0.05);
     ASSERT_TRUE(world->adc(sim::AdcSignal::AccelY).readVolts(v));
-    EXPECT_NEAR(sim::adc_model::voltsToAccel(v), up.y(), 0.05);
+    EXPECT_NEAR(weather::accelG(v, tp), up.y(), 0.05);
     world->adc(sim::AdcSignal::AccelY).setFailing(true);
     EXPECT_FALSE(world->adc(sim::AdcSignal::AccelY).readVolts(v));
 }

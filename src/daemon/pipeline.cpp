@@ -1,0 +1,293 @@
+#include "pipeline.h"
+
+#include <GeographicLib/LocalCartesian.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "snomote/control/controller.h"
+#include "snomote/core/log.h"
+#include "snomote/drivers/iio_adc.h"
+#include "snomote/gps/gps_receiver.h"
+#include "snomote/hal/adc.h"
+#include "snomote/hal/serial.h"
+#include "snomote/mission/mission.h"
+#include "snomote/record/file_system.h"
+#include "snomote/record/recorder.h"
+#include "snomote/sim/world.h"
+#include "snomote/slam/fast_slam.h"
+#include "snomote/weather/transfer.h"
+
+namespace snomote::daemon {
+namespace {
+
+constexpr const char* kLog = "pipeline";
+constexpr double kDegToRad = M_PI / 180.0;
+
+// The simulator's devices, borrowed (the world outlives the pipeline).
+class BorrowedSerial final : public hal::SerialPort {
+public:
+    explicit BorrowedSerial(hal::SerialPort& p) : p_(p) {}
+    long read(uint8_t* buf, size_t size) override { return p_.read(buf, size); }
+    bool isOpen() const override { return p_.isOpen(); }
+
+private:
+    hal::SerialPort& p_;
+};
+
+class BorrowedAdc final : public hal::AdcChannel {
+public:
+    explicit BorrowedAdc(hal::AdcChannel& a) : a_(a) {}
+    bool readVolts(double& volts) override { return a_.readVolts(volts); }
+
+private:
+    hal::AdcChannel& a_;
+};
+
+double yawOf(const Eigen::Quaterniond& q) {
+    return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                      1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+}
+
+control::CameraGeometry cameraFromConfig(const core::Config& cfg) {
+    control::CameraGeometry cam;
+    cam.width = static_cast<int>(cfg.slam.camera_width_px);
+    cam.height = static_cast<int>(cfg.slam.camera_height_px);
+    cam.fx = cfg.slam.camera_fx_px;
+    cam.fy = cfg.slam.camera_fy_px;
+    cam.cx = cfg.slam.camera_cx_px;
+    cam.cy = cfg.slam.camera_cy_px;
+    cam.height_m = cfg.slam.camera_up_m;
+    cam.forward_m = cfg.slam.camera_forward_m;
+    cam.tilt_down_deg = cfg.slam.camera_pitch_down_deg;
+    return cam;
+}
+
+// The route in ENU: the waypoints, then the goal.
+bool routeFromConfig(const core::Config& cfg, const GeographicLib::LocalCartesian& enu,
+                     std::vector<Eigen::Vector3d>& route, std::string& error) {
+    std::vector<mission::Waypoint> wps;
+    if (!mission::parseWaypoints(cfg.mission.waypoints, wps, error)) {
+        error = cfg.source_path + ": mission.waypoints: " + error;
+        return false;
+    }
+    route.clear();
+    for (const mission::Waypoint& w : wps) {
+        Eigen::Vector3d p;
+        enu.Forward(w.lat_deg, w.lon_deg, cfg.mission.base_alt_m, p.x(), p.y(), p.z());
+        route.push_back(p);
+    }
+    Eigen::Vector3d goal;
+    enu.Forward(cfg.mission.goal_lat_deg, cfg.mission.goal_lon_deg, cfg.mission.goal_alt_m,
+                goal.x(), goal.y(), goal.z());
+    route.push_back(goal);
+    return true;
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const core::Config& cfg) : cfg_(cfg) {}
+Pipeline::~Pipeline() = default;
+
+std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* world,
+                                           int64_t period_ns, std::string& error) {
+    std::unique_ptr<Pipeline> p(new Pipeline(cfg));
+    p->period_ns_ = period_ns;
+    p->enu_ = std::make_unique<GeographicLib::LocalCartesian>(
+        cfg.mission.base_lat_deg, cfg.mission.base_lon_deg, cfg.mission.base_alt_m);
+
+    // GPS: the simulator's NMEA stream, or the serial device of [gps].
+    if (world) {
+        p->gps_ = std::make_unique<gps::GpsReceiver>(
+            std::make_unique<BorrowedSerial>(world->gpsSerial()),
+            gps::GpsReceiver::optionsFromConfig(cfg));
+    } else if (cfg.gps.enabled) {
+        p->gps_ = gps::GpsReceiver::fromConfig(cfg);
+        if (!p->gps_) {
+            error = cfg.source_path + ": gps.baud: " + std::to_string(cfg.gps.baud) +
+                    " is not a baud rate this system supports";
+            return nullptr;
+        }
+    }
+
+    // Weather: the simulator's ADC channels through the same transfer functions, or IIO.
+    if (world) {
+        p->weather_ = std::make_unique<drivers::WeatherSensors>(
+            weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
+        static const sim::AdcSignal kSignal[weather::kChannelCount] = {
+            sim::AdcSignal::Temperature, sim::AdcSignal::Humidity, sim::AdcSignal::Pressure,
+            sim::AdcSignal::AccelX,      sim::AdcSignal::AccelY,   sim::AdcSignal::AccelZ,
+            sim::AdcSignal::Battery};
+        for (int c = 0; c < weather::kChannelCount; ++c)
+            p->weather_->attach(static_cast<weather::Channel>(c),
+                                std::make_unique<BorrowedAdc>(world->adc(kSignal[c])));
+    } else if (cfg.adc.enable) {
+        p->weather_ = drivers::WeatherSensors::create(cfg, error);
+        if (!p->weather_) return nullptr;
+    }
+
+    // Localizer, anchored at the base camp like the mission.
+    slam::FastSlamParams sp = slam::FastSlamParams::fromConfig(cfg);
+    sp.origin_from_first_fix = false;
+    sp.origin_lat_deg = cfg.mission.base_lat_deg;
+    sp.origin_lon_deg = cfg.mission.base_lon_deg;
+    sp.origin_alt_m = cfg.mission.base_alt_m;
+    p->slam_ = std::make_unique<slam::FastSlam>(sp);
+
+    std::vector<Eigen::Vector3d> route;
+    if (!routeFromConfig(cfg, *p->enu_, route, error)) return nullptr;
+    p->mission_ = std::make_unique<mission::Mission>(std::move(route), cfg.mission.arrival_radius_m);
+    if (cfg.mission.auto_arm) p->mission_->arm("mission.auto_arm");
+
+    p->controller_ = std::make_unique<control::Controller>();
+    if (!p->controller_->init(cameraFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
+        error = cfg.source_path + ": [control] and [slam] camera keys give no usable controller";
+        return nullptr;
+    }
+
+    if (cfg.record.enabled) {
+        record::CameraInfo cam;
+        cam.width_px = static_cast<int>(cfg.slam.camera_width_px);
+        cam.height_px = static_cast<int>(cfg.slam.camera_height_px);
+        cam.fx_px = cfg.slam.camera_fx_px;
+        cam.fy_px = cfg.slam.camera_fy_px;
+        cam.cx_px = cfg.slam.camera_cx_px;
+        cam.cy_px = cfg.slam.camera_cy_px;
+        cam.height_m = cfg.slam.camera_up_m;
+        cam.forward_m = cfg.slam.camera_forward_m;
+        cam.tilt_deg = cfg.slam.camera_pitch_down_deg;
+        p->recorder_ = record::Recorder::create(record::RecorderOptions::fromConfig(cfg), cam,
+                                                record::PosixFileSystem::instance(), error);
+        if (!p->recorder_) return nullptr;
+    }
+    return p;
+}
+
+void Pipeline::sense(int64_t now_ns) {
+    fix_new_ = false;
+    if (gps_) {
+        gps_->poll(now_ns);
+        const uint64_t fixes = gps_->parserCounters().fixes;
+        if (fixes != gps_fixes_seen_) {
+            gps_fixes_seen_ = fixes;
+            fix_new_ = true;
+        }
+    }
+    sample_new_ = weather_ && weather_->poll(now_ns, sample_);
+}
+
+void Pipeline::localize(int64_t now_ns) {
+    (void)now_ns;
+    const double dt_s = static_cast<double>(period_ns_) * 1e-9;
+    if (!slam_->initialised()) {
+        if (!fix_new_ || gps_->latestFix().mode < 2) return;
+        // First fix: particles around it, heading from the operator's compass (or unknown).
+        const msg::GpsFix& fix = gps_->latestFix();
+        slam::Pose pose;
+        Eigen::Vector3d sigma_enu;
+        if (!slam_->fixToEnu(fix, pose.position_m, sigma_enu)) return;
+        const double yaw = (90.0 - cfg_.mission.start_heading_deg) * kDegToRad;
+        pose.orientation = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ());
+        Eigen::Matrix<double, 6, 1> sigma;
+        sigma << sigma_enu.x(), sigma_enu.y(), sigma_enu.z(), 2.0 * kDegToRad, 2.0 * kDegToRad,
+            cfg_.mission.start_heading_sigma_deg * kDegToRad;
+        slam_->reset(pose, sigma);
+        SNOMOTE_INFO(kLog, "localizer initialised at the first fix (%.1f, %.1f) m ENU",
+                     pose.position_m.x(), pose.position_m.y());
+        return;
+    }
+    slam::Control u;
+    u.speed_mps = last_cmd_.speed_mps;
+    u.yaw_rate_rps = last_cmd_.yaw_rate_rps;
+    slam_->predict(u, dt_s);
+    if (fix_new_) slam_->observeGps(gps_->latestFix());
+}
+
+void Pipeline::updateMission(int64_t now_ns) {
+    mission::MissionInput in;
+    in.now_ns = now_ns;
+    in.position_valid = slam_->initialised();
+    double sigma_h = 0.0;
+    if (in.position_valid) {
+        const slam::Estimate est = slam_->estimate();
+        in.position_enu_m = est.mean.position_m;
+        sigma_h = std::sqrt(est.covariance(0, 0) + est.covariance(1, 1));
+    }
+    in.failsafe_hold = false;  // the actuate stage applies failsafe reactions itself
+    mission_->update(in);
+
+    failsafe_.now_ns = now_ns;
+    failsafe_.gps_lost = gps_ ? gps_->lost(now_ns) : false;
+    failsafe_.position_valid = in.position_valid;
+    failsafe_.position_sigma_m = sigma_h;
+    failsafe_.distance_from_base_m = in.position_enu_m.head<2>().norm();
+    failsafe_.commanded_duty = last_cmd_.motor_duty;
+    failsafe_.speed_valid = gps_ && gps_->hasFix() && gps_->latestFix().has_velocity &&
+                            gps_->fixAgeS(now_ns) < 2.0;
+    failsafe_.speed_mps = failsafe_.speed_valid ? gps_->latestFix().speed_mps : 0.0;
+    failsafe_.battery_valid =
+        weather_ && weather_->samples() > 0 && !(sample_.out_of_range_flags & msg::kFlagBattery);
+    failsafe_.battery_v = sample_.battery_v;
+}
+
+void Pipeline::control(msg::DriveCommand& out) {
+    out = msg::DriveCommand{};
+    if (mission_->motionAllowed()) {
+        const slam::Estimate est = slam_->estimate();
+        control::Pose2D pose;
+        pose.east_m = est.mean.position_m.x();
+        pose.north_m = est.mean.position_m.y();
+        pose.yaw_rad = yawOf(est.mean.orientation);
+        const Eigen::Vector3d& target = mission_->target();
+        controller_->step(pose, target.x(), target.y(), nullptr, 0.0, out);
+    } else {
+        out.brake = mission_->state() == mission::State::Arrived;
+    }
+    last_cmd_ = out;
+}
+
+void Pipeline::record(int64_t now_ns, const msg::DriveCommand& cmd) {
+    if (!recorder_) return;
+    if (fix_new_) recorder_->onGpsFix(gps_->latestFix());
+    record::GeoPosition pos;
+    if (slam_->initialised()) {
+        const slam::Estimate est = slam_->estimate();
+        const Eigen::Vector3d& p = est.mean.position_m;
+        pos.valid = true;
+        enu_->Reverse(p.x(), p.y(), p.z(), pos.lat_deg, pos.lon_deg, pos.alt_m);
+        pos.lat_sigma_m = std::sqrt(est.covariance(1, 1));
+        pos.lon_sigma_m = std::sqrt(est.covariance(0, 0));
+        pos.alt_sigma_m = std::sqrt(est.covariance(2, 2));
+    }
+    if (sample_new_ && now_ns >= next_sample_ns_) {
+        recorder_->appendSample(sample_, pos);
+        next_sample_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.rate_hz);
+    }
+    if (pos.valid && now_ns >= next_track_ns_) {
+        recorder_->addTrackPoint(pos, now_ns);
+        next_track_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
+    }
+    recorder_->recordCommand(cmd, now_ns);
+    recorder_->sync(now_ns);
+}
+
+bool Pipeline::missionComplete(int64_t now_ns) const {
+    return cfg_.mission.exit_after_arrival_s > 0.0 &&
+           mission_->state() == mission::State::Arrived &&
+           static_cast<double>(now_ns - mission_->stateSinceNs()) * 1e-9 >=
+               cfg_.mission.exit_after_arrival_s;
+}
+
+void Pipeline::applyReload(const core::Config& cfg) {
+    if (gps_) gps_->applyReload(cfg);
+    controller_->setTuning(control::controllerParamsFromConfig(cfg));
+    mission_->setArrivalRadius(cfg.mission.arrival_radius_m);
+}
+
+void Pipeline::close(int64_t now_ns) {
+    if (recorder_) recorder_->close(now_ns);
+}
+
+const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
+
+}  // namespace snomote::daemon

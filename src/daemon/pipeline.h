@@ -1,0 +1,97 @@
+#pragma once
+// The rover's sensing, estimation, mission, control and recording stages, as the daemon
+// runs them between the simulator (or nothing, on the rover) and the actuate stage:
+//
+//   sense     GPS bytes -> fix (drivers/gps), ADC -> weather sample (drivers/adc)
+//   localize  FastSLAM motion model from the last command, weighted by each new GPS fix
+//   mission   base camp -> waypoints -> goal state machine (src/mission)
+//   control   DAMN goal pursuit toward the mission's target -> DriveCommand (src/control)
+//   record    science log, GPX/GeoJSON track (src/record)
+//
+// The camera stages (CLAHE, horizon line, slope map, features) are not in the loop yet: their
+// OpenCV calls still allocate per frame (see the README's status), so control runs the
+// thesis' goal-pursuit-only ("direct") mode in the loop.
+//
+// Everything is built at start-up; the stage functions are the hot path and allocate nothing.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "snomote/core/config.h"
+#include "snomote/drivers/failsafe.h"
+#include "snomote/msg/command.h"
+#include "snomote/msg/weather.h"
+
+namespace GeographicLib {
+class LocalCartesian;
+}
+namespace snomote::sim {
+class World;
+}
+namespace snomote::gps {
+class GpsReceiver;
+}
+namespace snomote::drivers {
+class WeatherSensors;
+}
+namespace snomote::slam {
+class FastSlam;
+}
+namespace snomote::mission {
+class Mission;
+}
+namespace snomote::control {
+class Controller;
+}
+namespace snomote::record {
+class Recorder;
+}
+
+namespace snomote::daemon {
+
+class Pipeline {
+public:
+    // `world` (borrowed, may be null) supplies the sensors in the simulator. Returns nullptr
+    // with a message when a configured device or file cannot be opened or a key is inconsistent.
+    static std::unique_ptr<Pipeline> create(const core::Config& cfg, sim::World* world,
+                                            int64_t period_ns, std::string& error);
+    ~Pipeline();
+
+    void sense(int64_t now_ns);
+    void localize(int64_t now_ns);
+    void updateMission(int64_t now_ns);
+    // Writes the command the actuate stage applies (neutral unless the mission is driving).
+    void control(msg::DriveCommand& out);
+    void record(int64_t now_ns, const msg::DriveCommand& cmd);
+    // Inputs of the failsafe evaluator for this tick.
+    const drivers::FailsafeInputs& failsafeInputs() const { return failsafe_; }
+    // True once the mission has arrived and mission.exit_after_arrival_s has passed.
+    bool missionComplete(int64_t now_ns) const;
+    void applyReload(const core::Config& cfg);
+    void close(int64_t now_ns);
+    const char* stateName() const;
+
+private:
+    explicit Pipeline(const core::Config& cfg);
+
+    const core::Config& cfg_;
+    int64_t period_ns_ = 0;
+    std::unique_ptr<GeographicLib::LocalCartesian> enu_;
+    std::unique_ptr<gps::GpsReceiver> gps_;
+    std::unique_ptr<drivers::WeatherSensors> weather_;
+    std::unique_ptr<slam::FastSlam> slam_;
+    std::unique_ptr<mission::Mission> mission_;
+    std::unique_ptr<control::Controller> controller_;
+    std::unique_ptr<record::Recorder> recorder_;
+    msg::WeatherSample sample_;
+    bool sample_new_ = false;
+    size_t gps_fixes_seen_ = 0;
+    bool fix_new_ = false;
+    msg::DriveCommand last_cmd_;
+    drivers::FailsafeInputs failsafe_;
+    int64_t next_track_ns_ = 0;
+    int64_t next_sample_ns_ = 0;
+};
+
+}  // namespace snomote::daemon
