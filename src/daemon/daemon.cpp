@@ -69,7 +69,7 @@ int Daemon::run() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
     const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
     std::string error;
-    if (!(actuate_ = ActuateStage::create(cfg_, period_ns, error))) {
+    if (!(actuate_ = ActuateStage::create(cfg_, period_ns, error, sim_io_.get()))) {
         SNOMOTE_ERROR(kLog, "%s", error.c_str());
         return kExitHardware;
     }

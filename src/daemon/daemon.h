@@ -24,6 +24,11 @@ public:
     int run();
 
     const core::Config& config() const { return cfg_; }
+    // actuators.backend = "sim": the simulator's devices (PWM, GPIO, CAN) for the actuate
+    // stage. Call before run(); without it the sim backend has no outputs.
+    void provideSimIo(ActuateStage::SimIo io) {
+        sim_io_ = std::make_unique<ActuateStage::SimIo>(std::move(io));
+    }
 
 private:
     std::vector<core::StageSpec> buildStages();
@@ -37,6 +42,7 @@ private:
     std::unique_ptr<core::Clock> clock_;
     std::unique_ptr<core::Scheduler> scheduler_;
     ServiceNotifier notifier_;
+    std::unique_ptr<ActuateStage::SimIo> sim_io_;  // taken by the actuate stage at run()
     std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
     msg::DriveCommand command_;              // written by the control stage, read by actuate
     int64_t next_stats_ns_ = 0;
