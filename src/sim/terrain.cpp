@@ -248,6 +248,9 @@ bool Terrain::saveAsc(const std::string& path) const {
 }
 
 void Terrain::finish() {
+    inv_res_ = 1.0 / res_;
+    max_x_ = h_.cols - 1;
+    max_y_ = h_.rows - 1;
     double lo = 0.0, hi = 0.0;
     cv::minMaxLoc(h_, &lo, &hi);
     min_h_ = lo;
@@ -302,10 +305,6 @@ inline double bilinear(const cv::Mat& g, double x, double y) {
     return (1.0 - fy) * ((1.0 - fx) * a + fx * b) + fy * ((1.0 - fx) * c + fx * d);
 }
 }  // namespace
-
-double Terrain::height(double e, double n) const {
-    return bilinear(h_, (e - origin_e_) / res_, (n - origin_n_) / res_);
-}
 
 Eigen::Vector2d Terrain::gradient(double e, double n) const {
     const double x = (e - origin_e_) / res_, y = (n - origin_n_) / res_;

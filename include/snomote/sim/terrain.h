@@ -55,8 +55,21 @@ public:
     bool saveAsc(const std::string& path) const;
 
     bool empty() const { return h_.empty(); }
-    // Height (m) at ENU (e, n), bilinear; clamped to the border outside the grid.
-    double height(double e, double n) const;
+    // Height (m) at ENU (e, n), bilinear; clamped to the border outside the grid. Inline: the
+    // renderer's inner loop.
+    double height(double e, double n) const {
+        double x = (e - origin_e_) * inv_res_, y = (n - origin_n_) * inv_res_;
+        x = x < 0.0 ? 0.0 : (x > max_x_ ? max_x_ : x);
+        y = y < 0.0 ? 0.0 : (y > max_y_ ? max_y_ : y);
+        int i = static_cast<int>(x), j = static_cast<int>(y);
+        if (i > h_.cols - 2) i = h_.cols - 2;
+        if (j > h_.rows - 2) j = h_.rows - 2;
+        const double fx = x - i, fy = y - j;
+        const float* r0 = h_.ptr<float>(j);
+        const float* r1 = h_.ptr<float>(j + 1);
+        const double a = r0[i], b = r0[i + 1], c = r1[i], d = r1[i + 1];
+        return (1.0 - fy) * ((1.0 - fx) * a + fx * b) + fy * ((1.0 - fx) * c + fx * d);
+    }
     // Smooth gradient (dz/de, dz/dn) from bilinearly interpolated central differences.
     Eigen::Vector2d gradient(double e, double n) const;
     // Upward unit normal from gradient().
@@ -94,6 +107,7 @@ private:
     cv::Mat tile_max_;  // CV_32F
     double origin_e_ = 0.0, origin_n_ = 0.0, res_ = 1.0;
     double min_h_ = 0.0, max_h_ = 0.0, border_h_ = 0.0;
+    double inv_res_ = 1.0, max_x_ = 0.0, max_y_ = 0.0;
 };
 
 }  // namespace snomote::sim
