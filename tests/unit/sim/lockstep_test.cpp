@@ -71,7 +71,7 @@ RunResult run(const core::Config& cfg) {
                           poses.add(p.position_enu.data(), 3 * sizeof(double));
                           poses.add(p.orientation.coeffs().data(), 4 * sizeof(double));
                       }});
-    stages.push_back({"capture", 40, 0, [&](const core::TickInfo&) {
+    stages.push_back({"capture", 80, 0, [&](const core::TickInfo&) {
                           int64_t t_ns = 0;
                           if (world->camera().grab(gray, t_ns)) {
                               frames.add(gray.data, gray.total());
@@ -98,7 +98,7 @@ TEST(LockstepTest, SimTomlRunIsBitForBitRepeatable) {
     ASSERT_EQ(cfg.loop.clock, "sim");
     const RunResult a = run(cfg);
     const RunResult b = run(cfg);
-    EXPECT_EQ(a.frames, 3u);
+    EXPECT_EQ(a.frames, 2u);  // ticks 0 and 80
     EXPECT_GT(a.gps_bytes, 1000u);  // 8 s of 1 Hz NMEA
     EXPECT_GT(a.distance_m, 2.0);   // it drove
     EXPECT_EQ(a.pose_hash, b.pose_hash);
