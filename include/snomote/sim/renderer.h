@@ -4,7 +4,7 @@
 // The terrain is cast per pixel against the height field (coarse steps over per-tile maxima,
 // then fine steps and bisection); beyond the grid lies a plain at the border height and a ring
 // of distant mountains under an overcast sky with clouds. Snow appearance is a world-anchored
-// relief of wind ripples, sastrugi and drifts at three scales (so it can be tracked, and its
+// relief of grain, wind ripples, sastrugi and drifts at four scales (so it can be tracked, and its
 // projection changes with the terrain slope), bare blue-ice patches, diffuse plus directional
 // light, distance haze, a `whiteout` amount, fixed exposure and sensor noise.
 
