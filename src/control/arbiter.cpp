@@ -94,7 +94,17 @@ Decision Arbiter::arbitrate() {
             best = i;
     }
     if (best < 0) {
+        // Every candidate vetoed: report it, and rank them as if none were, so the caller can
+        // still pick the least bad one.
         d.all_vetoed = true;
+        for (int i = 0; i < n_; ++i) {
+            smoothed_[static_cast<size_t>(i)] = combined_[static_cast<size_t>(i)];
+            if (best < 0 || combined_[static_cast<size_t>(i)] > combined_[static_cast<size_t>(best)])
+                best = i;
+        }
+        d.index = best;
+        d.yaw_rate_rps = yawRate(best);
+        d.vote = std::clamp(static_cast<double>(combined_[static_cast<size_t>(best)]), 0.0, 1.0);
         return d;
     }
     d.index = best;

@@ -93,11 +93,18 @@ bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_
         sv.reset(1.0f);  // no information: every candidate equally good
     }
     decision_ = arbiter_.arbitrate();
-    if (decision_.all_vetoed) {
-        out.brake = true;
-        return false;
-    }
     if (grid) predicted_roll_deg_ = std::max(0.0f, slope_.maxRollDeg(decision_.index));
+    if (decision_.all_vetoed) {
+        // Standing still on a slope is no safer than leaving it, and a rover that stops for
+        // good never gets anywhere: creep along the least bad arc at the minimum speed.
+        const double creep = params_.min_speed_mps;
+        const SteeringResult st = steeringForYawRate(creep, decision_.yaw_rate_rps, params_.vehicle);
+        out.speed_mps = creep;
+        out.yaw_rate_rps = st.yaw_rate_rps;
+        out.steering_deg = st.steering_deg;
+        out.motor_duty = dutyForSpeed(creep, params_.vehicle);
+        return creep > 0.0;
+    }
 
     // Speed: full when the winner is clear and the arc is gentle, down to min_speed otherwise.
     const double fVote = std::clamp(decision_.vote / params_.full_speed_vote, 0.0, 1.0);

@@ -11,6 +11,9 @@ namespace snomote::bench {
 using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
+int benchSlope(const Args& args);
+int benchControl(const Args& args);
+int benchControlTick(const Args& args);
 int benchRender(const Args& args);
 
 }  // namespace snomote::bench

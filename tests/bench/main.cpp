@@ -18,6 +18,12 @@ const Subcommand kSubcommands[] = {
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
     {"render", snomote::bench::benchRender,
      "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
+    {"slope", snomote::bench::benchSlope,
+     "[--frames N] [--config FILE]  visual vs true slope, dense and sparse"},
+    {"control", snomote::bench::benchControl,
+     "[--trials N] [--modes a,b] [--knobs k,..|none] [--curve PREFIX]  table 3 closed loop"},
+    {"control-tick", snomote::bench::benchControlTick,
+     "[--ticks N]  the control stage alone, time per tick (for callgrind)"},
 };
 
 void usage() {

@@ -21,7 +21,9 @@ struct Votes {
 struct Decision {
     double yaw_rate_rps = 0.0;  // interpolated peak
     double vote = 0.0;          // smoothed combined vote at the peak, in [0, 1]
-    int index = -1;             // candidate nearest the peak, -1 when every candidate is vetoed
+    int index = -1;             // candidate nearest the peak
+    // Every candidate was vetoed; the decision is then the best unsmoothed combined vote,
+    // vetoes ignored (the caller decides whether to creep along it or to stop).
     bool all_vetoed = false;
 };
 

@@ -40,8 +40,9 @@ public:
 
     // One control tick. `grid` may be null (no slope information: goal pursuit alone, the
     // thesis' "direct" runs). slope_offset_deg: see SlopeAvoidance::vote. Fills `out`; at the
-    // goal (within goal_radius_m) or when every candidate is vetoed it commands a stop with
-    // the brake on. Hot path, no allocation. Returns true while driving.
+    // goal (within goal_radius_m) it commands a stop with the brake on; when every candidate
+    // is vetoed it creeps along the least bad one at min_speed_mps (a stop if that is 0).
+    // Hot path, no allocation. Returns true while driving.
     bool step(const Pose2D& pose, double goal_east_m, double goal_north_m,
               const slope::SlopeGrid* grid, double slope_offset_deg, msg::DriveCommand& out);
 

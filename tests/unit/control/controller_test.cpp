@@ -96,10 +96,15 @@ TEST(Controller, StopsAtTheGoalAndWhenEverythingIsVetoed) {
     EXPECT_TRUE(cmd.brake);
     EXPECT_EQ(cmd.motor_duty, 0.0);
     const slope::SlopeGrid cliff = uniformGrid(40.0);
-    EXPECT_FALSE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &cliff, 0.0, cmd));
+    EXPECT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &cliff, 0.0, cmd));
     EXPECT_TRUE(c.decision().all_vetoed);
-    EXPECT_TRUE(cmd.brake);
-    EXPECT_EQ(cmd.speed_mps, 0.0);
+    EXPECT_FALSE(cmd.brake);
+    EXPECT_NEAR(cmd.speed_mps, c.params().min_speed_mps, 1e-12);  // creeps
+    ControllerParams stop = c.params();
+    stop.min_speed_mps = 0.0;
+    c.setTuning(stop);
+    EXPECT_FALSE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &cliff, 0.0, cmd));
+    EXPECT_EQ(cmd.motor_duty, 0.0);
 }
 
 TEST(Controller, NoHeapAllocationPerTick) {

@@ -1,0 +1,369 @@
+// snomote-bench control: the thesis' table 3 experiment (3.3.3), closed loop in the simulator
+// with ground-truth pose.
+//
+// Start/goal pairs at least 100 m apart on rolling-hills (config/sim.toml), each driven three
+// ways by the real Controller: "direct" (goal pursuit alone), "true" (slope avoidance fed the
+// simulator's true slopes, ray-cast at the grid points) and "visual" (fed the dense visual slope
+// map of the rendered, CLAHE-enhanced frame, masked by the true terrain mask). The simulated
+// Rover moves from the controller's motor duty and ski angle; its roll comes from the terrain
+// under its footprint. To keep the run short on the 2-core machine the camera is rendered at
+// 320x240 (intrinsics scaled from the config) and the slope map is refreshed at 1 Hz while the
+// controller runs at 10 Hz. Then the roll/path-length curve of the roll_free_deg knob with true
+// slopes, as CSV and PNG (--curve PREFIX, default ./control_knob).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bench.h"
+#include "json.h"
+#include "snomote/control/controller.h"
+#include "snomote/core/config.h"
+#include "snomote/sim/world.h"
+#include "snomote/slope/slope_map.h"
+
+namespace snomote::bench {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+constexpr double kDt = 0.1;
+constexpr int kSlopeEvery = 10;  // ticks between slope map refreshes (1 Hz)
+
+enum class Mode { Direct, True, Visual };
+const char* modeName(Mode m) { return m == Mode::Direct ? "direct" : m == Mode::True ? "true" : "visual"; }
+
+struct Run {
+    double avg_roll_deg = 0.0, max_roll_deg = 0.0, path_m = 0.0, time_s = 0.0;
+    bool reached = false;
+};
+
+struct Trial {
+    double e0, n0, heading_deg, e1, n1;
+};
+
+class Experiment {
+public:
+    bool init(const core::Config& cfg, std::string& err) {
+        cfg_ = cfg;
+        world_ = sim::World::create(cfg, err);
+        if (!world_) return false;
+        k_ = world_->intrinsics();
+        k_.width /= 2;
+        k_.height /= 2;
+        k_.fx /= 2.0;
+        k_.fy /= 2.0;
+        k_.cx = (k_.cx + 0.5) / 2.0 - 0.5;
+        k_.cy = (k_.cy + 0.5) / 2.0 - 0.5;
+        renderer_ = std::make_unique<sim::Renderer>(world_->terrain(), k_,
+                                                    sim::AppearanceParams::fromConfig(cfg), 2);
+        cam_.width = k_.width;
+        cam_.height = k_.height;
+        cam_.fx = k_.fx;
+        cam_.fy = k_.fy;
+        // control::CameraGeometry puts pixel centres at +0.5, the simulator at integers.
+        cam_.cx = k_.cx + 0.5;
+        cam_.cy = k_.cy + 0.5;
+        cam_.height_m = world_->mount().height_m;
+        cam_.forward_m = world_->mount().forward_m;
+        cam_.tilt_down_deg = world_->mount().tilt_deg;
+        dense_params_ = slope::denseParamsFromConfig(cfg);
+        if (!dense_.init(k_.width, k_.height, dense_params_)) {
+            err = "bad [slope] parameters";
+            return false;
+        }
+        truthGrid_.allocate(k_.width, k_.height, dense_params_.spacing_px);
+        clahe_ = cv::createCLAHE(2.0, cv::Size(8, 8));
+        return true;
+    }
+
+    const sim::Terrain& terrain() const { return world_->terrain(); }
+
+    Run drive(const Trial& t, Mode mode, double roll_free_deg) {
+        control::ControllerParams p = control::controllerParamsFromConfig(cfg_);
+        p.slope.roll_free_deg = roll_free_deg;
+        control::Controller ctl;
+        Run run;
+        if (!ctl.init(cam_, p)) return run;
+        sim::Rover rover(world_->terrain(), sim::RoverParams::fromConfig(cfg_), t.e0, t.n0, t.heading_deg);
+        const double dist = std::hypot(t.e1 - t.e0, t.n1 - t.n0);
+        const double maxTime = 2.5 * dist / std::max(0.1, p.cruise_speed_mps) + 30.0;
+        double rollSum = 0.0;
+        int ticks = 0;
+        bool haveGrid = false;
+        msg::DriveCommand cmd;
+        for (double time = 0.0; time < maxTime; time += kDt, ++ticks) {
+            const sim::Pose& pose = rover.pose();
+            if (mode != Mode::Direct && ticks % kSlopeEvery == 0) {
+                haveGrid = mode == Mode::True ? trueSlopes(pose) : visualSlopes(pose, ticks);
+            }
+            const control::Pose2D p2{pose.position_enu.x(), pose.position_enu.y(), pose.yaw_rad};
+            const slope::SlopeGrid* grid =
+                mode == Mode::Direct || !haveGrid ? nullptr : (mode == Mode::True ? &truthGrid_ : &visualGrid_);
+            // Visual slopes are relative to the camera: add its roll (an accelerometer on the rover).
+            const double offset = mode == Mode::Visual ? pose.roll_rad * kRadToDeg : 0.0;
+            const bool driving = ctl.step(p2, t.e1, t.n1, grid, offset, cmd);
+            if (ctl.reached()) {
+                run.reached = true;
+                break;
+            }
+            if (!driving) cmd.motor_duty = 0.0;
+            rover.setCommand(cmd.motor_duty, cmd.steering_deg);
+            rover.step(kDt);
+            const double roll = std::abs(rover.pose().roll_rad) * kRadToDeg;
+            rollSum += roll;
+            run.max_roll_deg = std::max(run.max_roll_deg, roll);
+        }
+        run.avg_roll_deg = ticks ? rollSum / ticks : 0.0;
+        run.path_m = rover.distanceM();
+        run.time_s = ticks * kDt;
+        return run;
+    }
+
+private:
+    // True slope at every grid point by casting its ray (what the renderer's truth holds there).
+    bool trueSlopes(const sim::Pose& pose) {
+        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
+        slope::SlopeGrid& g = truthGrid_;
+        g.valid.setTo(0);
+        for (int r = 0; r < g.rows; ++r) {
+            for (int c = 0; c < g.cols; ++c) {
+                const Eigen::Vector3d d = sim::pixelRay(k_, cam, g.centerX(c), g.centerY(r));
+                double t = 0.0;
+                if (!renderer_->castTerrain(cam.center_enu, d, 0.0, t)) continue;
+                const Eigen::Vector3d hit = cam.center_enu + t * d;
+                g.slope_deg.at<float>(r, c) = static_cast<float>(sim::trueSlopeDeg(world_->terrain(), hit, d));
+                g.confidence.at<float>(r, c) = 1.0f;
+                g.valid.at<uint8_t>(r, c) = 1;
+            }
+        }
+        return true;
+    }
+
+    bool visualSlopes(const sim::Pose& pose, int tick) {
+        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
+        renderer_->render(cam, static_cast<uint64_t>(tick), gray_, &truth_);
+        clahe_->apply(gray_, enhanced_);
+        return dense_.estimate(enhanced_, truth_.terrain_mask, visualGrid_);
+    }
+
+    core::Config cfg_;
+    std::unique_ptr<sim::World> world_;
+    std::unique_ptr<sim::Renderer> renderer_;
+    sim::CameraIntrinsics k_;
+    control::CameraGeometry cam_;
+    slope::DenseParams dense_params_;
+    slope::DenseSlopeEstimator dense_;
+    slope::SlopeGrid truthGrid_, visualGrid_;
+    cv::Ptr<cv::CLAHE> clahe_;
+    cv::Mat gray_, enhanced_;
+    sim::GroundTruth truth_;
+};
+
+std::vector<Trial> makeTrials(const sim::Terrain& terrain, int n, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    const double margin = 60.0;
+    std::uniform_real_distribution<double> ue(terrain.minEast() + margin, terrain.maxEast() - margin);
+    std::uniform_real_distribution<double> un(terrain.minNorth() + margin, terrain.maxNorth() - margin);
+    std::uniform_real_distribution<double> uh(0.0, 360.0);
+    std::vector<Trial> out;
+    while (static_cast<int>(out.size()) < n) {
+        Trial t{ue(rng), un(rng), 0.0, ue(rng), un(rng)};
+        const double d = std::hypot(t.e1 - t.e0, t.n1 - t.n0);
+        if (d < 110.0 || d > 180.0) continue;
+        // Start facing the goal (heading clockwise from north), as the thesis' trials did.
+        t.heading_deg = std::fmod(90.0 - std::atan2(t.n1 - t.n0, t.e1 - t.e0) * kRadToDeg + 360.0, 360.0);
+        (void)uh;
+        out.push_back(t);
+    }
+    return out;
+}
+
+void plotCurve(const std::string& path, const std::vector<double>& knob,
+               const std::vector<double>& roll, const std::vector<double>& pathInc,
+               double directRoll) {
+    const int w = 640, h = 480, l = 70, r = 20, t = 30, b = 60;
+    cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+    double xmax = 0.05, ymax = directRoll * 1.1;
+    for (double p : pathInc) xmax = std::max(xmax, p * 1.1);
+    for (double v : roll) ymax = std::max(ymax, v * 1.1);
+    auto px = [&](double x, double y) {
+        return cv::Point(l + static_cast<int>((w - l - r) * x / xmax),
+                         h - b - static_cast<int>((h - t - b) * y / ymax));
+    };
+    cv::line(img, px(0, 0), px(xmax, 0), cv::Scalar(0, 0, 0), 1);
+    cv::line(img, px(0, 0), px(0, ymax), cv::Scalar(0, 0, 0), 1);
+    cv::line(img, px(0, directRoll), px(xmax, directRoll), cv::Scalar(0, 0, 200), 1);
+    cv::putText(img, "direct", px(xmax * 0.85, directRoll) + cv::Point(0, -5), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 200));
+    for (size_t i = 0; i < knob.size(); ++i) {
+        cv::circle(img, px(pathInc[i], roll[i]), 4, cv::Scalar(200, 0, 0), cv::FILLED);
+        if (i > 0) cv::line(img, px(pathInc[i - 1], roll[i - 1]), px(pathInc[i], roll[i]), cv::Scalar(200, 0, 0), 1);
+        char label[32];
+        std::snprintf(label, sizeof label, "%.0f deg", knob[i]);
+        cv::putText(img, label, px(pathInc[i], roll[i]) + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(60, 60, 60));
+    }
+    char axis[64];
+    std::snprintf(axis, sizeof axis, "path length increase (max %.0f%%)", 100.0 * xmax);
+    cv::putText(img, axis, cv::Point(l, h - 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+    std::snprintf(axis, sizeof axis, "avg roll, deg (max %.1f)", ymax);
+    cv::putText(img, axis, cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+    cv::putText(img, "roll_free_deg knob, true slopes", cv::Point(w / 2 - 60, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(200, 0, 0));
+    cv::imwrite(path, img);
+}
+
+}  // namespace
+
+int benchControl(const Args& args) {
+    double trialsArg = 0.0;
+    std::string configPath, curve, modes, knobList;
+    if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
+        !optionString(args, "--modes", "direct,true,visual", modes) ||
+        !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
+        !optionString(args, "--config", SNOMOTE_SOURCE_DIR "/config/sim.toml", configPath) ||
+        !optionString(args, "--curve", "control_knob", curve))
+        return 2;
+    const int trials = static_cast<int>(trialsArg);
+    if (trials < 1) {
+        std::fprintf(stderr, "control: need --trials >= 1\n");
+        return 2;
+    }
+    core::Config cfg;
+    core::ConfigError cerr;
+    if (!core::loadConfig(configPath, cfg, cerr)) {
+        std::fprintf(stderr, "control: %s\n", cerr.message.c_str());
+        return 2;
+    }
+    Experiment ex;
+    std::string err;
+    if (!ex.init(cfg, err)) {
+        std::fprintf(stderr, "control: %s\n", err.c_str());
+        return 1;
+    }
+    const std::vector<Trial> list = makeTrials(ex.terrain(), trials, static_cast<uint64_t>(cfg.sim.seed) + 101u);
+    double sumDirect = 0.0, sumTrue = 0.0, sumVisual = 0.0, pathDirect = 0.0, pathVisual = 0.0;
+    bool allReached = true;
+    const double knobDefault = cfg.control.roll_free_deg;
+    for (int i = 0; i < trials; ++i) {
+        for (Mode m : {Mode::Direct, Mode::True, Mode::Visual}) {
+            if (modes.find(modeName(m)) == std::string::npos) continue;
+            std::fprintf(stderr, "control: trial %d %s...\n", i + 1, modeName(m));
+            const Run r = ex.drive(list[static_cast<size_t>(i)], m, knobDefault);
+            JsonLine("control")
+                .add("trial", i + 1)
+                .add("mode", modeName(m))
+                .add("avg_roll_deg", r.avg_roll_deg)
+                .add("max_roll_deg", r.max_roll_deg)
+                .add("path_m", r.path_m)
+                .add("time_s", r.time_s)
+                .add("reached", r.reached)
+                .add("straight_m", std::hypot(list[static_cast<size_t>(i)].e1 - list[static_cast<size_t>(i)].e0,
+                                              list[static_cast<size_t>(i)].n1 - list[static_cast<size_t>(i)].n0))
+                .print();
+            allReached = allReached && r.reached;
+            if (m == Mode::Direct) { sumDirect += r.avg_roll_deg; pathDirect += r.path_m; }
+            if (m == Mode::True) sumTrue += r.avg_roll_deg;
+            if (m == Mode::Visual) { sumVisual += r.avg_roll_deg; pathVisual += r.path_m; }
+        }
+    }
+    JsonLine("control")
+        .add("summary", true)
+        .add("trials", trials)
+        .add("roll_free_deg", knobDefault)
+        .add("avg_roll_direct_deg", sumDirect / trials)
+        .add("avg_roll_true_deg", sumTrue / trials)
+        .add("avg_roll_visual_deg", sumVisual / trials)
+        .add("avg_roll_reduction_visual", sumDirect > 0.0 ? 1.0 - sumVisual / sumDirect : 0.0)
+        .add("avg_roll_reduction_true", sumDirect > 0.0 ? 1.0 - sumTrue / sumDirect : 0.0)
+        .add("visual_vs_true", sumTrue > 0.0 ? sumVisual / sumTrue : 0.0)
+        .add("path_increase_visual", pathDirect > 0.0 ? pathVisual / pathDirect - 1.0 : 0.0)
+        .add("all_reached", allReached)
+        .print();
+
+    // The knob's curve, true slopes (no rendering), over the same trials.
+    std::vector<double> knobs, rolls, incs;
+    for (size_t pos = 0; pos < knobList.size();) {
+        const size_t comma = knobList.find(',', pos);
+        knobs.push_back(std::atof(knobList.substr(pos, comma - pos).c_str()));
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+    }
+    if (knobs.empty() || knobList == "none") return 0;
+    FILE* csv = std::fopen((curve + ".csv").c_str(), "w");
+    if (csv) std::fprintf(csv, "roll_free_deg,avg_roll_deg,path_m,path_increase,reached_frac\n");
+    for (double k : knobs) {
+        double roll = 0.0, path = 0.0;
+        int reached = 0;
+        for (int i = 0; i < trials; ++i) {
+            std::fprintf(stderr, "control: knob %.1f trial %d...\n", k, i + 1);
+            const Run r = ex.drive(list[static_cast<size_t>(i)], Mode::True, k);
+            roll += r.avg_roll_deg / trials;
+            path += r.path_m;
+            reached += r.reached ? 1 : 0;
+        }
+        rolls.push_back(roll);
+        incs.push_back(pathDirect > 0.0 ? path / pathDirect - 1.0 : 0.0);
+        if (csv) std::fprintf(csv, "%.2f,%.4f,%.2f,%.4f,%.3f\n", k, roll, path, incs.back(), static_cast<double>(reached) / trials);
+        JsonLine("control").add("knob", true).add("roll_free_deg", k).add("avg_roll_deg", roll)
+            .add("path_increase", incs.back()).add("reached_frac", static_cast<double>(reached) / trials).print();
+    }
+    if (csv) std::fclose(csv);
+    plotCurve(curve + ".png", knobs, rolls, incs, sumDirect / trials);
+    std::fprintf(stderr, "control: knob curve in %s.csv and %s.png\n", curve.c_str(), curve.c_str());
+    return 0;
+}
+
+}  // namespace snomote::bench
+
+namespace snomote::bench {
+
+// snomote-bench control-tick [--ticks N]: the control stage alone on a synthetic slope map
+// (rolling slopes varying across the image), for time and callgrind instruction counts per tick.
+int benchControlTick(const Args& args) {
+    double ticksArg = 0.0;
+    if (!optionDouble(args, "--ticks", 1000.0, ticksArg) || ticksArg < 1.0) {
+        std::fprintf(stderr, "control-tick: need --ticks N >= 1\n");
+        return 2;
+    }
+    const int ticks = static_cast<int>(ticksArg);
+    const core::Config cfg;
+    control::Controller ctl;
+    if (!ctl.init(control::CameraGeometry{}, control::controllerParamsFromConfig(cfg))) return 1;
+    slope::SlopeGrid grid;
+    grid.allocate(640, 480, static_cast<int>(cfg.slope.grid_spacing_px));
+    for (int r = 0; r < grid.rows; ++r) {
+        for (int c = 0; c < grid.cols; ++c) {
+            grid.slope_deg.at<float>(r, c) = static_cast<float>(12.0 * std::sin(0.05 * c + 0.1 * r));
+            grid.confidence.at<float>(r, c) = 0.8f;
+            grid.valid.at<uint8_t>(r, c) = r > grid.rows / 3 ? 1 : 0;
+        }
+    }
+    msg::DriveCommand cmd;
+    double sink = 0.0;
+    int pixels = 0;
+    for (int i = 0; i < ctl.slopeAvoidance().arcs(); ++i) pixels += ctl.slopeAvoidance().arcPixelCount(i);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < ticks; ++i) {
+        ctl.step({0.01 * i, 0.0, 0.001 * i}, 150.0, 40.0, &grid, 0.0, cmd);
+        sink += cmd.yaw_rate_rps;
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    JsonLine("control-tick")
+        .add("ticks", ticks)
+        .add("candidates", ctl.arbiter().candidates())
+        .add("arc_pixels", pixels)
+        .add("arc_time_s", ctl.slopeAvoidance().arcTime())
+        .add("us_per_tick", 1e6 * std::chrono::duration<double>(t1 - t0).count() / ticks)
+        .add("checksum", sink)
+        .print();
+    return 0;
+}
+
+}  // namespace snomote::bench
