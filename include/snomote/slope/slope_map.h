@@ -29,8 +29,12 @@ struct Config;
 
 namespace snomote::slope {
 
-// slope_deg = gain * orientation_deg + offset_deg. The default (1, 0) is the ideal geometry;
-// the shipped values come from `snomote-bench slope --calibrate` against simulator truth.
+// slope_deg = gain * orientation_deg + offset_deg. The shipped (1, 0) is the ideal geometry
+// (a cross-slope rotates the perspective-stretched texture by the slope angle). Fit against the
+// simulator (`snomote-bench slope --frames 100`, 344k dense estimates, camera roll added):
+// visual = 0.84 truth - 0.04 deg (the thesis had 0.86), but r = 0.58 only, so the reverse
+// regression truth = 0.23 orientation - 0.33 deg is attenuation, not a usable gain; (1, 0) is
+// kept until the estimator meets its bar (r >= 0.93).
 struct SlopeCalibration {
     double gain = 1.0;
     double offset_deg = 0.0;
