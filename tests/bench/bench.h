@@ -12,6 +12,9 @@ using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
 int benchHorizon(const Args& args);
+int benchSlope(const Args& args);
+int benchControl(const Args& args);
+int benchControlTick(const Args& args);
 int benchRender(const Args& args);
 int benchNmea(const Args& args);
 

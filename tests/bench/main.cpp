@@ -24,6 +24,12 @@ const Subcommand kSubcommands[] = {
      "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
     {"nmea", snomote::bench::benchNmea,
      "[--dump] [--passes N] [FILE...]  NMEA parse throughput, or each log's fixes"},
+    {"slope", snomote::bench::benchSlope,
+     "[--frames N] [--config FILE]  visual vs true slope, dense and sparse"},
+    {"control", snomote::bench::benchControl,
+     "[--trials N] [--modes a,b] [--knobs k,..|none] [--curve PREFIX]  table 3 closed loop"},
+    {"control-tick", snomote::bench::benchControlTick,
+     "[--ticks N]  the control stage alone, time per tick (for callgrind)"},
 };
 
 void usage() {
