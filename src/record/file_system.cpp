@@ -1,11 +1,11 @@
 #include "snomote/record/file_system.h"
 
-#include <cerrno>
-#include <cstring>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/statvfs.h>
 #include <unistd.h>
+#include <cerrno>
+#include <cstring>
 
 namespace snomote::record {
 
@@ -17,15 +17,21 @@ int PosixFileSystem::open(const char* path, int flags, mode_t mode) {
     return fd;
 }
 
-ssize_t PosixFileSystem::write(int fd, const void* data, size_t size) { return ::write(fd, data, size); }
+ssize_t PosixFileSystem::write(int fd, const void* data, size_t size) {
+    return ::write(fd, data, size);
+}
 
 ssize_t PosixFileSystem::pwrite(int fd, const void* data, size_t size, off_t offset) {
     return ::pwrite(fd, data, size, offset);
 }
 
-int PosixFileSystem::datasync(int fd) { return ::fdatasync(fd); }
+int PosixFileSystem::datasync(int fd) {
+    return ::fdatasync(fd);
+}
 
-int PosixFileSystem::close(int fd) { return ::close(fd); }
+int PosixFileSystem::close(int fd) {
+    return ::close(fd);
+}
 
 bool PosixFileSystem::freeBytes(const char* path, uint64_t& bytes) {
     struct statvfs st;

@@ -1,9 +1,9 @@
 #include "snomote/record/raw_recorder.h"
 
+#include <fcntl.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fcntl.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -22,7 +22,7 @@ constexpr int kFormatVersion = 1;
 // One append-only file with a preallocated buffer: the loop copies into it, sync() writes it
 // out and fdatasyncs at the configured interval.
 class RawRecorder::Stream {
-public:
+  public:
     Stream(FileSystem& fs, size_t capacity) : fs_(fs) { buffer_.resize(capacity); }
     ~Stream() { close(); }
     bool open(const std::string& path, const char* header) {
@@ -46,7 +46,8 @@ public:
         if (fd_ < 0 || used_ == 0) return true;
         size_t written = 0;
         bool ok = writeAll(fs_, fd_, buffer_.data(), used_, &written);
-        if (written < used_) std::memmove(buffer_.data(), buffer_.data() + written, used_ - written);
+        if (written < used_)
+            std::memmove(buffer_.data(), buffer_.data() + written, used_ - written);
         used_ -= written;
         dirty_ = dirty_ || written > 0;
         return ok;
@@ -64,7 +65,7 @@ public:
         fd_ = -1;
     }
 
-private:
+  private:
     FileSystem& fs_;
     std::vector<char> buffer_;
     size_t used_ = 0;
@@ -84,7 +85,9 @@ RawRecorder::RawRecorder(const RawRecorderOptions& options, FileSystem& fs)
       fs_(fs),
       frame_period_ns_(static_cast<int64_t>(1e9 / options.frame_rate_hz)) {}
 
-RawRecorder::~RawRecorder() { stop(0); }
+RawRecorder::~RawRecorder() {
+    stop(0);
+}
 
 std::unique_ptr<RawRecorder> RawRecorder::open(const RawRecorderOptions& options,
                                                const CameraInfo& camera, FileSystem& fs,
@@ -98,8 +101,10 @@ std::unique_ptr<RawRecorder> RawRecorder::open(const RawRecorderOptions& options
     // Metadata in the simulator's layout (OpenCV FileStorage YAML), so replay reads one format.
     try {
         cv::FileStorage ds(options.dir + "/dataset.yaml", cv::FileStorage::WRITE);
-        ds << "format" << "snomote-dataset-1";
-        ds << "source" << "recorded";
+        ds << "format"
+           << "snomote-dataset-1";
+        ds << "source"
+           << "recorded";
         ds << "frame_rate_hz" << options.frame_rate_hz;
         ds << "frame_format" << (options.jpeg ? "jpg" : "png");
         ds.release();
@@ -137,7 +142,8 @@ std::unique_ptr<RawRecorder> RawRecorder::open(const RawRecorderOptions& options
     }
     r->frames_csv_fd_ = fs.open((d + "/frames.csv").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     static constexpr char kFramesHeader[] = "index,capture_time_ns,file\n";
-    if (r->frames_csv_fd_ < 0 || !writeAll(fs, r->frames_csv_fd_, kFramesHeader, sizeof kFramesHeader - 1)) {
+    if (r->frames_csv_fd_ < 0 ||
+        !writeAll(fs, r->frames_csv_fd_, kFramesHeader, sizeof kFramesHeader - 1)) {
         error = d + "/frames.csv: cannot create: " + std::strerror(errno);
         return nullptr;
     }
@@ -182,7 +188,8 @@ bool RawRecorder::recordFrame(const cv::Mat& gray, int64_t capture_time_ns) {
             slot_rows_ = gray.rows;
             slot_type_ = gray.type();
             slots_[static_cast<size_t>(slot)]->image.create(gray.size(), gray.type());
-            for (int i : free_) slots_[static_cast<size_t>(i)]->image.create(gray.size(), gray.type());
+            for (int i : free_)
+                slots_[static_cast<size_t>(i)]->image.create(gray.size(), gray.type());
         }
     }
     Slot& s = *slots_[static_cast<size_t>(slot)];
@@ -201,8 +208,10 @@ bool RawRecorder::recordFrame(const cv::Mat& gray, int64_t capture_time_ns) {
 void RawRecorder::encoderLoop() {
     std::vector<uchar> encoded;
     std::vector<int> params;
-    if (options_.jpeg) params = {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality};
-    else params = {cv::IMWRITE_PNG_COMPRESSION, 1};  // fast: the board has two cores
+    if (options_.jpeg)
+        params = {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality};
+    else
+        params = {cv::IMWRITE_PNG_COMPRESSION, 1};  // fast: the board has two cores
     const char* ext = options_.jpeg ? ".jpg" : ".png";
     const int64_t sync_ns = static_cast<int64_t>(options_.sync_interval_s * 1e9);
     int64_t last_sync_ns = INT64_MIN;
@@ -218,7 +227,8 @@ void RawRecorder::encoderLoop() {
         }
         Slot& s = *slots_[static_cast<size_t>(slot)];
         char name[32], path[4096], row[128];
-        std::snprintf(name, sizeof name, "frames/%06llu%s", static_cast<unsigned long long>(s.index), ext);
+        std::snprintf(name, sizeof name, "frames/%06llu%s",
+                      static_cast<unsigned long long>(s.index), ext);
         std::snprintf(path, sizeof path, "%s/%s", options_.dir.c_str(), name);
         bool ok = !disk_full_.load() && cv::imencode(ext, s.image, encoded, params);
         int err = 0;
@@ -294,8 +304,10 @@ bool RawRecorder::recordNmea(const uint8_t* bytes, size_t size, int64_t receive_
         lw.put(nmea_line_, nmea_line_len_);
         lw.put('\n');
         nmea_line_len_ = 0;
-        if (lw.overflowed() || !nmea_sentences_->add(line, lw.size())) ++stats_.records_dropped;
-        else ++stats_.nmea_sentences;
+        if (lw.overflowed() || !nmea_sentences_->add(line, lw.size()))
+            ++stats_.records_dropped;
+        else
+            ++stats_.nmea_sentences;
     }
     return true;
 }
@@ -335,9 +347,10 @@ bool RawRecorder::recordActuators(const ActuatorOutputs& a, int64_t time_ns) {
     char row[160];
     TextWriter w(row, sizeof row);
     w.putInt(time_ns);
-    for (int64_t v : {int64_t{a.motor_period_ns}, int64_t{a.motor_duty_ns}, int64_t{a.motor_enabled},
-                      int64_t{a.motor_forward}, int64_t{a.servo_period_ns}, int64_t{a.servo_duty_ns},
-                      int64_t{a.servo_enabled}}) {
+    for (int64_t v :
+         {int64_t{a.motor_period_ns}, int64_t{a.motor_duty_ns}, int64_t{a.motor_enabled},
+          int64_t{a.motor_forward}, int64_t{a.servo_period_ns}, int64_t{a.servo_duty_ns},
+          int64_t{a.servo_enabled}}) {
         w.put(',');
         w.putInt(v);
     }
@@ -375,7 +388,7 @@ bool RawRecorder::sync(int64_t now_ns, bool force) {
     if (stopped_) return true;
     bool ok = true;
     Stream* streams[] = {nmea_raw_.get(), nmea_sentences_.get(), nmea_chunks_.get(),
-                         commands_.get(), actuators_.get(), adc_.get()};
+                         commands_.get(), actuators_.get(),      adc_.get()};
     for (Stream* s : streams) {
         if (!s->flush()) {
             ok = false;

@@ -1,9 +1,9 @@
 #include "snomote/record/recorder.h"
 
+#include <dirent.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <dirent.h>
 #include <string_view>
 
 #include "snomote/core/config.h"
@@ -25,7 +25,8 @@ int nextRun(const std::string& dir) {
         for (std::string_view prefix : {std::string_view("track-"), std::string_view("raw-")}) {
             if (name.substr(0, prefix.size()) != prefix) continue;
             int n = 0, digits = 0;
-            for (size_t i = prefix.size(); i < name.size() && name[i] >= '0' && name[i] <= '9'; ++i) {
+            for (size_t i = prefix.size(); i < name.size() && name[i] >= '0' && name[i] <= '9';
+                 ++i) {
                 n = n * 10 + (name[i] - '0');
                 if (++digits > 8) break;
             }
@@ -58,14 +59,16 @@ Recorder::Recorder(const RecorderOptions& options, FileSystem& fs)
       fs_(fs),
       disk_check_ns_(static_cast<int64_t>(options.disk_check_interval_s * 1e9)) {}
 
-Recorder::~Recorder() { close(0); }
+Recorder::~Recorder() {
+    close(0);
+}
 
-std::unique_ptr<Recorder> Recorder::create(const RecorderOptions& options,
-                                           const CameraInfo& camera, FileSystem& fs,
-                                           std::string& error) {
+std::unique_ptr<Recorder> Recorder::create(const RecorderOptions& options, const CameraInfo& camera,
+                                           FileSystem& fs, std::string& error) {
     if (options.min_free_bytes_science > options.min_free_bytes_raw) {
-        error = "record.min_free_mb_science must not exceed record.min_free_mb_raw (raw "
-                "recording stops first, the science log last)";
+        error =
+            "record.min_free_mb_science must not exceed record.min_free_mb_raw (raw "
+            "recording stops first, the science log last)";
         return nullptr;
     }
     std::unique_ptr<Recorder> r(new Recorder(options, fs));
@@ -82,8 +85,8 @@ std::unique_ptr<Recorder> Recorder::create(const RecorderOptions& options,
     if (known) r->free_bytes_ = free_bytes;
     if (options.science_enabled) {
         if (known && free_bytes < options.min_free_bytes_science) {
-            SNOMOTE_ERROR(kModule, "%s: only %llu MiB free: science log not started", options.dir.c_str(),
-                          static_cast<unsigned long long>(free_bytes >> 20));
+            SNOMOTE_ERROR(kModule, "%s: only %llu MiB free: science log not started",
+                          options.dir.c_str(), static_cast<unsigned long long>(free_bytes >> 20));
             r->science_stopped_for_disk_ = true;
         } else {
             ScienceLogOptions so;
@@ -103,8 +106,8 @@ std::unique_ptr<Recorder> Recorder::create(const RecorderOptions& options,
     }
     if (options.raw_enabled) {
         if (known && free_bytes < options.min_free_bytes_raw) {
-            SNOMOTE_WARN(kModule, "%s: only %llu MiB free: raw recording not started", options.dir.c_str(),
-                         static_cast<unsigned long long>(free_bytes >> 20));
+            SNOMOTE_WARN(kModule, "%s: only %llu MiB free: raw recording not started",
+                         options.dir.c_str(), static_cast<unsigned long long>(free_bytes >> 20));
             r->raw_stopped_for_disk_ = true;
         } else {
             RawRecorderOptions ro;
@@ -122,7 +125,9 @@ std::unique_ptr<Recorder> Recorder::create(const RecorderOptions& options,
     return r;
 }
 
-void Recorder::onGpsFix(const msg::GpsFix& fix) { utc_.update(fix); }
+void Recorder::onGpsFix(const msg::GpsFix& fix) {
+    utc_.update(fix);
+}
 
 bool Recorder::appendSample(const msg::WeatherSample& sample, const GeoPosition& position) {
     if (!science_active_) {
@@ -238,9 +243,9 @@ void Recorder::sync(int64_t now_ns) {
         if (raw_->diskFull()) stopRaw(now_ns, "a raw file write failed: disk full");
     }
     if (science_active_) {
-        const bool due = last_track_sync_ns_ == INT64_MIN ||
-                         now_ns - last_track_sync_ns_ >=
-                             static_cast<int64_t>(options_.sync_interval_s * 1e9);
+        const bool due =
+            last_track_sync_ns_ == INT64_MIN ||
+            now_ns - last_track_sync_ns_ >= static_cast<int64_t>(options_.sync_interval_s * 1e9);
         science_->sync(now_ns);
         // The track files follow the CSV's fdatasync cadence.
         if (due) {

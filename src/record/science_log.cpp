@@ -1,15 +1,15 @@
 #include "snomote/record/science_log.h"
 
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <dirent.h>
-#include <fcntl.h>
 #include <string_view>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "snomote/core/log.h"
 #include "snomote/msg/weather.h"
@@ -104,7 +104,8 @@ bool recoverTornTail(FileSystem& fs, const char* path, char* scratch, size_t scr
             return false;
         }
         const char* nl = static_cast<const char*>(std::memchr(scratch, '\n', n));
-        if (!nl || !wellFormed(scratch, static_cast<size_t>(nl - scratch), fieldCount(scratch, static_cast<size_t>(nl - scratch)))) {
+        if (!nl || !wellFormed(scratch, static_cast<size_t>(nl - scratch),
+                               fieldCount(scratch, static_cast<size_t>(nl - scratch)))) {
             cut = 0;  // not even a complete header
         } else {
             const uint64_t header_end = static_cast<uint64_t>(nl - scratch) + 1;
@@ -122,8 +123,8 @@ bool recoverTornTail(FileSystem& fs, const char* path, char* scratch, size_t scr
                 uint64_t start = static_cast<uint64_t>(prev + 1);
                 uint64_t len = cut - 1 - start;
                 bool good = false;
-                if (len < scratch_size &&
-                    ::pread(fd, scratch, len, static_cast<off_t>(start)) == static_cast<ssize_t>(len))
+                if (len < scratch_size && ::pread(fd, scratch, len, static_cast<off_t>(start)) ==
+                                              static_cast<ssize_t>(len))
                     good = wellFormed(scratch, static_cast<size_t>(len), fields);
                 if (good) break;
                 cut = start;
@@ -157,8 +158,10 @@ bool recoverTornTail(FileSystem& fs, const char* path, char* scratch, size_t scr
     int saved = errno;
     fs.close(tfd);
     // Only once the torn bytes are safe is the log cut back.
-    if (ok) ok = ::ftruncate(fd, static_cast<off_t>(cut)) == 0 && ::fdatasync(fd) == 0;
-    else errno = saved;
+    if (ok)
+        ok = ::ftruncate(fd, static_cast<off_t>(cut)) == 0 && ::fdatasync(fd) == 0;
+    else
+        errno = saved;
     ::close(fd);
     if (!ok) return false;
     out.torn = true;
@@ -167,9 +170,13 @@ bool recoverTornTail(FileSystem& fs, const char* path, char* scratch, size_t scr
     return true;
 }
 
-const char* ScienceLog::header() { return kHeader; }
+const char* ScienceLog::header() {
+    return kHeader;
+}
 
-int ScienceLog::columnCount() { return fieldCount(kHeader, std::strlen(kHeader)); }
+int ScienceLog::columnCount() {
+    return fieldCount(kHeader, std::strlen(kHeader));
+}
 
 ScienceLog::ScienceLog(const ScienceLogOptions& options, FileSystem& fs)
     : options_(options),
@@ -283,7 +290,8 @@ bool ScienceLog::openFor(int64_t day, bool next_sequence) {
         fd_ = fs_.open(path_, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd_ < 0) {
             ++stats_.write_errors;
-            SNOMOTE_LOG_EVERY(10.0, Error, kModule, "%s: cannot open: %s", path_, std::strerror(errno));
+            SNOMOTE_LOG_EVERY(10.0, Error, kModule, "%s: cannot open: %s", path_,
+                              std::strerror(errno));
             path_[0] = '\0';
             return false;
         }

@@ -11,11 +11,13 @@
 namespace snomote::record {
 
 class TextWriter {
-public:
+  public:
     TextWriter(char* buf, size_t capacity) : buf_(buf), cap_(capacity) {}
     void put(char c) {
-        if (len_ < cap_) buf_[len_++] = c;
-        else overflow_ = true;
+        if (len_ < cap_)
+            buf_[len_++] = c;
+        else
+            overflow_ = true;
     }
     void put(const char* s, size_t n) {
         if (cap_ - len_ < n) {
@@ -28,8 +30,10 @@ public:
     void put(const char* s) { put(s, std::strlen(s)); }
     void putInt(int64_t v) {
         auto r = std::to_chars(buf_ + len_, buf_ + cap_, v);
-        if (r.ec != std::errc()) overflow_ = true;
-        else len_ = static_cast<size_t>(r.ptr - buf_);
+        if (r.ec != std::errc())
+            overflow_ = true;
+        else
+            len_ = static_cast<size_t>(r.ptr - buf_);
     }
     // Fixed notation with `precision` decimals; NaN and infinities write nothing (an empty
     // CSV field), or `null_text` if given (JSON wants null).
@@ -40,14 +44,16 @@ public:
         }
         if (v == 0.0) v = 0.0;  // no "-0.000"
         auto r = std::to_chars(buf_ + len_, buf_ + cap_, v, std::chars_format::fixed, precision);
-        if (r.ec != std::errc()) overflow_ = true;
-        else len_ = static_cast<size_t>(r.ptr - buf_);
+        if (r.ec != std::errc())
+            overflow_ = true;
+        else
+            len_ = static_cast<size_t>(r.ptr - buf_);
     }
     size_t size() const { return len_; }
     bool overflowed() const { return overflow_; }
     const char* data() const { return buf_; }
 
-private:
+  private:
     char* buf_;
     size_t cap_;
     size_t len_ = 0;

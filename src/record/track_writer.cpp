@@ -1,12 +1,12 @@
 #include "snomote/record/track_writer.h"
 
+#include <fcntl.h>
+#include <unistd.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fcntl.h>
 #include <fstream>
 #include <string_view>
-#include <unistd.h>
 
 #include "snomote/core/log.h"
 #include "snomote/msg/weather.h"
@@ -152,7 +152,9 @@ bool GpxWriter::add(const GeoPosition& p, int64_t utc_ns) {
     return true;
 }
 
-bool GpxWriter::close() { return doc_.close(); }
+bool GpxWriter::close() {
+    return doc_.close();
+}
 
 // ---- GeoJSON ----------------------------------------------------------------------------
 
@@ -219,15 +221,14 @@ bool GeoJsonWriter::flushSegment() {
     static constexpr char kHead[] =
         "{\"type\":\"Feature\",\"geometry\":{\"type\":\"LineString\",\"coordinates\":[";
     char tail[96];
-    int tail_len = std::snprintf(tail, sizeof tail,
-                                 "]},\"properties\":{\"name\":\"track\",\"segment\":%llu}}",
-                                 static_cast<unsigned long long>(segments_));
+    int tail_len =
+        std::snprintf(tail, sizeof tail, "]},\"properties\":{\"name\":\"track\",\"segment\":%llu}}",
+                      static_cast<unsigned long long>(segments_));
     // Compose in place: shift the coordinates right to make room for the head. The buffer
     // has 512 spare bytes beyond kSegmentBytes for exactly this.
     const size_t head_len = sizeof kHead - 1 + (last_coord_len_ > 0 ? last_coord_len_ + 1 : 0);
     // Remember the segment's last position for the next one before moving things.
-    const char* last_open = static_cast<const char*>(
-        memrchr(segment_.data(), '[', segment_used_));
+    const char* last_open = static_cast<const char*>(memrchr(segment_.data(), '[', segment_used_));
     char next_last[96];
     size_t next_last_len = static_cast<size_t>(segment_.data() + segment_used_ - last_open);
     std::memcpy(next_last, last_open, next_last_len);

@@ -8,8 +8,7 @@
 namespace snomote::record {
 
 void UtcReference::update(const msg::GpsFix& fix) {
-    if (fix.utc_days < 0 || !std::isfinite(fix.utc_time_of_day_s))
-        return;
+    if (fix.utc_days < 0 || !std::isfinite(fix.utc_time_of_day_s)) return;
     int64_t utc_ns = static_cast<int64_t>(fix.utc_days) * kNsPerDay +
                      static_cast<int64_t>(std::llround(fix.utc_time_of_day_s * 1e9));
     set(utc_ns, fix.receive_time_ns);
@@ -25,10 +24,10 @@ void UtcReference::set(int64_t utc_ns, int64_t mono_ns) {
 CivilDate civilFromDays(int64_t days) {
     days += 719468;
     const int64_t era = (days >= 0 ? days : days - 146096) / 146097;
-    const int64_t doe = days - era * 146097;                                // [0, 146096]
+    const int64_t doe = days - era * 146097;                                    // [0, 146096]
     const int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;  // [0, 399]
-    const int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);            // [0, 365]
-    const int64_t mp = (5 * doy + 2) / 153;                                 // [0, 11]
+    const int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);                // [0, 365]
+    const int64_t mp = (5 * doy + 2) / 153;                                     // [0, 11]
     const int64_t d = doy - (153 * mp + 2) / 5 + 1;
     const int64_t m = mp < 10 ? mp + 3 : mp - 9;
     const int64_t y = yoe + era * 400 + (m <= 2 ? 1 : 0);

@@ -2,14 +2,14 @@
 // The few file-system calls the recorders make, behind an interface so tests can inject a full
 // disk (low free space, ENOSPC on write) without a real tmpfs or loop device.
 
+#include <sys/types.h>
 #include <cstddef>
 #include <cstdint>
-#include <sys/types.h>
 
 namespace snomote::record {
 
 class FileSystem {
-public:
+  public:
     virtual ~FileSystem() = default;
     // open(2); returns the descriptor or -1 with errno set.
     virtual int open(const char* path, int flags, mode_t mode) = 0;
@@ -25,7 +25,7 @@ public:
 
 // The real calls. Stateless; one shared instance.
 class PosixFileSystem final : public FileSystem {
-public:
+  public:
     int open(const char* path, int flags, mode_t mode) override;
     ssize_t write(int fd, const void* data, size_t size) override;
     ssize_t pwrite(int fd, const void* data, size_t size, off_t offset) override;

@@ -54,9 +54,9 @@ struct CameraInfo {
     int height_px = 480;
     double fx_px = 560.0, fy_px = 560.0;
     double cx_px = 319.5, cy_px = 239.5;
-    double height_m = 0.45;   // optical centre above the chassis' ground contact
-    double forward_m = 0.2;   // ahead of the chassis centre
-    double tilt_deg = 8.0;    // below the chassis' forward axis
+    double height_m = 0.45;  // optical centre above the chassis' ground contact
+    double forward_m = 0.2;  // ahead of the chassis centre
+    double tilt_deg = 8.0;   // below the chassis' forward axis
 };
 
 // The PWM outputs as the actuate stage last wrote them (columns of actuators.csv).
@@ -86,19 +86,19 @@ struct AdcVolts {
 };
 
 struct RawRecorderOptions {
-    std::string dir;                  // the dataset directory (created)
-    double frame_rate_hz = 2.0;       // frames kept per second at most
-    bool jpeg = false;                // false = PNG
+    std::string dir;             // the dataset directory (created)
+    double frame_rate_hz = 2.0;  // frames kept per second at most
+    bool jpeg = false;           // false = PNG
     int jpeg_quality = 90;
-    int frame_queue = 8;              // slots waiting for the encoder thread
+    int frame_queue = 8;  // slots waiting for the encoder thread
     double sync_interval_s = 2.0;
     size_t buffer_bytes = 256 * 1024;  // per CSV / NMEA buffer
 };
 
 struct RawRecorderStats {
     uint64_t frames_written = 0;
-    uint64_t frames_skipped = 0;   // above frame_rate_hz
-    uint64_t frames_dropped = 0;   // queue full, stopped, or a write error
+    uint64_t frames_skipped = 0;  // above frame_rate_hz
+    uint64_t frames_dropped = 0;  // queue full, stopped, or a write error
     uint64_t nmea_bytes = 0;
     uint64_t nmea_sentences = 0;
     uint64_t commands = 0;
@@ -109,7 +109,7 @@ struct RawRecorderStats {
 };
 
 class RawRecorder {
-public:
+  public:
     // Creates the directory and its metadata files; starts the encoder thread. Returns nullptr
     // and fills `error` on failure.
     static std::unique_ptr<RawRecorder> open(const RawRecorderOptions& options,
@@ -140,7 +140,7 @@ public:
     RawRecorderStats stats() const;
     const std::string& dir() const { return options_.dir; }
 
-private:
+  private:
     class Stream;
     RawRecorder(const RawRecorderOptions& options, FileSystem& fs);
     void encoderLoop();

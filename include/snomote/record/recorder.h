@@ -69,18 +69,18 @@ struct RecorderStats {
     ScienceLogStats science;
     RawRecorderStats raw;
     uint64_t track_points = 0;
-    uint64_t free_bytes = 0;         // at the last check (0 = never checked or unknown)
+    uint64_t free_bytes = 0;  // at the last check (0 = never checked or unknown)
     uint64_t disk_checks_failed = 0;
     bool raw_active = false;
     bool science_active = false;
     bool raw_stopped_for_disk = false;
     bool science_stopped_for_disk = false;
-    uint64_t raw_refused = 0;        // raw records refused after raw recording stopped
-    uint64_t samples_refused = 0;    // samples refused after the science log stopped
+    uint64_t raw_refused = 0;      // raw records refused after raw recording stopped
+    uint64_t samples_refused = 0;  // samples refused after the science log stopped
 };
 
 class Recorder {
-public:
+  public:
     // Opens everything `options` enables. Returns nullptr and fills `error` when a directory
     // or file cannot be created or the thresholds contradict each other.
     static std::unique_ptr<Recorder> create(const RecorderOptions& options,
@@ -118,7 +118,7 @@ public:
     std::string rawDir() const { return raw_ ? raw_->dir() : ""; }
     int run() const { return run_; }
 
-private:
+  private:
     Recorder(const RecorderOptions& options, FileSystem& fs);
     void checkDisk(int64_t now_ns);
     void stopRaw(int64_t now_ns, const char* why);

@@ -50,21 +50,21 @@ struct ScienceLogOptions {
 };
 
 struct ScienceLogStats {
-    uint64_t rows_appended = 0;   // accepted by append()
-    uint64_t rows_synced = 0;     // of those, on stable storage (fdatasync returned)
-    uint64_t rows_dropped = 0;    // refused: stopped, or the buffer was full after a write error
+    uint64_t rows_appended = 0;  // accepted by append()
+    uint64_t rows_synced = 0;    // of those, on stable storage (fdatasync returned)
+    uint64_t rows_dropped = 0;   // refused: stopped, or the buffer was full after a write error
     uint64_t write_errors = 0;
     uint64_t syncs = 0;
     uint64_t files_opened = 0;
-    uint64_t torn_tails = 0;      // torn tails set aside at open
+    uint64_t torn_tails = 0;  // torn tails set aside at open
     int64_t last_sync_ns = 0;
 };
 
 // Result of recoverTornTail.
 struct TornTail {
-    bool torn = false;          // something was cut off
-    uint64_t kept_bytes = 0;    // the file's new size (ends with a complete line)
-    uint64_t moved_bytes = 0;   // bytes appended to <path>.torn
+    bool torn = false;         // something was cut off
+    uint64_t kept_bytes = 0;   // the file's new size (ends with a complete line)
+    uint64_t moved_bytes = 0;  // bytes appended to <path>.torn
 };
 
 // If the file at `path` does not end with a complete, well-formed line, moves its tail (the
@@ -77,7 +77,7 @@ bool recoverTornTail(FileSystem& fs, const char* path, char* scratch, size_t scr
                      TornTail& out);
 
 class ScienceLog {
-public:
+  public:
     // Creates `dir` if needed and sets aside torn tails of existing <prefix>-*.csv files
     // (logged). Returns nullptr and fills `error` when the directory cannot be used.
     static std::unique_ptr<ScienceLog> open(const ScienceLogOptions& options, FileSystem& fs,
@@ -108,7 +108,7 @@ public:
     static const char* header();
     static int columnCount();
 
-private:
+  private:
     ScienceLog(const ScienceLogOptions& options, FileSystem& fs);
     bool openFor(int64_t day, bool next_sequence);
     bool flushBuffer();
@@ -124,7 +124,7 @@ private:
     int fd_ = -1;
     int64_t day_ = 0;
     int sequence_ = 0;
-    uint64_t file_bytes_ = 0;  // written + buffered
+    uint64_t file_bytes_ = 0;    // written + buffered
     uint64_t rows_written_ = 0;  // rows fully handed to write(2)
     uint64_t rows_buffered_ = 0;
     bool stopped_ = false;

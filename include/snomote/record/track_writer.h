@@ -33,7 +33,7 @@ namespace snomote::record {
 
 // A document written as prefix + items + suffix, with the suffix rewritten at each sync.
 class InPlaceDocument {
-public:
+  public:
     InPlaceDocument(FileSystem& fs, size_t buffer_bytes);
     ~InPlaceDocument();
     InPlaceDocument(const InPlaceDocument&) = delete;
@@ -51,7 +51,7 @@ public:
     bool isOpen() const { return fd_ >= 0; }
     const char* path() const { return path_; }
 
-private:
+  private:
     FileSystem& fs_;
     int fd_ = -1;
     std::vector<char> buffer_;  // items, then room for the suffix
@@ -65,7 +65,7 @@ private:
 
 // GPX 1.1: one <trk> with one <trkseg>; every point has <ele> and, once the GPS gave UTC, <time>.
 class GpxWriter {
-public:
+  public:
     // Returns nullptr and fills `error` when the file cannot be created.
     static std::unique_ptr<GpxWriter> open(const std::string& path, FileSystem& fs,
                                            std::string& error);
@@ -76,7 +76,7 @@ public:
     const char* path() const { return doc_.path(); }
     uint64_t points() const { return points_; }
 
-private:
+  private:
     explicit GpxWriter(FileSystem& fs) : doc_(fs, 64 * 1024) {}
     InPlaceDocument doc_;
     uint64_t points_ = 0;
@@ -85,7 +85,7 @@ private:
 // GeoJSON (RFC 7946) FeatureCollection: the track as LineString, each weather sample as a
 // Point feature with its readings as properties. Coordinates are [lon, lat, alt].
 class GeoJsonWriter {
-public:
+  public:
     // `max_track_points`: capacity kept in memory for the final single LineString written by
     // close(); a longer track keeps the per-sync segments in the final file.
     static std::unique_ptr<GeoJsonWriter> open(const std::string& path, FileSystem& fs,
@@ -101,7 +101,7 @@ public:
     uint64_t trackPoints() const { return track_points_; }
     uint64_t samples() const { return samples_; }
 
-private:
+  private:
     GeoJsonWriter(FileSystem& fs, size_t max_track_points);
     bool addFeature(const char* text, size_t size);
     bool flushSegment();
@@ -110,8 +110,8 @@ private:
     InPlaceDocument doc_;
     std::vector<char> segment_;  // "[lon,lat,alt],..." since the last sync
     size_t segment_used_ = 0;
-    size_t segment_count_ = 0;   // positions in segment_
-    char last_coord_[96] = {};   // last position of the previous segment
+    size_t segment_count_ = 0;  // positions in segment_
+    char last_coord_[96] = {};  // last position of the previous segment
     size_t last_coord_len_ = 0;
     bool first_feature_ = true;
     uint64_t segments_ = 0;

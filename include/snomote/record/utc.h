@@ -19,7 +19,7 @@ inline constexpr int64_t kUnknownUtc = INT64_MIN;
 // lost. The fix's time is taken as its receive time: the receiver's latency (well under a
 // second on NMEA at 1 Hz) is the error of the stamp.
 class UtcReference {
-public:
+  public:
     // Takes the offset from a fix that carries a date (utc_days >= 0); ignores others.
     void update(const msg::GpsFix& fix);
     // Sets the offset directly: UTC `utc_ns` (since 1970) at monotonic `mono_ns`.
@@ -28,7 +28,7 @@ public:
     // UTC in ns since 1970 at monotonic time `mono_ns`, or kUnknownUtc before the first fix.
     int64_t utcNs(int64_t mono_ns) const { return known_ ? mono_ns + offset_ns_ : kUnknownUtc; }
 
-private:
+  private:
     bool known_ = false;
     int64_t offset_ns_ = 0;
 };

@@ -4,12 +4,12 @@
 // row must be set aside in <file>.torn, not appended to.
 #include <gtest/gtest.h>
 
-#include <csignal>
-#include <cstdint>
 #include <fcntl.h>
-#include <random>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <csignal>
+#include <cstdint>
+#include <random>
 
 #include "record_test_util.h"
 #include "snomote/msg/weather.h"
@@ -136,7 +136,9 @@ void runRound(std::mt19937& rng, RoundResult& result) {
         char iso[32];
         formatIso8601(kUtc2009 + rows * kRowPeriodNs, iso, sizeof iso);
         const std::string expected_start(iso);
-        EXPECT_TRUE(tail.rfind(expected_start.substr(0, std::min(tail.size(), expected_start.size())), 0) == 0)
+        EXPECT_TRUE(
+            tail.rfind(expected_start.substr(0, std::min(tail.size(), expected_start.size())), 0) ==
+            0)
             << "torn '" << tail << "' is not the start of row " << rows;
         EXPECT_LT(static_cast<int>(splitFields(tail).size()), ScienceLog::columnCount() + 1);
     } else {
@@ -161,7 +163,8 @@ TEST(PowerCutTest, SigkillMidWriteLosesNothingSyncedAndSetsTheTornRowAside) {
         if (HasFatalFailure()) return;
         torn_rounds += r.torn;
     }
-    EXPECT_GE(torn_rounds, 1) << "no round killed the writer inside a row in " << rounds << " rounds";
+    EXPECT_GE(torn_rounds, 1) << "no round killed the writer inside a row in " << rounds
+                              << " rounds";
     std::printf("power cut: %d rounds, %d with a torn row\n", rounds, torn_rounds);
 }
 

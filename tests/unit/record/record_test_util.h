@@ -17,9 +17,10 @@ namespace snomote::record::test {
 
 // A fresh directory under $TMPDIR, removed when the object goes out of scope.
 class TempDir {
-public:
+  public:
     TempDir() {
-        std::string tmpl = (std::filesystem::temp_directory_path() / "snomote-record-XXXXXX").string();
+        std::string tmpl =
+            (std::filesystem::temp_directory_path() / "snomote-record-XXXXXX").string();
         path_ = ::mkdtemp(tmpl.data()) ? tmpl : "";
     }
     ~TempDir() {
@@ -29,7 +30,7 @@ public:
     const std::string& path() const { return path_; }
     std::string operator/(const std::string& name) const { return path_ + "/" + name; }
 
-private:
+  private:
     std::string path_;
 };
 
@@ -63,8 +64,10 @@ inline std::vector<std::string> splitLines(const std::string& text) {
 inline std::vector<std::string> splitFields(const std::string& line, char sep = ',') {
     std::vector<std::string> f(1);
     for (char c : line) {
-        if (c == sep) f.emplace_back();
-        else f.back() += c;
+        if (c == sep)
+            f.emplace_back();
+        else
+            f.back() += c;
     }
     return f;
 }
@@ -86,7 +89,7 @@ inline std::vector<std::string> listFiles(const std::string& dir, const std::str
 // ENOSPC for files whose path contains a marker, and short writes of at most N bytes (what a
 // signal or a full disk does to write(2)).
 class FakeFileSystem : public FileSystem {
-public:
+  public:
     uint64_t free_bytes = 1ull << 40;
     bool free_bytes_fails = false;
     std::string fail_writes_containing;  // empty = none
@@ -127,7 +130,7 @@ public:
         return true;
     }
 
-private:
+  private:
     static PosixFileSystem& real() { return PosixFileSystem::instance(); }
     bool failing(int fd) const {
         return !fail_writes_containing.empty() && fd >= 0 &&

@@ -75,7 +75,8 @@ size_t csvRows(const std::string& path) {
 // Runs `ticks` loop ticks from `start`: a sample every 5 ticks (2 Hz), a track point every
 // 10, raw records every tick.
 void runTicks(Recorder& rec, int64_t& now, int ticks, const cv::Mat& frame) {
-    static const uint8_t kNmea[] = "$GPGGA,120000.00,5825.836,N,13433.360,W,1,08,0.9,450.0,M,,M,,*47\r\n";
+    static const uint8_t kNmea[] =
+        "$GPGGA,120000.00,5825.836,N,13433.360,W,1,08,0.9,450.0,M,,M,,*47\r\n";
     for (int i = 0; i < ticks; ++i, now += kTickNs) {
         const int64_t tick = now / kTickNs;
         if (tick % 5 == 0) rec.appendSample(sample(now), position(tick));
@@ -83,8 +84,10 @@ void runTicks(Recorder& rec, int64_t& now, int ticks, const cv::Mat& frame) {
         rec.recordFrame(frame, now);
         // Sentences arrive split across reads: the first half on even ticks, the rest on odd.
         const size_t half = (sizeof kNmea - 1) / 2;
-        if (tick % 2 == 0) rec.recordNmea(kNmea, half, now);
-        else rec.recordNmea(kNmea + half, sizeof kNmea - 1 - half, now);
+        if (tick % 2 == 0)
+            rec.recordNmea(kNmea, half, now);
+        else
+            rec.recordNmea(kNmea + half, sizeof kNmea - 1 - half, now);
         msg::DriveCommand c;
         c.motor_duty = 0.5;
         c.steering_deg = -3.25;
@@ -163,12 +166,15 @@ TEST(RecorderTest, WritesTheDatasetAndTheScienceOutputs) {
     // The simulator's columns (src/sim/README.md) for the PWM outputs and the ADC volts.
     auto actuators = splitLines(readFile(raw + "/actuators.csv"));
     ASSERT_EQ(actuators.size(), 41u);
-    EXPECT_EQ(actuators[0], "time_ns,motor_period_ns,motor_duty_ns,motor_enabled,motor_forward,"
-                            "servo_period_ns,servo_duty_ns,servo_enabled");
+    EXPECT_EQ(actuators[0],
+              "time_ns,motor_period_ns,motor_duty_ns,motor_enabled,motor_forward,"
+              "servo_period_ns,servo_duty_ns,servo_enabled");
     EXPECT_EQ(actuators[1], "0,50000,25000,1,1,20000000,1500000,1");
     auto adc = splitLines(readFile(raw + "/adc.csv"));
     ASSERT_EQ(adc.size(), 41u);
-    EXPECT_EQ(adc[0], "time_ns,temperature_v,humidity_v,pressure_v,accel_x_v,accel_y_v,accel_z_v,battery_v");
+    EXPECT_EQ(
+        adc[0],
+        "time_ns,temperature_v,humidity_v,pressure_v,accel_x_v,accel_y_v,accel_z_v,battery_v");
     EXPECT_EQ(adc[1], "0,1.23457,2.23457,3.23457,4.23457,5.23457,6.23457,");
     cv::FileStorage camera(raw + "/camera.yaml", cv::FileStorage::READ);
     ASSERT_TRUE(camera.isOpened());
@@ -192,7 +198,8 @@ TEST(RecorderTest, WritesTheDatasetAndTheScienceOutputs) {
     EXPECT_EQ(st.track_points, 4u);
 
     // The next run gets the next number and keeps appending to the day's CSV.
-    auto again = Recorder::create(options(dir.path(), true), cam, PosixFileSystem::instance(), error);
+    auto again =
+        Recorder::create(options(dir.path(), true), cam, PosixFileSystem::instance(), error);
     ASSERT_TRUE(again) << error;
     EXPECT_EQ(again->run(), 2);
     EXPECT_EQ(again->rawDir(), dir / "raw-0002");
@@ -235,7 +242,7 @@ TEST(DiskFullTest, LowFreeSpaceStopsRawFirstThenTheScienceLog) {
     EXPECT_EQ(st.free_bytes, 300ull << 20);
     const size_t commands_stopped = csvRows(raw + "/commands.csv");
     EXPECT_LE(commands_stopped, commands_before + 11);  // at most the ticks until the next check
-    EXPECT_EQ(csvRows(csv), 10u);                        // 50 ticks at 2 Hz, all there
+    EXPECT_EQ(csvRows(csv), 10u);                       // 50 ticks at 2 Hz, all there
     EXPECT_EQ(st.science.rows_dropped, 0u);
 
     // Below the science threshold: the science log stops last.
@@ -293,7 +300,8 @@ TEST(DiskFullTest, NoRoomAtStartStartsNothingThatDoesNotFit) {
 TEST(RecorderTest, HotPathDoesNotAllocate) {
     TempDir dir;
     std::string error;
-    auto rec = Recorder::create(options(dir.path(), true), CameraInfo{}, PosixFileSystem::instance(), error);
+    auto rec = Recorder::create(options(dir.path(), true), CameraInfo{},
+                                PosixFileSystem::instance(), error);
     ASSERT_TRUE(rec) << error;
     rec->onGpsFix(fixAt(0));
     cv::Mat frame(120, 160, CV_8UC1, cv::Scalar(50));

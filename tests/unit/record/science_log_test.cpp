@@ -117,7 +117,8 @@ TEST(ScienceLogTest, HeaderNamesUnitsAndRowsCarryValues) {
     auto row = splitFields(lines[1]);
     ASSERT_EQ(row.size(), header.size());
     auto col = [&](const char* name) {
-        return row[static_cast<size_t>(std::find(header.begin(), header.end(), name) - header.begin())];
+        return row[static_cast<size_t>(std::find(header.begin(), header.end(), name) -
+                                       header.begin())];
     };
     EXPECT_EQ(col("utc_iso8601"), "2009-05-20T12:00:00.500Z");
     EXPECT_EQ(col("mono_time_ns"), "123456789");
@@ -150,7 +151,8 @@ TEST(ScienceLogTest, UnknownTimePositionAndReadingsLeaveEmptyFields) {
     ASSERT_EQ(static_cast<int>(row.size()), ScienceLog::columnCount());
     EXPECT_EQ(row[0], "");
     EXPECT_EQ(row[1], "5");
-    for (int i = 2; i <= 8; ++i) EXPECT_EQ(row[static_cast<size_t>(i)], "") << i;  // position, temperature
+    for (int i = 2; i <= 8; ++i)
+        EXPECT_EQ(row[static_cast<size_t>(i)], "") << i;  // position, temperature
     EXPECT_EQ(row[9], "81.25");
 }
 
@@ -159,7 +161,8 @@ TEST(ScienceLogTest, OneFilePerUtcDay) {
     auto log = openLog(dir.path());
     const int64_t midnight = (utcDay(kUtc2009) + 1) * kNsPerDay;  // 2009-05-21T00:00:00Z
     for (int i = 0; i < 4; ++i)
-        ASSERT_TRUE(log->append(sample(i, i), position(), midnight - 2 * kNsPerSecond + i * kNsPerSecond));
+        ASSERT_TRUE(
+            log->append(sample(i, i), position(), midnight - 2 * kNsPerSecond + i * kNsPerSecond));
     log->close(0);
     auto files = listFiles(dir.path(), "science-", ".csv");
     ASSERT_EQ(files.size(), 2u);
@@ -229,7 +232,8 @@ TEST(ScienceLogTest, TornLastLineIsSetAsideAndCutOff) {
     const std::string path = dir / "science-2009-05-20-000.csv";
     {
         auto log = openLog(dir.path());
-        for (int i = 0; i < 3; ++i) log->append(sample(i, i), position(), kUtc2009 + i * kNsPerSecond);
+        for (int i = 0; i < 3; ++i)
+            log->append(sample(i, i), position(), kUtc2009 + i * kNsPerSecond);
         log->close(0);
     }
     const std::string good = readFile(path);
@@ -244,7 +248,8 @@ TEST(ScienceLogTest, TornLastLineIsSetAsideAndCutOff) {
     log->close(0);
     auto lines = splitLines(readFile(path));
     ASSERT_EQ(lines.size(), 5u);
-    for (const auto& l : lines) EXPECT_EQ(static_cast<int>(splitFields(l).size()), ScienceLog::columnCount());
+    for (const auto& l : lines)
+        EXPECT_EQ(static_cast<int>(splitFields(l).size()), ScienceLog::columnCount());
     EXPECT_EQ(splitFields(lines[4])[1], "4");
 }
 
@@ -253,7 +258,8 @@ TEST(ScienceLogTest, CompleteLineWithWrongFieldCountOrNulsIsSetAside) {
     const std::string path = dir / "science-2009-05-20-000.csv";
     {
         auto log = openLog(dir.path());
-        for (int i = 0; i < 2; ++i) log->append(sample(i, i), position(), kUtc2009 + i * kNsPerSecond);
+        for (int i = 0; i < 2; ++i)
+            log->append(sample(i, i), position(), kUtc2009 + i * kNsPerSecond);
         log->close(0);
     }
     const std::string good = readFile(path);
@@ -262,14 +268,16 @@ TEST(ScienceLogTest, CompleteLineWithWrongFieldCountOrNulsIsSetAside) {
     test::writeFile(path, good + bad);
     TornTail tail;
     char scratch[4096];
-    ASSERT_TRUE(recoverTornTail(PosixFileSystem::instance(), path.c_str(), scratch, sizeof scratch, tail));
+    ASSERT_TRUE(
+        recoverTornTail(PosixFileSystem::instance(), path.c_str(), scratch, sizeof scratch, tail));
     EXPECT_TRUE(tail.torn);
     EXPECT_EQ(tail.kept_bytes, good.size());
     EXPECT_EQ(tail.moved_bytes, bad.size());
     EXPECT_EQ(readFile(path), good);
     EXPECT_EQ(readFile(path + ".torn"), bad);
     // Idempotent: a clean file is left alone.
-    ASSERT_TRUE(recoverTornTail(PosixFileSystem::instance(), path.c_str(), scratch, sizeof scratch, tail));
+    ASSERT_TRUE(
+        recoverTornTail(PosixFileSystem::instance(), path.c_str(), scratch, sizeof scratch, tail));
     EXPECT_FALSE(tail.torn);
     EXPECT_EQ(readFile(path), good);
 }
@@ -326,7 +334,8 @@ TEST(ScienceLogTest, AppendAndSyncDoNotAllocate) {
     {
         snomote::test::AllocCounter counter;
         for (int64_t i = 1; i < 2000; ++i) {
-            log->append(sample(i, static_cast<double>(i) * 0.01), position(), kUtc2009 + i * 10'000'000);
+            log->append(sample(i, static_cast<double>(i) * 0.01), position(),
+                        kUtc2009 + i * 10'000'000);
             log->sync(i * 10'000'000);
         }
         allocations = counter.count();

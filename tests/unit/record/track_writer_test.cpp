@@ -2,13 +2,13 @@
 // after every sync (as a crash would leave them) and after close.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "record_test_util.h"
 #include "snomote/msg/weather.h"
@@ -41,7 +41,7 @@ struct Json {
 };
 
 class JsonParser {
-public:
+  public:
     explicit JsonParser(const std::string& text) : s_(text) {}
     bool parse(Json& out) {
         if (!value(out)) return false;
@@ -50,9 +50,11 @@ public:
     }
     size_t position() const { return i_; }
 
-private:
+  private:
     void ws() {
-        while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\n' || s_[i_] == '\r' || s_[i_] == '\t')) ++i_;
+        while (i_ < s_.size() &&
+               (s_[i_] == ' ' || s_[i_] == '\n' || s_[i_] == '\r' || s_[i_] == '\t'))
+            ++i_;
     }
     bool lit(const char* word) {
         size_t n = std::strlen(word);
@@ -90,7 +92,9 @@ private:
         size_t start = i_;
         if (s_[i_] == '-') ++i_;
         if (i_ >= s_.size() || !std::isdigit(static_cast<unsigned char>(s_[i_]))) return false;
-        if (s_[i_] == '0' && i_ + 1 < s_.size() && std::isdigit(static_cast<unsigned char>(s_[i_ + 1]))) return false;
+        if (s_[i_] == '0' && i_ + 1 < s_.size() &&
+            std::isdigit(static_cast<unsigned char>(s_[i_ + 1])))
+            return false;
         while (i_ < s_.size() && std::isdigit(static_cast<unsigned char>(s_[i_]))) ++i_;
         if (i_ < s_.size() && s_[i_] == '.') {
             ++i_;
@@ -126,7 +130,10 @@ private:
                 v.object.emplace_back(std::move(key), std::move(member));
                 ws();
                 if (i_ >= s_.size()) return false;
-                if (s_[i_] == ',') { ++i_; continue; }
+                if (s_[i_] == ',') {
+                    ++i_;
+                    continue;
+                }
                 if (s_[i_] == '}') return ++i_, true;
                 return false;
             }
@@ -142,7 +149,10 @@ private:
                 v.array.push_back(std::move(item));
                 ws();
                 if (i_ >= s_.size()) return false;
-                if (s_[i_] == ',') { ++i_; continue; }
+                if (s_[i_] == ',') {
+                    ++i_;
+                    continue;
+                }
                 if (s_[i_] == ']') return ++i_, true;
                 return false;
             }
@@ -166,7 +176,9 @@ TEST(JsonParserTest, RejectsWhatIsNotJson) {
 
 // ---- helpers ----
 
-bool haveXmllint() { return std::system("xmllint --version >/dev/null 2>&1") == 0; }
+bool haveXmllint() {
+    return std::system("xmllint --version >/dev/null 2>&1") == 0;
+}
 
 // Validates against tests/unit/record/gpx11.xsd; returns xmllint's output on failure.
 bool validGpx(const std::string& path, std::string& output) {
@@ -353,8 +365,10 @@ TEST(GeoJsonWriterTest, ValidAfterEverySyncAndOneLineStringAtClose) {
             for (size_t k = 0; k < lines.size(); ++k) {
                 positions += lines[k].size() - (k > 0 ? 1 : 0);
                 if (k > 0) {
-                    EXPECT_EQ(lines[k].front()->array[0].number, lines[k - 1].back()->array[0].number);
-                    EXPECT_EQ(lines[k].front()->array[1].number, lines[k - 1].back()->array[1].number);
+                    EXPECT_EQ(lines[k].front()->array[0].number,
+                              lines[k - 1].back()->array[0].number);
+                    EXPECT_EQ(lines[k].front()->array[1].number,
+                              lines[k - 1].back()->array[1].number);
                 }
             }
             EXPECT_EQ(positions, i == 0 ? 0u : static_cast<size_t>(i + 1));  // a lone point waits
