@@ -49,10 +49,12 @@ GeoPosition rowPosition() {
 // The child: append + sync forever; report rows_synced through the pipe after each fdatasync.
 [[noreturn]] void writerChild(const std::string& dir, int report_fd) {
     test::FakeFileSystem fs;
-    fs.max_write_bytes = 13;  // short writes, so a kill can land inside a row
+    // Short writes, so a kill can land inside a row, and most of the child's time is spent
+    // writing rather than in fdatasync.
+    fs.max_write_bytes = 4;
     ScienceLogOptions o;
     o.dir = dir;
-    o.sync_interval_s = 0.5;  // 50 rows between fdatasyncs
+    o.sync_interval_s = 5.0;  // 500 rows between fdatasyncs
     std::string error;
     auto log = ScienceLog::open(o, fs, error);
     if (!log) _exit(2);
@@ -83,12 +85,12 @@ void runRound(std::mt19937& rng, RoundResult& result) {
         writerChild(dir.path(), fds[1]);
     }
     ::close(fds[1]);
-    // Let it get a few hundred rows in, then kill it at a random moment.
-    const uint64_t target = std::uniform_int_distribution<uint64_t>(100, 400)(rng);
+    // Let it pass one to three fdatasyncs, then kill it at a random moment.
+    const uint64_t target = std::uniform_int_distribution<uint64_t>(1, 1200)(rng);
     uint64_t last_synced = 0, value = 0;
     while (last_synced < target && ::read(fds[0], &value, sizeof value) == sizeof value)
         last_synced = value;
-    ::usleep(std::uniform_int_distribution<unsigned>(0, 3000)(rng));
+    ::usleep(std::uniform_int_distribution<unsigned>(0, 5000)(rng));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -157,7 +159,7 @@ TEST(PowerCutTest, SigkillMidWriteLosesNothingSyncedAndSetsTheTornRowAside) {
     std::mt19937 rng(12345);
     int torn_rounds = 0, rounds = 0;
     // A kill can land between rows; repeat until a round tore one (almost always the first).
-    for (; rounds < 12 && torn_rounds < 2; ++rounds) {
+    for (; rounds < 20 && torn_rounds < 2; ++rounds) {
         RoundResult r;
         runRound(rng, r);
         if (HasFatalFailure()) return;

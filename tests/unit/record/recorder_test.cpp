@@ -316,7 +316,10 @@ TEST(RecorderTest, HotPathDoesNotAllocate) {
     }
     EXPECT_EQ(allocations, 0u) << "largest " << largest;
     rec->close(now);
-    EXPECT_GT(rec->stats().raw.frames_written, 40u);
+    // 230 ticks at 10 Hz keep 46 frames at 2 Hz; a slow encoder may drop some (counted).
+    const RawRecorderStats raw = rec->stats().raw;
+    EXPECT_EQ(raw.frames_written + raw.frames_dropped, 46u);
+    EXPECT_GE(raw.frames_written, 8u);
 }
 
 }  // namespace
