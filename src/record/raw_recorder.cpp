@@ -172,6 +172,9 @@ bool RawRecorder::recordFrame(const cv::Mat& gray, int64_t capture_time_ns) {
         ++stats_.frames_skipped;
         return false;
     }
+    // The frame is due: it counts against the rate whether a slot is free or not, so a busy
+    // encoder loses frames at the configured rate, never more.
+    last_frame_ns_ = capture_time_ns;
     int slot;
     {
         std::lock_guard<std::mutex> lock(mutex_);
@@ -196,7 +199,6 @@ bool RawRecorder::recordFrame(const cv::Mat& gray, int64_t capture_time_ns) {
     gray.copyTo(s.image);  // reuses the slot's buffer once it has the frame's size
     s.time_ns = capture_time_ns;
     s.index = next_frame_index_++;
-    last_frame_ns_ = capture_time_ns;
     {
         std::lock_guard<std::mutex> lock(mutex_);
         queued_.push_back(slot);
