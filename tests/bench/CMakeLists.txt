@@ -1,7 +1,7 @@
 # snomote-bench: one program, a subcommand per benchmark, one JSON object per line
 # (../shared/BENCH.md).
-add_executable(snomote-bench main.cpp json.cpp bench_scheduler.cpp bench_render.cpp)
+add_executable(snomote-bench main.cpp json.cpp bench_scheduler.cpp bench_render.cpp bench_slam.cpp)
 target_include_directories(snomote-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(snomote-bench PRIVATE snomote::core snomote::sim snomote_warnings)
+target_link_libraries(snomote-bench PRIVATE snomote::core snomote::sim snomote::slam snomote::features snomote_warnings)
 target_compile_definitions(snomote-bench PRIVATE
   SNOMOTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SNOMOTE_SHARED_DATA_DIR="${SNOMOTE_SHARED_DATA_DIR}")

@@ -12,5 +12,6 @@ using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
 int benchRender(const Args& args);
+int benchSlam(const Args& args);
 
 }  // namespace snomote::bench

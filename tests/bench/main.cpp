@@ -18,6 +18,8 @@ const Subcommand kSubcommands[] = {
      "[--rate-hz N --seconds S]  period jitter and overhead per tick"},
     {"render", snomote::bench::benchRender,
      "[--width W --height H] [--frames N]  simulator ms per frame, SIFT raw/CLAHE counts"},
+    {"slam", snomote::bench::benchSlam,
+     "[--scenario NAME] [--particles N] [--gps thesis|realistic]  FastSLAM + GPS vs truth"},
 };
 
 void usage() {

@@ -26,3 +26,4 @@ snomote_add_test(sim_renderer_test SOURCES sim/renderer_test.cpp DEPS snomote::s
 snomote_add_test(sim_rover_test SOURCES sim/rover_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
+snomote_add_test(feature_extractor_test SOURCES features/extractor_test.cpp DEPS snomote::features LABELS core)

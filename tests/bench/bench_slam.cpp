@@ -1,0 +1,228 @@
+// snomote-bench slam [--scenario NAME] [--particles N] [--frames-hz F] [--width W]: the thesis'
+// experiment (4.4) in the simulator: a switchback traverse of about 550 m over the procedural
+// rolling-hills terrain, driven by a waypoint follower through the rover's direct command;
+// frames rendered at F Hz, ORB features on the CLAHE frame inside the terrain mask, FastSLAM
+// fed with the commanded (v, omega) at 10 Hz and the simulated GPS fixes (1 Hz). Figures
+// against ground truth and against the GPS fixes alone (BENCH.md keys). --no-vision: motion +
+// GPS only; --oracle-pose: every particle set to the true pose before each frame (isolates
+// feature association from pose errors).
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "bench.h"
+#include "json.h"
+#include "snomote/core/config.h"
+#include "snomote/features/extractor.h"
+#include "snomote/msg/gps_fix.h"
+#include "snomote/sim/world.h"
+#include "snomote/slam/fast_slam.h"
+
+namespace snomote::bench {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+double wrapDeg(double rad) { return std::remainder(rad, 2 * kPi) * 180.0 / kPi; }
+
+}  // namespace
+
+int benchSlam(const Args& args) {
+    std::string scenario = "rolling-hills", gps_model = "thesis";
+    int particles = 100, width = 320;
+    double frames_hz = 2.0;
+    bool vision = true, oracle = false;  // oracle: particles set to the frame's true pose
+    for (size_t i = 0; i < args.size(); ++i) {
+        const bool has = i + 1 < args.size();
+        if (args[i] == "--scenario" && has) scenario = args[++i];
+        else if (args[i] == "--particles" && has) particles = std::atoi(args[++i].c_str());
+        else if (args[i] == "--frames-hz" && has) frames_hz = std::atof(args[++i].c_str());
+        else if (args[i] == "--width" && has) width = std::atoi(args[++i].c_str());
+        else if (args[i] == "--gps" && has) gps_model = args[++i];
+        else if (args[i] == "--no-vision") vision = false;
+        else if (args[i] == "--oracle-pose") oracle = true;
+        else {
+            std::fprintf(stderr, "slam: unknown option '%s'\n", args[i].c_str());
+            return 2;
+        }
+    }
+    if (scenario != "rolling-hills") {
+        std::fprintf(stderr, "slam: unknown scenario '%s' (have: rolling-hills)\n", scenario.c_str());
+        return 2;
+    }
+    if (particles < 1 || particles > 2000 || !(frames_hz > 0.0) || width < 80 ||
+        (gps_model != "thesis" && gps_model != "realistic")) {
+        std::fprintf(stderr, "slam: bad option value\n");
+        return 2;
+    }
+    core::Config cfg;
+    core::ConfigError cerr;
+    const std::string path = std::string(SNOMOTE_SOURCE_DIR) + "/config/sim.toml";
+    if (!core::loadConfig(path, cfg, cerr)) {
+        std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
+        return 1;
+    }
+    const double scale = width / 640.0;
+    cfg.sim.enabled = true;
+    cfg.sim.gps_model = gps_model;
+    cfg.sim.camera_rate_hz = frames_hz;
+    cfg.sim.camera_width_px = width;
+    cfg.sim.camera_height_px = static_cast<int64_t>(std::lround(480 * scale));
+    cfg.sim.camera_fx_px = cfg.sim.camera_fy_px = 560.0 * scale;
+    cfg.slam.particles = particles;
+    cfg.slam.camera_width_px = cfg.sim.camera_width_px;
+    cfg.slam.camera_height_px = cfg.sim.camera_height_px;
+    cfg.slam.camera_fx_px = cfg.slam.camera_fy_px = cfg.sim.camera_fx_px;
+    cfg.slam.camera_cx_px = (cfg.sim.camera_width_px - 1) / 2.0;
+    cfg.slam.camera_cy_px = (cfg.sim.camera_height_px - 1) / 2.0;
+    std::string err;
+    std::unique_ptr<sim::World> world = sim::World::create(cfg, err);
+    if (!world) {
+        std::fprintf(stderr, "slam: %s\n", err.c_str());
+        return 1;
+    }
+    world->setDirectDrive(true);
+    slam::FastSlam filter(slam::FastSlamParams::fromConfig(cfg));
+    features::FeatureExtractor extractor(features::ExtractorParams{});
+    std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
+
+    // The rover starts at base camp with a known pose (thesis: known start).
+    {
+        const sim::Pose& t = world->pose();
+        slam::Pose p0;
+        p0.position_m = t.position_enu;
+        p0.orientation = t.orientation;
+        filter.reset(p0, (Eigen::Matrix<double, 6, 1>() << 0.2, 0.2, 0.1, 0.01, 0.01, 0.02).finished());
+    }
+    // Switchbacks up the valley (about 550 m).
+    const Eigen::Vector2d waypoints[] = {{80, 60}, {-40, 120}, {80, 180}, {-40, 240}, {0, 270}};
+    size_t wp = 0;
+    const double dt = 0.1, max_speed = cfg.sim.max_speed_mps, wheelbase = cfg.sim.wheelbase_m;
+    cv::Mat gray, enhanced;
+    sim::GroundTruth truth;
+    uint64_t frames_seen = 0;
+    double se = 0, ae[3] = {0, 0, 0}, sr = 0, sp = 0, sy = 0;
+    long samples = 0, inside95 = 0;
+    double gps_se = 0;
+    long gps_n = 0;
+    double slam_s = 0, feat_s = 0;
+    long updates = 0, assoc_sum = 0, feat_sum = 0;
+    int max_active = 0;
+    const double start_distance = world->rover().distanceM();
+    int steps = 0;
+    while (wp < std::size(waypoints) && steps < 20000) {
+        ++steps;
+        const sim::Pose& t = world->pose();
+        const Eigen::Vector2d d = waypoints[wp] - t.position_enu.head<2>();
+        if (d.norm() < 3.0) {
+            ++wp;
+            continue;
+        }
+        // Waypoint follower on the true pose (the control stage is another engineer's work).
+        const double bearing = std::atan2(d.y(), d.x());
+        const double err_rad = std::remainder(bearing - t.yaw_rad, 2 * kPi);
+        const double steer_deg = std::clamp(0.5 * err_rad * 180.0 / kPi, -8.0, 8.0);
+        const double duty = 1.0;
+        world->setCommand(duty, steer_deg);
+        world->step(static_cast<int64_t>(dt * 1e9));
+        const double v_cmd = duty * max_speed;
+        const slam::Control u{v_cmd, v_cmd * std::tan(steer_deg * kPi / 180.0) / wheelbase};
+        auto t0 = std::chrono::steady_clock::now();
+        filter.predict(u, dt);
+        slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (world->framesDue() != frames_seen) {
+            frames_seen = world->framesDue();
+            world->renderDueFrame(gray, &truth);
+            auto f0 = std::chrono::steady_clock::now();
+            extractor.enhance(gray, enhanced);
+            const size_t n = extractor.extract(enhanced, truth.terrain_mask, obs);
+            feat_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
+            t0 = std::chrono::steady_clock::now();
+            if (oracle) {
+                slam::Pose tp;
+                tp.position_m = world->framePose().position_enu;
+                tp.orientation = world->framePose().orientation;
+                for (int k = 0; k < filter.particleCount(); ++k) filter.setParticle(k, tp, 0.0);
+            }
+            if (vision) filter.observe(std::span<const slam::Observation>(obs.data(), n));
+            slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            ++updates;
+            feat_sum += static_cast<long>(n);
+            const slam::Health h = filter.health();
+            assoc_sum += h.associations;
+            max_active = std::max(max_active, h.active_landmarks);
+        }
+        if (world->gpsEmitted()) {
+            const sim::GpsRecord& r = world->lastGps();
+            if (r.valid) {
+                msg::GpsFix fix;
+                fix.mode = 3;
+                fix.lat_deg = r.lat_deg;
+                fix.lon_deg = r.lon_deg;
+                fix.has_alt = true;
+                fix.geoid_sep_m = sim::kSimGeoidSeparationM;
+                // The antenna is 0.5 m above the ground contact point the filter estimates.
+                fix.alt_m = r.h_ellipsoid_m - sim::kSimGeoidSeparationM - 0.5;
+                fix.hdop = r.hdop;
+                fix.vdop = r.vdop;
+                fix.sigma_east_m = r.sigma_east_m;
+                fix.sigma_north_m = r.sigma_north_m;
+                fix.sigma_up_m = r.sigma_up_m;
+                t0 = std::chrono::steady_clock::now();
+                filter.observeGps(fix);
+                slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                gps_se += r.error_enu.squaredNorm();
+                ++gps_n;
+            }
+        }
+        const slam::Estimate e = filter.estimate();
+        const Eigen::Vector3d pe = e.mean.position_m - world->pose().position_enu;
+        se += pe.squaredNorm();
+        for (int a = 0; a < 3; ++a) ae[a] += std::abs(pe[a]);
+        const Eigen::Vector3d rpy = slam::rollPitchYaw(e.mean.orientation);
+        const sim::Pose& tp = world->pose();
+        sr += std::pow(wrapDeg(rpy[0] - tp.roll_rad), 2);
+        sp += std::pow(wrapDeg(rpy[1] - tp.pitch_rad), 2);
+        sy += std::pow(wrapDeg(rpy[2] - tp.yaw_rad), 2);
+        const Eigen::Matrix3d c = e.covariance.topLeftCorner<3, 3>() + 1e-9 * Eigen::Matrix3d::Identity();
+        if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95%
+        ++samples;
+        if (steps % 200 == 0)
+            std::fprintf(stderr, "slam t=%.0f s wp %zu err %.2f %.2f %.2f m yaw %.1f deg active %d ess %.0f assoc %d new %d\n",
+                         steps * dt, wp, pe.x(), pe.y(), pe.z(), wrapDeg(rpy[2] - tp.yaw_rad),
+                         filter.health().active_landmarks, filter.health().ess,
+                         filter.health().associations, filter.health().new_landmarks);
+    }
+    std::fprintf(stderr, "\n");
+    const slam::Health h = filter.health();
+    JsonLine line("slam");
+    line.add("scenario", scenario).add("gps_model", gps_model)
+        .add("distance_m", world->rover().distanceM() - start_distance)
+        .add("position_rmse_m", std::sqrt(se / samples))
+        .add("mae_x_m", ae[0] / samples).add("mae_y_m", ae[1] / samples).add("mae_z_m", ae[2] / samples)
+        .add("roll_rms_deg", std::sqrt(sr / samples)).add("pitch_rms_deg", std::sqrt(sp / samples))
+        .add("yaw_rms_deg", std::sqrt(sy / samples))
+        .add("in95_frac", static_cast<double>(inside95) / samples)
+        .add("gps_only_rmse_m", gps_n ? std::sqrt(gps_se / gps_n) : 0.0)
+        .add("particles", particles)
+        .add("ms_per_update", updates ? 1e3 * slam_s / updates : 0.0)
+        .add("features_ms_per_frame", updates ? 1e3 * feat_s / updates : 0.0)
+        .add("frames", static_cast<double>(updates))
+        .add("features_per_frame", updates ? static_cast<double>(feat_sum) / updates : 0.0)
+        .add("associations_per_frame", updates ? static_cast<double>(assoc_sum) / updates : 0.0)
+        .add("max_active_landmarks", max_active)
+        .add("resamples", static_cast<double>(h.resamples))
+        .add("reached", wp >= std::size(waypoints));
+    line.print();
+    return 0;
+}
+
+}  // namespace snomote::bench
