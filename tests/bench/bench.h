@@ -17,5 +17,6 @@ int benchControl(const Args& args);
 int benchControlTick(const Args& args);
 int benchRender(const Args& args);
 int benchNmea(const Args& args);
+int benchSlam(const Args& args);
 
 }  // namespace snomote::bench
