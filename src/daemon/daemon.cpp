@@ -26,6 +26,10 @@ Daemon::~Daemon() = default;
 
 const char* Daemon::stateName() const { return pipeline_ ? pipeline_->stateName() : "running"; }
 
+bool Daemon::estimatedPositionEnu(Eigen::Vector3d& out) const {
+    return pipeline_ && pipeline_->positionEnu(out);
+}
+
 // In the simulator the scenario ([sim]) defines where the base camp, the goal and the start
 // heading are; the mission takes them from there so the two can never disagree.
 void Daemon::adoptSimScenario(core::Config& cfg) const {

@@ -3,6 +3,8 @@
 // the loop, runs the loop, and ends with the outputs neutral.
 
 #include <functional>
+
+#include <Eigen/Core>
 #include <memory>
 #include <vector>
 
@@ -41,13 +43,18 @@ public:
     const core::Scheduler& scheduler() const { return *scheduler_; }
 
     const core::Config& config() const { return cfg_; }
+    // The simulated world when [sim] is enabled (benchmarks read its ground truth), else null.
+    sim::World* simWorld() { return sim_.get(); }
+    // The mission state ("driving", "arrived", ...), or "running" before start().
+    const char* stateName() const;
+    // The localizer's position estimate (ENU, m); false before the first fix.
+    bool estimatedPositionEnu(Eigen::Vector3d& out) const;
 
 private:
     std::vector<core::StageSpec> buildStages();
     void betweenTicks();
     void reloadConfig();
     void adoptSimScenario(core::Config& cfg) const;
-    const char* stateName() const;
 
     core::Config cfg_;
     Options options_;

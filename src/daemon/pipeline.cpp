@@ -288,6 +288,12 @@ void Pipeline::close(int64_t now_ns) {
     if (recorder_) recorder_->close(now_ns);
 }
 
+bool Pipeline::positionEnu(Eigen::Vector3d& out) const {
+    if (!slam_->initialised()) return false;
+    out = slam_->estimate().mean.position_m;
+    return true;
+}
+
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 
 }  // namespace snomote::daemon

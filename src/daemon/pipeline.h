@@ -18,6 +18,8 @@
 #include <memory>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "snomote/core/config.h"
 #include "snomote/drivers/failsafe.h"
 #include "snomote/msg/command.h"
@@ -71,6 +73,8 @@ public:
     void applyReload(const core::Config& cfg);
     void close(int64_t now_ns);
     const char* stateName() const;
+    // The localizer's mean position in the local ENU frame; false before its first fix.
+    bool positionEnu(Eigen::Vector3d& out) const;
 
 private:
     explicit Pipeline(const core::Config& cfg);

@@ -11,6 +11,7 @@ namespace snomote::bench {
 using Args = std::vector<std::string>;
 
 int benchScheduler(const Args& args);
+int benchMission(const Args& args);
 int benchHorizon(const Args& args);
 int benchSlope(const Args& args);
 int benchControl(const Args& args);

@@ -30,6 +30,8 @@ const Subcommand kSubcommands[] = {
      "[--trials N] [--modes a,b] [--knobs k,..|none] [--curve PREFIX]  table 3 closed loop"},
     {"control-tick", snomote::bench::benchControlTick,
      "[--ticks N]  the control stage alone, time per tick (for callgrind)"},
+    {"mission", snomote::bench::benchMission,
+     "[--scenario NAME] [--max-s S]  the daemon's whole mission on a simulator scenario"},
     {"slam", snomote::bench::benchSlam,
      "[--scenario NAME] [--particles N] [--gps thesis|realistic]  FastSLAM + GPS vs truth"},
 };

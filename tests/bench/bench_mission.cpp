@@ -1,0 +1,142 @@
+// snomote-bench mission [--scenario NAME] [--max-s S]: the whole daemon on a simulator scenario,
+// base camp to goal, as the README's main job runs it (issue: mission and science log).
+//
+// Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
+// config/scenarios/NAME.toml, writes the science log to a temporary directory, and runs the
+// daemon's loop tick by tick until the mission completes or --max-s simulated seconds pass.
+// Reports whether the goal was reached (mission state "arrived"), the time, the true path
+// length and the average |roll| from the simulator's ground truth, and the science log's
+// sample count and largest gap between samples, and the localizer's horizontal position error
+// against the truth (RMSE over the run), which is the error of the science log's positions.
+#include <dirent.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "bench.h"
+#include "daemon.h"
+#include "json.h"
+#include "snomote/core/config.h"
+#include "snomote/core/log.h"
+#include "snomote/sim/world.h"
+
+namespace snomote::bench {
+namespace {
+
+// Rows and the largest gap (s, from the mono_time_ns column) of every science CSV in `dir`.
+void scienceStats(const std::string& dir, uint64_t& rows, double& max_gap_s) {
+    rows = 0;
+    max_gap_s = 0.0;
+    std::vector<std::string> files;
+    if (DIR* d = opendir(dir.c_str())) {
+        while (dirent* e = readdir(d))
+            if (std::strncmp(e->d_name, "science-", 8) == 0 && std::strstr(e->d_name, ".csv"))
+                files.push_back(dir + "/" + e->d_name);
+        closedir(d);
+    }
+    std::vector<double> times;
+    for (const std::string& f : files) {
+        std::ifstream in(f);
+        std::string line;
+        std::getline(in, line);  // header
+        while (std::getline(in, line)) {
+            const size_t c1 = line.find(',');
+            if (c1 == std::string::npos) continue;
+            times.push_back(std::strtod(line.c_str() + c1 + 1, nullptr) * 1e-9);
+            ++rows;
+        }
+    }
+    std::sort(times.begin(), times.end());
+    for (size_t i = 1; i < times.size(); ++i) max_gap_s = std::max(max_gap_s, times[i] - times[i - 1]);
+}
+
+}  // namespace
+
+int benchMission(const Args& args) {
+    std::string scenario;
+    double max_s = 0.0;
+    if (!optionString(args, "--scenario", "rolling-hills", scenario) ||
+        !optionDouble(args, "--max-s", 1800.0, max_s))
+        return 2;
+    const std::string src = SNOMOTE_SOURCE_DIR;
+    core::Config cfg, scen;
+    core::ConfigError err;
+    if (!core::loadConfig(src + "/config/sim.toml", cfg, err) ||
+        !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, err)) {
+        std::fprintf(stderr, "mission: %s\n", err.message.c_str());
+        return 2;
+    }
+    cfg.sim = scen.sim;
+    char tmpl[] = "/tmp/snomote-mission-XXXXXX";
+    const char* dir = mkdtemp(tmpl);
+    if (!dir) {
+        std::perror("mission: mkdtemp");
+        return 2;
+    }
+    cfg.record.enabled = true;
+    cfg.record.dir = dir;
+    cfg.mission.exit_after_arrival_s = 10.0;
+    core::setLogLevel(core::Severity::Warning);
+
+    daemon::SignalFlags flags;
+    daemon::Options opt;
+    daemon::Daemon d(cfg, opt, flags);
+    if (d.start() != daemon::kExitOk) return 2;
+    sim::World& world = *d.simWorld();
+    const auto max_ticks = static_cast<uint64_t>(max_s * cfg.loop.rate_hz);
+    double distance_m = 0.0, roll_sum = 0.0, roll_max = 0.0;
+    uint64_t ticks = 0, err_n = 0;
+    double err2_sum = 0.0;
+    Eigen::Vector3d last = world.pose().position_enu;
+    bool reached = false;
+    double arrival_s = 0.0;
+    std::fprintf(stderr, "mission: %s, up to %.0f simulated s...\n", scenario.c_str(), max_s);
+    while (ticks < max_ticks && d.runTicks(1)) {
+        ++ticks;
+        const sim::Pose& p = world.pose();
+        distance_m += (p.position_enu - last).head<2>().norm();
+        last = p.position_enu;
+        Eigen::Vector3d est;
+        if (d.estimatedPositionEnu(est)) {
+            err2_sum += (est - p.position_enu).head<2>().squaredNorm();
+            ++err_n;
+        }
+        const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
+        roll_sum += roll;
+        roll_max = std::max(roll_max, roll);
+        if (!reached && std::strcmp(d.stateName(), "arrived") == 0) {
+            reached = true;
+            arrival_s = static_cast<double>(ticks) / cfg.loop.rate_hz;
+        }
+    }
+    const Eigen::Vector2d goal = world.goalEnu();
+    const double miss_m = (world.pose().position_enu.head<2>() - goal).norm();
+    d.finish();
+    uint64_t rows = 0;
+    double max_gap_s = 0.0;
+    scienceStats(dir, rows, max_gap_s);
+    JsonLine("mission")
+        .add("scenario", scenario)
+        .add("reached", reached)
+        .add("time_s", reached ? arrival_s : static_cast<double>(ticks) / cfg.loop.rate_hz)
+        .add("distance_m", distance_m)
+        .add("straight_m", goal.norm())
+        .add("final_miss_m", miss_m)
+        .add("position_rmse_m", err_n ? std::sqrt(err2_sum / static_cast<double>(err_n)) : 0.0)
+        .add("avg_roll_deg", ticks ? roll_sum / static_cast<double>(ticks) : 0.0)
+        .add("max_roll_deg", roll_max)
+        .add("samples", rows)
+        .add("max_gap_s", max_gap_s)
+        .add("log_dir", dir)
+        .print();
+    return 0;
+}
+
+}  // namespace snomote::bench
