@@ -4,7 +4,7 @@ configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/snomote/versio
 snomote_add_module(daemon
   SOURCES options.cpp signals.cpp notify.cpp daemon.cpp safe_stop.cpp actuate.cpp sim_hardware.cpp
           pipeline.cpp
-  PUBLIC_DEPS snomote::core snomote::failsafe snomote::can
+  PUBLIC_DEPS snomote::core snomote::failsafe snomote::can Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::LIBSYSTEMD snomote::gpio snomote::sim snomote::gps snomote::adc
                snomote::slam snomote::mission snomote::control snomote::record
                snomote::geographiclib)
