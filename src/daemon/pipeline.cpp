@@ -1,5 +1,7 @@
 #include "pipeline.h"
 
+#include "sim_hardware.h"
+
 #include <GeographicLib/LocalCartesian.hpp>
 
 #include <cmath>
@@ -9,8 +11,6 @@
 #include "snomote/core/log.h"
 #include "snomote/drivers/iio_adc.h"
 #include "snomote/gps/gps_receiver.h"
-#include "snomote/hal/adc.h"
-#include "snomote/hal/serial.h"
 #include "snomote/mission/mission.h"
 #include "snomote/record/file_system.h"
 #include "snomote/record/recorder.h"
@@ -23,26 +23,6 @@ namespace {
 
 constexpr const char* kLog = "pipeline";
 constexpr double kDegToRad = M_PI / 180.0;
-
-// The simulator's devices, borrowed (the world outlives the pipeline).
-class BorrowedSerial final : public hal::SerialPort {
-public:
-    explicit BorrowedSerial(hal::SerialPort& p) : p_(p) {}
-    long read(uint8_t* buf, size_t size) override { return p_.read(buf, size); }
-    bool isOpen() const override { return p_.isOpen(); }
-
-private:
-    hal::SerialPort& p_;
-};
-
-class BorrowedAdc final : public hal::AdcChannel {
-public:
-    explicit BorrowedAdc(hal::AdcChannel& a) : a_(a) {}
-    bool readVolts(double& volts) override { return a_.readVolts(volts); }
-
-private:
-    hal::AdcChannel& a_;
-};
 
 double yawOf(const Eigen::Quaterniond& q) {
     return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
@@ -99,7 +79,7 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
     // GPS: the simulator's NMEA stream, or the serial device of [gps].
     if (world) {
         p->gps_ = std::make_unique<gps::GpsReceiver>(
-            std::make_unique<BorrowedSerial>(world->gpsSerial()),
+            borrowSerial(world->gpsSerial()),
             gps::GpsReceiver::optionsFromConfig(cfg));
     } else if (cfg.gps.enabled) {
         p->gps_ = gps::GpsReceiver::fromConfig(cfg);
@@ -120,7 +100,7 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
             sim::AdcSignal::Battery};
         for (int c = 0; c < weather::kChannelCount; ++c)
             p->weather_->attach(static_cast<weather::Channel>(c),
-                                std::make_unique<BorrowedAdc>(world->adc(kSignal[c])));
+                                borrowAdc(world->adc(kSignal[c])));
     } else if (cfg.adc.enable) {
         p->weather_ = drivers::WeatherSensors::create(cfg, error);
         if (!p->weather_) return nullptr;
