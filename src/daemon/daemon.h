@@ -59,6 +59,9 @@ private:
     core::Config cfg_;
     Options options_;
     SignalFlags& flags_;
+    // Declared first so it is destroyed last: the actuators and the pipeline borrow its devices
+    // and write neutral to them when they are destroyed.
+    std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     std::unique_ptr<core::Clock> clock_;       // deadlines: monotonic, or simulated
     core::MonotonicClock exec_clock_;          // stage execution times, always real
     std::unique_ptr<core::Scheduler> scheduler_;
@@ -67,7 +70,6 @@ private:
     msg::DriveCommand command_;              // written by the control stage, read by actuate
     std::unique_ptr<Pipeline> pipeline_;      // sensing, localizer, mission, control, record
     bool mission_done_ = false;
-    std::unique_ptr<sim::World> sim_;  // [sim] enabled: the simulated world in place of hardware
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;
 };
