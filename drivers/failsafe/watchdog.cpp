@@ -59,8 +59,9 @@ void Watchdog::run() {
         const int64_t since_ns = now - last_kick_ns_.load(std::memory_order_acquire);
         if (options_.missed_periods > 0 && since_ns > timeout_ns) {
             if (!stalled_.exchange(true)) {
-                trips_.fetch_add(1, std::memory_order_relaxed);
                 if (on_stall_) on_stall_();
+                // Counted after the neutral write, so whoever sees the trip sees its effect.
+                trips_.fetch_add(1, std::memory_order_release);
                 SNOMOTE_ERROR(
                     kLog, "loop stalled: no tick for %.0f ms (limit %.0f ms); outputs neutral",
                     static_cast<double>(since_ns) * 1e-6, static_cast<double>(timeout_ns) * 1e-6);

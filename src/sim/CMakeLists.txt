@@ -11,4 +11,4 @@ snomote_add_module(sim
 add_executable(snomote-sim tools/snomote_sim.cpp)
 target_link_libraries(snomote-sim PRIVATE snomote::sim snomote_warnings)
 target_compile_definitions(snomote-sim PRIVATE SNOMOTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-install(TARGETS snomote-sim DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Not installed: the .deb is for the rover, which has no use for the dataset renderer.

@@ -35,7 +35,7 @@ class Watchdog {
     // Hot path, once per tick from the loop: one atomic store.
     void kick();
 
-    uint64_t trips() const { return trips_.load(std::memory_order_relaxed); }
+    uint64_t trips() const { return trips_.load(std::memory_order_acquire); }
     bool stalled() const { return stalled_.load(std::memory_order_acquire); }
     int64_t timeoutNs() const { return options_.loop_period_ns * options_.missed_periods; }
 
