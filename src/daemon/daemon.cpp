@@ -51,6 +51,13 @@ std::vector<core::StageSpec> Daemon::buildStages() {
     if (sim_)
         stages.push_back({"sim", 1, 0, [this](const core::TickInfo& t) { sim_->step(t.period_ns); }});
     stages.push_back({"sense", 1, 2000, [this](const core::TickInfo& t) { pipeline_->sense(t.start_ns); }});
+    // The camera stages do their work on the ticks with a new frame (camera.rate_hz). In the
+    // simulator capture includes the rendering, which is not the rover's cost: no budget.
+    const uint32_t capture_budget_us = cfg_.camera.source == "sim" ? 0 : 20000;
+    stages.push_back({"capture", 1, capture_budget_us, [this](const core::TickInfo& t) { pipeline_->capture(t.start_ns); }});
+    stages.push_back({"enhance", 1, 10000, [this](const core::TickInfo&) { pipeline_->enhance(); }});
+    stages.push_back({"horizon", 1, 20000, [this](const core::TickInfo&) { pipeline_->horizon(); }});
+    stages.push_back({"slope", 1, 20000, [this](const core::TickInfo&) { pipeline_->slope(); }});
     stages.push_back(
         {"localize", 1, 20000, [this](const core::TickInfo& t) { pipeline_->localize(t.start_ns); }});
     stages.push_back({"mission", 1, 500,
@@ -118,7 +125,7 @@ int Daemon::start() {
     }
     adoptSimScenario(cfg_);
     std::string pipeline_error;
-    pipeline_ = Pipeline::create(cfg_, sim_.get(),
+    pipeline_ = Pipeline::create(cfg_, sim_.get(), *clock_,
                                  static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz)),
                                  pipeline_error);
     if (!pipeline_) {

@@ -1,6 +1,8 @@
 #include "pipeline.h"
 
+#include "camera_source.h"
 #include "sim_hardware.h"
+#include "vision_stage.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
 
@@ -70,7 +72,8 @@ Pipeline::Pipeline(const core::Config& cfg) : cfg_(cfg) {}
 Pipeline::~Pipeline() = default;
 
 std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* world,
-                                           int64_t period_ns, std::string& error) {
+                                           core::Clock& clock, int64_t period_ns,
+                                           std::string& error) {
     std::unique_ptr<Pipeline> p(new Pipeline(cfg));
     p->period_ns_ = period_ns;
     p->enu_ = std::make_unique<GeographicLib::LocalCartesian>(
@@ -119,6 +122,11 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
     p->mission_ = std::make_unique<mission::Mission>(std::move(route), cfg.mission.arrival_radius_m);
     if (cfg.mission.auto_arm) p->mission_->arm("mission.auto_arm");
 
+    // Camera and the vision stages: the slope grid for slope avoidance.
+    if (!openCamera(cfg, clock, world, p->camera_, error)) return nullptr;
+    p->vision_ = VisionStage::create(cfg, p->camera_.get(), error);
+    if (!p->vision_) return nullptr;
+
     p->controller_ = std::make_unique<control::Controller>();
     if (!p->controller_->init(cameraFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
         error = cfg.source_path + ": [control] and [slam] camera keys give no usable controller";
@@ -144,6 +152,7 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
 }
 
 void Pipeline::sense(int64_t now_ns) {
+    now_ns_ = now_ns;
     fix_new_ = false;
     if (gps_) {
         gps_->poll(now_ns);
@@ -154,7 +163,20 @@ void Pipeline::sense(int64_t now_ns) {
         }
     }
     sample_new_ = weather_ && weather_->poll(now_ns, sample_);
+    if (sample_new_) {
+        // The attitude keeps its last plausible value while the rover is shaken.
+        double roll = 0.0, pitch = 0.0;
+        if (attitudeFromAccel(sample_.accel_g, roll, pitch)) {
+            roll_rad_ = roll;
+            pitch_rad_ = pitch;
+        }
+    }
 }
+
+void Pipeline::capture(int64_t now_ns) { vision_->capture(now_ns, roll_rad_, pitch_rad_); }
+void Pipeline::enhance() { vision_->enhance(); }
+void Pipeline::horizon() { vision_->horizon(); }
+void Pipeline::slope() { vision_->slope(); }
 
 void Pipeline::localize(int64_t now_ns) {
     (void)now_ns;
@@ -219,7 +241,11 @@ void Pipeline::control(msg::DriveCommand& out) {
         pose.north_m = est.mean.position_m.y();
         pose.yaw_rad = yawOf(est.mean.orientation);
         const Eigen::Vector3d& target = mission_->target();
-        controller_->step(pose, target.x(), target.y(), nullptr, 0.0, out);
+        // control.slope_weight = 0 keeps slope avoidance (votes and vetoes) out of the
+        // decision: the shipped configs do so until the visual slope meets its accuracy bar.
+        const slope::SlopeGrid* grid =
+            cfg_.control.slope_weight > 0.0 ? vision_->freshSlopes(now_ns_) : nullptr;
+        controller_->step(pose, target.x(), target.y(), grid, vision_->slopeOffsetDeg(), out);
     } else {
         out.brake = mission_->state() == mission::State::Arrived;
     }
@@ -261,6 +287,7 @@ bool Pipeline::missionComplete(int64_t now_ns) const {
 void Pipeline::applyReload(const core::Config& cfg) {
     if (gps_) gps_->applyReload(cfg);
     controller_->setTuning(control::controllerParamsFromConfig(cfg));
+    vision_->applyReload(cfg);
     mission_->setArrivalRadius(cfg.mission.arrival_radius_m);
 }
 

@@ -3,14 +3,16 @@
 // runs them between the simulator (or nothing, on the rover) and the actuate stage:
 //
 //   sense     GPS bytes -> fix (drivers/gps), ADC -> weather sample (drivers/adc)
+//   capture, enhance, horizon, slope   camera frame -> slope grid (vision_stage.h)
 //   localize  FastSLAM motion model from the last command, weighted by each new GPS fix
 //   mission   base camp -> waypoints -> goal state machine (src/mission)
-//   control   DAMN goal pursuit toward the mission's target -> DriveCommand (src/control)
+//   control   DAMN goal pursuit toward the mission's target and slope avoidance on the
+//             camera's slope grid -> DriveCommand (src/control)
 //   record    science log, GPX/GeoJSON track (src/record)
 //
-// The camera stages (CLAHE, horizon line, slope map, features) are not in the loop yet: their
-// OpenCV calls still allocate per frame (see the README's status), so control runs the
-// thesis' goal-pursuit-only ("direct") mode in the loop.
+// Without a camera (camera.source = none) or a fresh slope grid, control runs the thesis'
+// goal-pursuit-only ("direct") mode. The feature tracker is not in the loop: the localizer
+// fuses GPS with the motion model (src/slam/README.md).
 //
 // Everything is built at start-up; the stage functions are the hot path and allocate nothing.
 
@@ -27,6 +29,12 @@
 
 namespace GeographicLib {
 class LocalCartesian;
+}
+namespace snomote::core {
+class Clock;
+}
+namespace snomote::hal {
+class Camera;
 }
 namespace snomote::sim {
 class World;
@@ -52,15 +60,23 @@ class Recorder;
 
 namespace snomote::daemon {
 
+class VisionStage;
+
 class Pipeline {
 public:
     // `world` (borrowed, may be null) supplies the sensors in the simulator. Returns nullptr
     // with a message when a configured device or file cannot be opened or a key is inconsistent.
     static std::unique_ptr<Pipeline> create(const core::Config& cfg, sim::World* world,
-                                            int64_t period_ns, std::string& error);
+                                            core::Clock& clock, int64_t period_ns,
+                                            std::string& error);
     ~Pipeline();
 
     void sense(int64_t now_ns);
+    // The camera stages; see VisionStage.
+    void capture(int64_t now_ns);
+    void enhance();
+    void horizon();
+    void slope();
     void localize(int64_t now_ns);
     void updateMission(int64_t now_ns);
     // Writes the command the actuate stage applies (neutral unless the mission is driving).
@@ -75,6 +91,8 @@ public:
     const char* stateName() const;
     // The localizer's mean position in the local ENU frame; false before its first fix.
     bool positionEnu(Eigen::Vector3d& out) const;
+    const VisionStage& vision() const { return *vision_; }
+    const control::Controller& controller() const { return *controller_; }
 
 private:
     explicit Pipeline(const core::Config& cfg);
@@ -86,9 +104,13 @@ private:
     std::unique_ptr<drivers::WeatherSensors> weather_;
     std::unique_ptr<slam::FastSlam> slam_;
     std::unique_ptr<mission::Mission> mission_;
+    std::unique_ptr<hal::Camera> camera_;
+    std::unique_ptr<VisionStage> vision_;
     std::unique_ptr<control::Controller> controller_;
     std::unique_ptr<record::Recorder> recorder_;
     msg::WeatherSample sample_;
+    int64_t now_ns_ = 0;  // start of the current tick
+    double roll_rad_ = 0.0, pitch_rad_ = 0.0;  // chassis attitude from the accelerometer
     bool sample_new_ = false;
     size_t gps_fixes_seen_ = 0;
     bool fix_new_ = false;

@@ -50,6 +50,16 @@ private:
     hal::AdcChannel& a_;
 };
 
+class BorrowedCamera final : public hal::Camera {
+public:
+    explicit BorrowedCamera(hal::Camera& c) : c_(c) {}
+    bool grab(cv::Mat& gray, int64_t& capture_time_ns) override { return c_.grab(gray, capture_time_ns); }
+    uint64_t framesDropped() const override { return c_.framesDropped(); }
+
+private:
+    hal::Camera& c_;
+};
+
 // The simulated H-bridge has no enable input: a line that only remembers its level.
 class UnconnectedLine final : public hal::GpioLine {
 public:
@@ -83,6 +93,10 @@ std::unique_ptr<hal::SerialPort> borrowSerial(hal::SerialPort& port) {
 
 std::unique_ptr<hal::AdcChannel> borrowAdc(hal::AdcChannel& channel) {
     return std::make_unique<BorrowedAdc>(channel);
+}
+
+std::unique_ptr<hal::Camera> borrowCamera(hal::Camera& camera) {
+    return std::make_unique<BorrowedCamera>(camera);
 }
 
 }  // namespace snomote::daemon

@@ -6,6 +6,7 @@
 
 #include "snomote/drivers/actuators.h"
 #include "snomote/hal/adc.h"
+#include "snomote/hal/camera.h"
 #include "snomote/hal/serial.h"
 
 namespace snomote::sim {
@@ -18,8 +19,9 @@ namespace snomote::daemon {
 drivers::ActuatorHardware simActuatorHardware(sim::World& world);
 
 // Owning handles that forward to a device the world owns, for the drivers that take ownership
-// of their port or channel (GpsReceiver, WeatherSensors).
+// of their port, channel or camera (GpsReceiver, WeatherSensors, the vision stage).
 std::unique_ptr<hal::SerialPort> borrowSerial(hal::SerialPort& port);
 std::unique_ptr<hal::AdcChannel> borrowAdc(hal::AdcChannel& channel);
+std::unique_ptr<hal::Camera> borrowCamera(hal::Camera& camera);
 
 }  // namespace snomote::daemon

@@ -223,8 +223,10 @@ void plotCurve(const std::string& path, const std::vector<double>& knob,
 
 int benchControl(const Args& args) {
     double trialsArg = 0.0;
+    double slopeWeight = 0.0;
     std::string configPath, curve, modes, knobList;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
+        !optionDouble(args, "--slope-weight", 3.0, slopeWeight) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
         !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
         !optionString(args, "--config", SNOMOTE_SOURCE_DIR "/config/sim.toml", configPath) ||
@@ -241,6 +243,9 @@ int benchControl(const Args& args) {
         std::fprintf(stderr, "control: %s\n", cerr.message.c_str());
         return 2;
     }
+    // The shipped configs switch slope avoidance off (control.slope_weight = 0) until the visual
+    // slope meets its bar; this benchmark measures it, so it sets its own weight.
+    cfg.control.slope_weight = slopeWeight;
     Experiment ex;
     std::string err;
     if (!ex.init(cfg, err)) {

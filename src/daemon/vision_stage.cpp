@@ -1,0 +1,112 @@
+#include "vision_stage.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "snomote/core/log.h"
+#include "snomote/hal/camera.h"
+#include "snomote/vision/enhance.h"
+
+namespace snomote::daemon {
+namespace {
+constexpr const char* kLog = "vision";
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kRadToDeg = 180.0 / M_PI;
+}  // namespace
+
+bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_rad) {
+    const double ax = accel_g[0], ay = accel_g[1], az = accel_g[2];
+    const double norm = std::sqrt(ax * ax + ay * ay + az * az);
+    // Driving accelerations of a snow rover stay well under 0.3 g; beyond that the reading is
+    // not gravity and would tilt the predicted horizon wildly.
+    if (!std::isfinite(norm) || norm < 0.7 || norm > 1.3) return false;
+    // The specific force at rest is the up vector in body axes: y (left) points up when the
+    // right side is down, x (forward) points down when the nose is down.
+    roll_rad = std::atan2(ay, az);
+    pitch_rad = std::asin(std::clamp(-ax / norm, -1.0, 1.0));
+    return true;
+}
+
+std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::Camera* camera,
+                                                 std::string& error) {
+    std::unique_ptr<VisionStage> v(new VisionStage());
+    v->camera_ = camera;
+    const int w = static_cast<int>(cfg.slam.camera_width_px);
+    const int h = static_cast<int>(cfg.slam.camera_height_px);
+    v->fx_ = cfg.slam.camera_fx_px;
+    v->fy_ = cfg.slam.camera_fy_px;
+    v->cx_ = cfg.slam.camera_cx_px;
+    v->cy_ = cfg.slam.camera_cy_px;
+    v->tilt_down_rad_ = cfg.slam.camera_pitch_down_deg * kDegToRad;
+    v->max_age_ns_ = static_cast<int64_t>(cfg.camera.max_age_s * 1e9);
+    const cv::Size size(w, h);
+    v->gray_ = cv::Mat(size, CV_8UC1, cv::Scalar(0));
+    v->enhancer_ = std::make_unique<vision::Enhancer>(vision::enhanceParamsFromConfig(cfg), size);
+    v->horizon_ =
+        std::make_unique<vision::HorizonDetector>(vision::horizonParamsFromConfig(cfg), size);
+    const slope::DenseParams dp = slope::denseParamsFromConfig(cfg);
+    if (!v->dense_.init(w, h, dp)) {
+        error = cfg.source_path + ": [slope] grid_spacing_px/neighbourhood_px do not fit a " +
+                std::to_string(w) + "x" + std::to_string(h) + " frame";
+        return nullptr;
+    }
+    v->grid_.allocate(w, h, dp.spacing_px);
+    return v;
+}
+
+VisionStage::~VisionStage() = default;
+
+const cv::Mat& VisionStage::enhanced() const { return enhancer_->output(); }
+
+uint64_t VisionStage::framesDropped() const { return camera_ ? camera_->framesDropped() : 0; }
+
+bool VisionStage::capture(int64_t now_ns, double roll_rad, double pitch_rad) {
+    new_frame_ = false;
+    if (!camera_) return false;
+    int64_t capture_ns = 0;
+    if (!camera_->grab(gray_, capture_ns)) return false;
+    if (gray_.type() != CV_8UC1 || gray_.cols != grid_.image_width ||
+        gray_.rows != grid_.image_height) {
+        SNOMOTE_LOG_EVERY(10.0, Error, kLog, "camera delivered a %dx%d frame of type %d; skipped",
+                          gray_.cols, gray_.rows, gray_.type());
+        return false;
+    }
+    ++frames_;
+    new_frame_ = true;
+    roll_deg_ = roll_rad * kRadToDeg;
+    pitch_rad_ = pitch_rad;
+    processed_ns_ = now_ns;
+    return true;
+}
+
+void VisionStage::enhance() {
+    if (new_frame_) enhancer_->apply(gray_);
+}
+
+void VisionStage::horizon() {
+    if (!new_frame_) return;
+    // Camera pitch up = -(mount tilt down + chassis nose-down pitch); its roll is the chassis'.
+    const vision::HorizonLine predicted = vision::predictHorizonFlatGround(
+        -(tilt_down_rad_ + pitch_rad_), roll_deg_ * kDegToRad, fx_, fy_, cx_, cy_);
+    horizon_->detect(gray_, predicted);
+    if (horizon_->result().fallback) ++fallbacks_;
+}
+
+void VisionStage::slope() {
+    if (!new_frame_) return;
+    // Slopes from the enhanced texture, on the ground only (thesis 3.2.3).
+    grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, grid_) &&
+                  grid_.validCount() > 0;
+}
+
+void VisionStage::applyReload(const core::Config& cfg) {
+    dense_.setTuning(slope::denseParamsFromConfig(cfg));
+    max_age_ns_ = static_cast<int64_t>(cfg.camera.max_age_s * 1e9);
+}
+
+const slope::SlopeGrid* VisionStage::freshSlopes(int64_t now_ns) const {
+    if (!grid_valid_ || frames_ == 0 || now_ns - processed_ns_ > max_age_ns_) return nullptr;
+    return &grid_;
+}
+
+}  // namespace snomote::daemon

@@ -1,0 +1,98 @@
+#pragma once
+// The camera stages of the loop (DESIGN.md "The loop": capture, enhance, horizon, slope), run on
+// every new frame of the configured camera:
+//
+//   capture  hal::Camera -> gray frame (V4L2, MJPEG over HTTP, image folder, simulator)
+//   enhance  CLAHE (thesis 3.2.1), shared by the slope map and the feature tracker
+//   horizon  horizon line and ground mask (thesis 3.1.4), the prediction from the attitude
+//   slope    dense visual slope grid over the ground (thesis 3.2.3) for slope avoidance
+//
+// The attitude (roll, pitch of the chassis) comes from the accelerometer of the sensor package:
+// it places the predicted horizon and turns the camera-relative slopes into terrain slopes.
+// Everything is allocated by create(); see tests/unit/daemon/no_alloc_test.cpp for what the
+// OpenCV calls still allocate inside a frame.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/slope/slope_map.h"
+#include "snomote/vision/horizon.h"
+
+namespace snomote::hal {
+class Camera;
+}
+namespace snomote::vision {
+class Enhancer;
+}
+
+namespace snomote::daemon {
+
+// Chassis attitude from a 3-axis accelerometer at rest (specific force in g, body axes x
+// forward, y left, z up): roll positive = right side down, pitch positive = nose down. False
+// when the vector is too far from 1 g to be gravity (the rover is being shaken or it is wrong).
+bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_rad);
+
+class VisionStage {
+public:
+    // `camera` is borrowed and may be null (no camera: the stage does nothing). nullptr with
+    // `error` when the [slam] camera size, the [horizon] or [slope] keys are unusable.
+    static std::unique_ptr<VisionStage> create(const core::Config& cfg, hal::Camera* camera,
+                                               std::string& error);
+    ~VisionStage();
+    VisionStage(const VisionStage&) = delete;
+    VisionStage& operator=(const VisionStage&) = delete;
+
+    // Hot path, one call per stage of the loop's table; the last three do nothing unless
+    // capture() got a new frame on this tick.
+    // capture: grabs the newest frame; true when there is one. The attitude is the chassis'
+    // when it was taken (roll positive = right side down, pitch positive = nose down).
+    bool capture(int64_t now_ns, double roll_rad, double pitch_rad);
+    void enhance();
+    // The horizon predicted over flat ground from the attitude and the mount's tilt, then found.
+    void horizon();
+    void slope();
+    void applyReload(const core::Config& cfg);
+
+    // The slope grid of the last frame if it was processed at most camera.max_age_s before
+    // now_ns and holds estimates, else nullptr (control then pursues the goal alone).
+    const slope::SlopeGrid* freshSlopes(int64_t now_ns) const;
+    // Camera roll when the last frame was taken, degrees: the offset from camera-relative to
+    // terrain slopes (control::SlopeAvoidance::vote).
+    double slopeOffsetDeg() const { return roll_deg_; }
+
+    bool hasCamera() const { return camera_ != nullptr; }
+    const cv::Mat& frame() const { return gray_; }
+    const cv::Mat& enhanced() const;
+    const vision::HorizonResult& horizonResult() const { return horizon_->result(); }
+    const slope::SlopeGrid& slopes() const { return grid_; }
+    int64_t frameProcessedNs() const { return processed_ns_; }
+    uint64_t frames() const { return frames_; }
+    uint64_t horizonFallbacks() const { return fallbacks_; }
+    uint64_t framesDropped() const;
+
+private:
+    VisionStage() = default;
+
+    hal::Camera* camera_ = nullptr;
+    double fx_ = 0.0, fy_ = 0.0, cx_ = 0.0, cy_ = 0.0;
+    double tilt_down_rad_ = 0.0;
+    int64_t max_age_ns_ = 0;
+    cv::Mat gray_;
+    std::unique_ptr<vision::Enhancer> enhancer_;
+    std::unique_ptr<vision::HorizonDetector> horizon_;
+    slope::DenseSlopeEstimator dense_;
+    slope::SlopeGrid grid_;
+    bool grid_valid_ = false;
+    bool new_frame_ = false;
+    double pitch_rad_ = 0.0;
+    double roll_deg_ = 0.0;
+    int64_t processed_ns_ = 0;
+    uint64_t frames_ = 0;
+    uint64_t fallbacks_ = 0;
+};
+
+}  // namespace snomote::daemon

@@ -1,0 +1,155 @@
+// The loop's camera stages (src/daemon/vision_stage.*) on scripted frames: a bright overcast
+// sky over snow whose ripples run at a known angle in the image.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/hal/camera.h"
+#include "vision_stage.h"
+
+using namespace snomote;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Delivers the queued frames, one per grab().
+class ScriptedCamera final : public hal::Camera {
+public:
+    bool grab(cv::Mat& gray, int64_t& capture_time_ns) override {
+        if (frames_.empty()) return false;
+        frames_.front().copyTo(gray);
+        frames_.pop_front();
+        capture_time_ns = 0;
+        return true;
+    }
+    uint64_t framesDropped() const override { return 0; }
+    std::deque<cv::Mat> frames_;
+};
+
+// Sky (210) above row `horizon_row`, below it ripples whose crests fall to the right at
+// `ripple_deg` in image axes, 12 px apart, plus noise.
+cv::Mat rippleScene(cv::Size size, int horizon_row, double ripple_deg) {
+    cv::Mat img(size, CV_8UC1);
+    cv::RNG rng(7);
+    const double t = std::tan(ripple_deg * kPi / 180.0);
+    for (int y = 0; y < size.height; ++y)
+        for (int x = 0; x < size.width; ++x) {
+            const double v = y <= horizon_row
+                                 ? 210.0 + rng.gaussian(1.5)
+                                 : 120.0 + 40.0 * std::sin(2.0 * kPi * (y - t * x) / 12.0) +
+                                       rng.gaussian(4.0);
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(v);
+        }
+    return img;
+}
+
+core::Config smallCameraConfig() {
+    core::Config cfg;
+    cfg.slam.camera_width_px = 320;
+    cfg.slam.camera_height_px = 240;
+    cfg.slam.camera_fx_px = cfg.slam.camera_fy_px = 280.0;
+    cfg.slam.camera_cx_px = 159.5;
+    cfg.slam.camera_cy_px = 119.5;
+    cfg.slam.camera_pitch_down_deg = 8.0;
+    cfg.camera.max_age_s = 2.0;
+    return cfg;
+}
+
+TEST(AttitudeFromAccel, GivesRollAndPitchOfTheGravityVector) {
+    double roll = 1.0, pitch = 1.0;
+    const double level[3] = {0.0, 0.0, 1.0};
+    ASSERT_TRUE(daemon::attitudeFromAccel(level, roll, pitch));
+    EXPECT_NEAR(roll, 0.0, 1e-12);
+    EXPECT_NEAR(pitch, 0.0, 1e-12);
+    const double r = 10.0 * kPi / 180.0, p = 5.0 * kPi / 180.0;
+    // Right side down: the left (y) axis tilts up. Nose down: the forward (x) axis tilts down.
+    const double rolled[3] = {0.0, std::sin(r), std::cos(r)};
+    ASSERT_TRUE(daemon::attitudeFromAccel(rolled, roll, pitch));
+    EXPECT_NEAR(roll, r, 1e-9);
+    EXPECT_NEAR(pitch, 0.0, 1e-9);
+    const double pitched[3] = {-std::sin(p), 0.0, std::cos(p)};
+    ASSERT_TRUE(daemon::attitudeFromAccel(pitched, roll, pitch));
+    EXPECT_NEAR(pitch, p, 1e-9);
+    const double shaken[3] = {0.0, 0.0, 2.0};
+    EXPECT_FALSE(daemon::attitudeFromAccel(shaken, roll, pitch));
+    const double broken[3] = {NAN, 0.0, 1.0};
+    EXPECT_FALSE(daemon::attitudeFromAccel(broken, roll, pitch));
+}
+
+TEST(VisionStage, WithoutACameraDoesNothing) {
+    std::string error;
+    auto v = daemon::VisionStage::create(smallCameraConfig(), nullptr, error);
+    ASSERT_TRUE(v) << error;
+    EXPECT_FALSE(v->hasCamera());
+    EXPECT_FALSE(v->capture(0, 0.0, 0.0));
+    v->enhance();
+    v->horizon();
+    v->slope();
+    EXPECT_EQ(v->freshSlopes(0), nullptr);
+    EXPECT_EQ(v->frames(), 0u);
+}
+
+TEST(VisionStage, FindsTheHorizonAndTheRippleOrientationAndAgesTheSlopeMap) {
+    const core::Config cfg = smallCameraConfig();
+    ScriptedCamera cam;
+    std::string error;
+    auto v = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(v) << error;
+
+    EXPECT_FALSE(v->capture(0, 0.0, 0.0));  // nothing queued yet
+    EXPECT_EQ(v->freshSlopes(0), nullptr);
+
+    const int horizon_row = 90;
+    cam.frames_.push_back(rippleScene(cv::Size(320, 240), horizon_row, 10.0));
+    const int64_t t0 = 5'000'000'000;
+    ASSERT_TRUE(v->capture(t0, 0.0, 0.0));
+    v->enhance();
+    v->horizon();
+    v->slope();
+    EXPECT_EQ(v->frames(), 1u);
+
+    const vision::HorizonResult& h = v->horizonResult();
+    EXPECT_FALSE(h.fallback);
+    std::vector<float> rows = h.rows;
+    std::nth_element(rows.begin(), rows.begin() + rows.size() / 2, rows.end());
+    EXPECT_NEAR(rows[rows.size() / 2], horizon_row, 3.0);
+
+    const slope::SlopeGrid* grid = v->freshSlopes(t0 + 1'000'000'000);
+    ASSERT_NE(grid, nullptr);
+    std::vector<float> slopes;
+    for (int r = 0; r < grid->rows; ++r)
+        for (int c = 0; c < grid->cols; ++c) {
+            if (!grid->valid.at<uint8_t>(r, c)) continue;
+            EXPECT_GT(grid->centerY(r), horizon_row);  // estimates only on the ground
+            slopes.push_back(grid->slope_deg.at<float>(r, c));
+        }
+    ASSERT_GT(slopes.size(), 50u);
+    std::nth_element(slopes.begin(), slopes.begin() + slopes.size() / 2, slopes.end());
+    EXPECT_NEAR(slopes[slopes.size() / 2], 10.0, 1.5);  // calibration (1, 0): slope = orientation
+
+    // Older than camera.max_age_s: control must not steer by it.
+    EXPECT_EQ(v->freshSlopes(t0 + 2'500'000'000), nullptr);
+
+    // A frame of the wrong size is skipped, not processed.
+    cam.frames_.push_back(cv::Mat(100, 100, CV_8UC1, cv::Scalar(128)));
+    EXPECT_FALSE(v->capture(t0 + 3'000'000'000, 0.0, 0.0));
+    EXPECT_EQ(v->frames(), 1u);
+}
+
+TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {
+    core::Config cfg = smallCameraConfig();
+    cfg.slam.camera_width_px = 2;  // below what the config's ranges allow: the guard itself
+    cfg.slam.camera_height_px = 2;
+    std::string error;
+    EXPECT_FALSE(daemon::VisionStage::create(cfg, nullptr, error));
+    EXPECT_NE(error.find("[slope]"), std::string::npos) << error;
+}
+
+}  // namespace
