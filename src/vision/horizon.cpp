@@ -6,6 +6,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
+#include "edge_front.h"
+
 namespace snomote::vision {
 
 HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px, double fy_px,
@@ -17,15 +19,21 @@ HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double f
                                Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
     const Eigen::Vector3d n = r.transpose() * Eigen::Vector3d(0.0, -1.0, 0.0);
+    return predictHorizonFromUp(cv::Vec3d(n.x(), n.y(), n.z()), fx_px, fy_px, cx_px, cy_px);
+}
+
+HorizonLine predictHorizonFromUp(const cv::Vec3d& n, double fx_px, double fy_px, double cx_px,
+                                 double cy_px) {
     HorizonLine line;
-    if (std::abs(n.y()) < 1e-9) {  // horizon vertical in the image: no y(x) form
+    if (std::abs(n[1]) < 1e-9 * cv::norm(n) || cv::norm(n) == 0.0) {
+        // Horizon vertical in the image (or no up given): no y(x) form.
         line.row0_px = cy_px;
         line.slope = 0.0;
         return line;
     }
     // n.x (u - cx)/fx + n.y (v - cy)/fy + n.z = 0, solved for v.
-    line.slope = -fy_px * n.x() / (fx_px * n.y());
-    line.row0_px = cy_px - fy_px * (n.z() - n.x() * cx_px / fx_px) / n.y();
+    line.slope = -fy_px * n[0] / (fx_px * n[1]);
+    line.row0_px = cy_px - fy_px * (n[2] - n[0] * cx_px / fx_px) / n[1];
     return line;
 }
 
@@ -57,6 +65,9 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     small_.create(work_size_, CV_8UC1);
     blurred_.create(work_size_, CV_8UC1);
     edges_.create(work_size_, CV_8UC1);
+    if (scale_ < 1.0) reducer_ = std::make_unique<detail::AreaReducer>(size_, work_size_);
+    smoother_ = std::make_unique<detail::GaussianSmoother>(work_size_, params_.blur_sigma_px);
+    canny_ = std::make_unique<detail::CannyDetector>(work_size_);
     scorer_ = std::make_unique<SegmentScorer>(work_size_);
     const auto area = static_cast<size_t>(work_size_.area());
     chain_points_.reserve(area);
@@ -110,12 +121,14 @@ void HorizonDetector::buildSegments() {
 bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) {
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
     const cv::Mat* src = &gray;
-    if (scale_ < 1.0) {
-        cv::resize(gray, small_, work_size_, 0.0, 0.0, cv::INTER_AREA);
+    // The front end is the project's own (edge_front.h): OpenCV's resize, GaussianBlur and
+    // Canny allocate scratch memory on every call.
+    if (reducer_) {
+        reducer_->apply(gray, small_);
         src = &small_;
     }
-    cv::GaussianBlur(*src, blurred_, cv::Size(0, 0), params_.blur_sigma_px);
-    cv::Canny(blurred_, edges_, params_.canny_low, params_.canny_high, 3, false);
+    smoother_->apply(*src, blurred_);
+    canny_->apply(blurred_, edges_, params_.canny_low, params_.canny_high);
 
     // Seed statistics Q_S from the trapezoid's histogram.
     Histogram hist;

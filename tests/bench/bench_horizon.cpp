@@ -1,22 +1,30 @@
 // snomote-bench horizon: ground segmentation accuracy and time per frame of the horizon line
 // (HL, thesis 3.1.4) and the baselines AHT, AHT-S and RG (3.1.1-3.1.2) against labelled masks.
 //
-// A dataset is a folder with images/NAME.{jpg,png} and masks/land/NAME.png (white = ground).
-// Default: every such folder under the default roots (the shipped real sets in
-// ../shared/data/horizon/); --data-root DIR adds a root, --images/--masks name one dataset.
-// The algorithms see only the gray image and the flat-ground horizon of a level camera (these
-// sets carry no pose), with the parameters of the built-in config defaults: nothing is derived
-// from the labels or tuned per dataset.
+// A dataset is either a folder with images/NAME.{jpg,png} and masks/land/NAME.png (white =
+// ground), or a simulator scenario (config/scenarios/NAME.toml) rendered at seeded poses along
+// and around its traverse, with the renderer's true land mask. Default: every scenario and
+// every folder under the shipped real-set root (../shared/data/horizon/); --scenarios A,B picks
+// scenarios (none: --scenarios none), --data-root DIR replaces the folder root, --images/--masks
+// name one folder. Both kinds go through the same evaluation loop. The algorithms see only the
+// gray image and the flat-ground horizon predicted from the camera pose (the simulator's pose
+// with accelerometer-like noise; a level camera for the real sets, which carry no pose), with
+// the parameters of the built-in config defaults: nothing is derived from the labels or tuned
+// per dataset.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <numbers>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -24,6 +32,11 @@
 #include "bench.h"
 #include "json.h"
 #include "snomote/core/config.h"
+#include "snomote/sim/camera_model.h"
+#include "snomote/sim/renderer.h"
+#include "snomote/sim/rover.h"
+#include "snomote/sim/terrain.h"
+#include "snomote/sim/world.h"
 #include "snomote/vision/baselines.h"
 #include "snomote/vision/horizon.h"
 
@@ -118,8 +131,10 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out) {
     return !out.empty();
 }
 
-void writeOverlay(const fs::path& dir, const fs::path& name, const cv::Mat& gray,
+void writeOverlay(const fs::path& dir, const std::string& name, const cv::Mat& gray,
                   const cv::Mat& pred, const cv::Mat& truth) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
     // Gray image; red tint = predicted ground but sky, blue tint = missed ground.
     cv::Mat bgr;
     cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
@@ -132,82 +147,203 @@ void writeOverlay(const fs::path& dir, const fs::path& name, const cv::Mat& gray
             c = p ? cv::Vec3b(c[0] / 2, c[1] / 2, 255) : cv::Vec3b(255, c[1] / 2, c[2] / 2);
         }
     }
-    cv::imwrite((dir / (name.stem().string() + ".png")).string(), bgr);
+    cv::imwrite((dir / (fs::path(name).stem().string() + ".png")).string(), bgr);
 }
 
-int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int limit,
-               cv::Size force_size, const std::string& dump_dir, const core::Config& cfg,
-               bool per_frame) {
-    int missing = 0;
-    std::vector<Frame> frames = listFrames(ds, missing);
-    if (frames.empty()) {
-        std::fprintf(stderr, "horizon: %s: no image with a mask in %s\n", ds.name.c_str(),
-                     ds.images.string().c_str());
-        return 1;
+// One labelled frame of a dataset: the gray image the algorithms see, the ground mask they are
+// scored against (255 = ground) and the horizon predicted from the camera pose.
+struct Labelled {
+    cv::Mat gray;
+    cv::Mat truth;
+    vision::HorizonLine predicted;
+    std::string name;
+};
+
+// A dataset's frames, one at a time: fills `out` for frame i in [0, count()); false when the
+// frame cannot be read (counted, skipped).
+class FrameSource {
+  public:
+    virtual ~FrameSource() = default;
+    virtual int count() const = 0;
+    virtual bool get(int i, Labelled& out) = 0;
+};
+
+// The flat-ground horizon of a level camera with f = width, through the image centre: what the
+// real sets, which carry no pose, get as the prediction.
+vision::HorizonLine levelPrediction(cv::Size size) {
+    const double f_px = size.width;
+    return vision::predictHorizonFlatGround(0.0, 0.0, f_px, f_px, 0.5 * (size.width - 1),
+                                            0.5 * (size.height - 1));
+}
+
+// A labelled folder (images/, masks/land/), optionally resized.
+class FolderSource : public FrameSource {
+  public:
+    FolderSource(std::vector<Frame> frames, cv::Size force) : frames_(std::move(frames)), force_(force) {}
+    int count() const override { return static_cast<int>(frames_.size()); }
+    bool get(int i, Labelled& out) override {
+        const Frame& f = frames_[static_cast<size_t>(i)];
+        color_ = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+        truth_raw_ = cv::imread(f.mask.string(), cv::IMREAD_GRAYSCALE);
+        if (color_.empty() || truth_raw_.empty()) return false;
+        cv::cvtColor(color_, out.gray, cv::COLOR_BGR2GRAY);
+        if (force_.area() > 0 && out.gray.size() != force_)
+            cv::resize(out.gray, out.gray, force_, 0, 0, cv::INTER_AREA);
+        if (truth_raw_.size() != out.gray.size())
+            cv::resize(truth_raw_, truth_raw_, out.gray.size(), 0, 0, cv::INTER_NEAREST);
+        cv::threshold(truth_raw_, out.truth, 127, 255, cv::THRESH_BINARY);
+        out.predicted = levelPrediction(out.gray.size());
+        out.name = f.image.filename().string();
+        return true;
     }
-    if (limit > 0 && static_cast<int>(frames.size()) > limit) frames.resize(static_cast<size_t>(limit));
-    std::fprintf(stderr, "horizon: %s: %zu frames%s\n", ds.name.c_str(), frames.size(),
-                 missing ? " (some images without mask skipped)" : "");
+
+  private:
+    std::vector<Frame> frames_;
+    cv::Size force_;
+    cv::Mat color_, truth_raw_;
+};
+
+// A simulator scenario: `frames` poses drawn (seeded by the scenario's seed) along and around
+// the straight traverse from the base camp to the goal: a point at a uniform fraction of the
+// way, up to +-25 m to either side, heading along the traverse +-40 deg, every fourth frame
+// any heading. The chassis is settled on the terrain there (its roll and pitch follow the
+// ground), rendered at the config's camera size with the renderer's true land mask (terrain or
+// mountains = ground, as the real sets label land). The prediction is the flat-ground horizon
+// of that camera pose with the roll and pitch off by N(0, 1 deg) each, as an accelerometer
+// would measure them.
+class SimSource : public FrameSource {
+  public:
+    static std::unique_ptr<SimSource> create(const std::string& scenario, int frames,
+                                             std::string& err) {
+        const std::string src = SNOMOTE_SOURCE_DIR;
+        core::Config cfg, scen;
+        core::ConfigError cerr;
+        if (!core::loadConfig(src + "/config/sim.toml", cfg, cerr) ||
+            !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, cerr)) {
+            err = cerr.message;
+            return nullptr;
+        }
+        cfg.sim = scen.sim;
+        auto world = sim::World::create(cfg, err);
+        if (!world) return nullptr;
+        return std::unique_ptr<SimSource>(new SimSource(std::move(world), cfg, frames));
+    }
+    int count() const override { return frames_; }
+    bool get(int i, Labelled& out) override {
+        const Draw& d = draws_[static_cast<size_t>(i)];
+        const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
+        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
+        world_->renderer().render(cam, static_cast<uint64_t>(i) + 1, out.gray, &truth_);
+        truth_.land_mask.copyTo(out.truth);
+        // Up in camera coordinates, tilted by the simulated attitude error.
+        const Eigen::Matrix3d err =
+            (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
+             Eigen::AngleAxisd(d.pitch_err_rad, Eigen::Vector3d::UnitX()))
+                .toRotationMatrix();
+        const Eigen::Vector3d up = err * (cam.r_world_cam.transpose() * Eigen::Vector3d::UnitZ());
+        const sim::CameraIntrinsics& k = world_->intrinsics();
+        out.predicted =
+            vision::predictHorizonFromUp(cv::Vec3d(up.x(), up.y(), up.z()), k.fx, k.fy, k.cx, k.cy);
+        char name[32];
+        std::snprintf(name, sizeof name, "%06d", i);
+        out.name = name;
+        return true;
+    }
+
+  private:
+    struct Draw {
+        double east_m, north_m, yaw_rad, roll_err_rad, pitch_err_rad;
+    };
+    SimSource(std::unique_ptr<sim::World> world, const core::Config& cfg, int frames)
+        : world_(std::move(world)), frames_(frames) {
+        const sim::Terrain& t = world_->terrain();
+        const Eigen::Vector2d goal(cfg.sim.goal_east_m, cfg.sim.goal_north_m);
+        const double len = std::max(1.0, goal.norm());
+        const Eigen::Vector2d along = goal / len;
+        const Eigen::Vector2d side(-along.y(), along.x());
+        const double heading = std::atan2(along.y(), along.x());  // yaw, CCW from east
+        std::mt19937_64 rng(static_cast<uint64_t>(cfg.sim.seed) * 0x9E3779B97F4A7C15ULL + 5u);
+        std::uniform_real_distribution<double> u01(0.0, 1.0);
+        std::uniform_real_distribution<double> lateral(-25.0, 25.0);
+        std::uniform_real_distribution<double> turn(-40.0, 40.0);
+        std::uniform_real_distribution<double> any(-180.0, 180.0);
+        std::normal_distribution<double> att(0.0, 1.0);
+        constexpr double kDeg = std::numbers::pi / 180.0;
+        constexpr double kMarginM = 15.0;
+        for (int i = 0; i < frames; ++i) {
+            Eigen::Vector2d p = u01(rng) * goal + lateral(rng) * side;
+            p.x() = std::clamp(p.x(), t.minEast() + kMarginM, t.maxEast() - kMarginM);
+            p.y() = std::clamp(p.y(), t.minNorth() + kMarginM, t.maxNorth() - kMarginM);
+            const double yaw = i % 4 == 3 ? any(rng) * kDeg : heading + turn(rng) * kDeg;
+            const double roll_err = att(rng) * kDeg;
+            const double pitch_err = att(rng) * kDeg;
+            draws_.push_back({p.x(), p.y(), yaw, roll_err, pitch_err});
+        }
+    }
+    std::unique_ptr<sim::World> world_;
+    int frames_;
+    std::vector<Draw> draws_;
+    sim::GroundTruth truth_;
+};
+
+int runDataset(const std::string& dataset, FrameSource& source,
+               const std::vector<std::string>& methods, const std::string& dump_dir,
+               const core::Config& cfg, bool per_frame) {
+    std::fprintf(stderr, "horizon: %s: %d frames\n", dataset.c_str(), source.count());
     const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
     const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
     std::map<std::string, MethodStats> stats;
     Segmenters seg;
     int unreadable = 0;
-    cv::Mat color, gray, truth_raw, truth;
-    for (const Frame& f : frames) {
-        color = cv::imread(f.image.string(), cv::IMREAD_COLOR);
-        truth_raw = cv::imread(f.mask.string(), cv::IMREAD_GRAYSCALE);
-        if (color.empty() || truth_raw.empty()) {
+    double hl_conf_sum = 0.0;
+    Labelled f;
+    for (int i = 0; i < source.count(); ++i) {
+        if (!source.get(i, f)) {
             ++unreadable;
             continue;
         }
-        cv::cvtColor(color, gray, cv::COLOR_BGR2GRAY);
-        if (force_size.area() > 0 && gray.size() != force_size)
-            cv::resize(gray, gray, force_size, 0, 0, cv::INTER_AREA);
-        if (truth_raw.size() != gray.size())
-            cv::resize(truth_raw, truth_raw, gray.size(), 0, 0, cv::INTER_NEAREST);
-        cv::threshold(truth_raw, truth, 127, 255, cv::THRESH_BINARY);
-        if (seg.size != gray.size()) {
-            seg.size = gray.size();
+        if (seg.size != f.gray.size()) {
+            seg.size = f.gray.size();
             seg.hl = std::make_unique<vision::HorizonDetector>(hp, seg.size);
             seg.base = std::make_unique<vision::GroundBaselines>(bp, seg.size);
         }
-        // No pose in these sets: the prediction is a level camera, horizon through the centre.
-        const double f_px = gray.cols;
-        const vision::HorizonLine predicted = vision::predictHorizonFlatGround(
-            0.0, 0.0, f_px, f_px, 0.5 * (gray.cols - 1), 0.5 * (gray.rows - 1));
         for (const std::string& m : methods) {
             const auto t0 = std::chrono::steady_clock::now();
             const cv::Mat* pred = nullptr;
             if (m == "HL") {
-                seg.hl->detect(gray, predicted);
+                seg.hl->detect(f.gray, f.predicted);
                 pred = &seg.hl->result().ground_mask;
             } else if (m == "AHT") {
-                seg.base->aht(gray);
+                seg.base->aht(f.gray);
                 pred = &seg.base->mask();
             } else if (m == "AHT-S") {
-                seg.base->ahtSeed(gray);
+                seg.base->ahtSeed(f.gray);
                 pred = &seg.base->mask();
             } else {
-                seg.base->regionGrow(gray);
+                seg.base->regionGrow(f.gray);
                 pred = &seg.base->mask();
             }
             const auto t1 = std::chrono::steady_clock::now();
             MethodStats& s = stats[m];
             s.seconds += std::chrono::duration<double>(t1 - t0).count();
-            s.errors.push_back(errorPct(*pred, truth));
-            if (m == "HL" && seg.hl->result().fallback) ++s.fallbacks;
+            s.errors.push_back(errorPct(*pred, f.truth));
+            if (m == "HL") {
+                if (seg.hl->result().fallback) ++s.fallbacks;
+                hl_conf_sum += seg.hl->result().confidence;
+            }
             if (per_frame)
-                std::fprintf(stderr, "frame %s %s %.2f\n", f.image.filename().string().c_str(),
-                             m.c_str(), s.errors.back());
-            if (!dump_dir.empty() && m == "HL") writeOverlay(dump_dir, f.image.filename(), gray, *pred, truth);
+                std::fprintf(stderr, "frame %s %s %s %.2f%s\n", dataset.c_str(), f.name.c_str(),
+                             m.c_str(), s.errors.back(),
+                             m == "HL" && seg.hl->result().fallback ? " fallback" : "");
+            if (!dump_dir.empty() && m == "HL")
+                writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
         }
     }
     for (const std::string& m : methods) {
         const MethodStats& s = stats[m];
         const auto n = static_cast<int64_t>(s.errors.size());
         JsonLine line("horizon");
-        line.add("dataset", ds.name)
+        line.add("dataset", dataset)
             .add("method", m)
             .add("frames", n)
             .add("median_error_pct", median(s.errors))
@@ -218,11 +354,16 @@ int runDataset(const Dataset& ds, const std::vector<std::string>& methods, int l
             .add("width", seg.size.width)
             .add("height", seg.size.height)
             .add("unreadable", unreadable);
-        if (m == "HL") line.add("fallbacks", s.fallbacks);
+        if (m == "HL")
+            line.add("fallbacks", s.fallbacks)
+                .add("mean_confidence", n ? hl_conf_sum / static_cast<double>(n) : 0.0);
         line.print();
     }
     return 0;
 }
+
+const char* const kScenarios[] = {"rolling-hills", "flat-whiteout", "crevasse-field",
+                                  "mountain-edge"};
 
 }  // namespace
 
@@ -245,6 +386,17 @@ int benchHorizon(const Args& args) {
         return 2;
     }
     std::vector<Dataset> datasets;
+    std::vector<std::string> scenarios;
+    std::string scenario_list;
+    double sim_frames = 0.0;
+    if (!optionString(args, "--scenarios", "", scenario_list) ||
+        !optionDouble(args, "--sim-frames", 100.0, sim_frames))
+        return 2;
+    if (sim_frames < 1.0) {
+        std::fprintf(stderr, "horizon: --sim-frames must be >= 1\n");
+        return 2;
+    }
+    bool explicit_sets = false;
     if (!images.empty() || !masks.empty()) {
         if (images.empty() || masks.empty()) {
             std::fprintf(stderr, "horizon: --images and --masks go together\n");
@@ -254,15 +406,27 @@ int benchHorizon(const Args& args) {
         std::string name = dir.parent_path().filename().string();
         if (name.empty()) name = dir.filename().string();
         datasets.push_back({name, images, masks});
+        explicit_sets = true;
     } else {
         std::vector<std::string> roots;
         for (size_t i = 0; i + 1 < args.size(); ++i)
             if (args[i] == "--data-root") roots.push_back(args[i + 1]);
-        // The shipped real sets; simulator scenario roots are added here when they land.
+        const bool no_folders = roots.size() == 1 && roots[0] == "none";
+        explicit_sets = !roots.empty() && !no_folders;
         if (roots.empty()) roots.push_back(std::string(SNOMOTE_SHARED_DATA_DIR) + "/horizon");
-        for (const std::string& r : roots) scanRoot(r, datasets);
+        if (!no_folders)
+            for (const std::string& r : roots) scanRoot(r, datasets);
     }
-    if (datasets.empty()) {
+    // Simulator scenarios: all of them by default, none when a folder was named, or the list.
+    if (scenario_list.empty()) {
+        if (!explicit_sets) scenarios.assign(std::begin(kScenarios), std::end(kScenarios));
+    } else if (scenario_list != "none") {
+        std::stringstream ss(scenario_list);
+        std::string sc;
+        while (std::getline(ss, sc, ','))
+            if (!sc.empty()) scenarios.push_back(sc);
+    }
+    if (datasets.empty() && scenarios.empty()) {
         std::fprintf(stderr, "horizon: no dataset found (need images/ and masks/land/)\n");
         return 1;
     }
@@ -295,8 +459,35 @@ int benchHorizon(const Args& args) {
     }
     const bool per_frame = hasFlag(args, "--per-frame");
     int rc = 0;
-    for (const Dataset& ds : datasets)
-        rc |= runDataset(ds, methods, static_cast<int>(limit), force, dump_dir, cfg, per_frame);
+    for (const std::string& sc : scenarios) {
+        std::string err;
+        const int n = limit > 0.0 ? std::min(static_cast<int>(limit), static_cast<int>(sim_frames))
+                                  : static_cast<int>(sim_frames);
+        std::unique_ptr<SimSource> src = SimSource::create(sc, n, err);
+        if (!src) {
+            std::fprintf(stderr, "horizon: scenario %s: %s\n", sc.c_str(), err.c_str());
+            rc = 1;
+            continue;
+        }
+        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame);
+    }
+    for (const Dataset& ds : datasets) {
+        int missing = 0;
+        std::vector<Frame> frames = listFrames(ds, missing);
+        if (frames.empty()) {
+            std::fprintf(stderr, "horizon: %s: no image with a mask in %s\n", ds.name.c_str(),
+                         ds.images.string().c_str());
+            rc = 1;
+            continue;
+        }
+        if (missing)
+            std::fprintf(stderr, "horizon: %s: %d images without a mask skipped\n",
+                         ds.name.c_str(), missing);
+        if (limit > 0 && static_cast<double>(frames.size()) > limit)
+            frames.resize(static_cast<size_t>(limit));
+        FolderSource src(std::move(frames), force);
+        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame);
+    }
     return rc;
 }
 

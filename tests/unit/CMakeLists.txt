@@ -33,6 +33,9 @@ snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::visi
 snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
+snomote_add_test(edge_front_test SOURCES vision/edge_front_test.cpp DEPS snomote::vision)
+# The front end's header is private to the module.
+target_include_directories(edge_front_test PRIVATE ${PROJECT_SOURCE_DIR}/src/vision)
 
 snomote_add_test(camera_model_test SOURCES slam/camera_model_test.cpp DEPS snomote::slam LABELS core)
 snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS snomote::slam LABELS core)
@@ -59,7 +62,8 @@ snomote_add_test(sim_gps_test SOURCES sim/gps_test.cpp DEPS snomote::sim)
 snomote_add_test(sim_lockstep_test SOURCES sim/lockstep_test.cpp DEPS snomote::sim)
 snomote_add_test(actuate_test SOURCES daemon/actuate_test.cpp DEPS snomote::daemon LABELS core)
 snomote_add_test(actuate_alloc_test SOURCES daemon/actuate_alloc_test.cpp DEPS snomote::daemon snomote::pwm LABELS core)
-snomote_add_test(horizon_alloc_test SOURCES vision/horizon_alloc_test.cpp DEPS snomote::vision)
+snomote_add_test(horizon_alloc_test SOURCES vision/horizon_alloc_test.cpp
+                 DEPS snomote::vision snomote_test_support)
 snomote_add_test(image_folder_camera_test SOURCES capture/image_folder_camera_test.cpp DEPS snomote::capture)
 snomote_add_test(mjpeg_stream_test SOURCES capture/mjpeg_stream_test.cpp DEPS snomote::capture Threads::Threads)
 snomote_add_test(v4l2_camera_test SOURCES v4l2/v4l2_camera_test.cpp DEPS snomote::v4l2)

@@ -20,6 +20,12 @@ struct Config;
 
 namespace snomote::vision {
 
+namespace detail {
+class AreaReducer;
+class GaussianSmoother;
+class CannyDetector;
+}  // namespace detail
+
 struct HorizonParams {
     // Working resolution: frames wider than this are reduced (cv::INTER_AREA) first.
     int work_width_px = 320;
@@ -53,6 +59,12 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg);
 // right). Intrinsics in pixels. Returns a line in the same pixel frame as fx..cy.
 HorizonLine predictHorizonFlatGround(double pitch_rad, double roll_rad, double fx_px, double fy_px,
                                      double cx_px, double cy_px);
+
+// The same from the "up" direction (against gravity) in camera coordinates (x right, y down,
+// z forward), e.g. the accelerometer's specific force rotated into the camera frame or the
+// pose estimate's R_cam_world * (0, 0, 1). Need not be unit length.
+HorizonLine predictHorizonFromUp(const cv::Vec3d& up_cam, double fx_px, double fy_px, double cx_px,
+                                 double cy_px);
 
 struct HorizonResult {
     std::vector<float> rows;  // horizon row per image column (may lie outside [0, height))
@@ -101,6 +113,9 @@ class HorizonDetector {
     cv::Mat small_;
     cv::Mat blurred_;
     cv::Mat edges_;
+    std::unique_ptr<detail::AreaReducer> reducer_;
+    std::unique_ptr<detail::GaussianSmoother> smoother_;
+    std::unique_ptr<detail::CannyDetector> canny_;
     std::unique_ptr<SegmentScorer> scorer_;
     std::vector<cv::Point> chain_points_;
     std::vector<int> chain_end_;
