@@ -323,12 +323,20 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
             if ((far.x - pos.x) * static_cast<float>(dir) < 1.0F) continue;
             const float traj_y = pos.y + slope * (near.x - pos.x);
             const float conn = std::hypot(near.x - pos.x, near.y - pos.y);
-            const float jump = std::abs(near.y - traj_y);
-            // Connecting: the unsupported link plus its deviation from the trajectory, minus
-            // the candidate's weight relative to the seed's.
+            // How far the path would leave the trajectory: at the link and at the candidate's
+            // far end (a candidate bending away from the trajectory redirects the horizon).
+            const float jump = std::abs(near.y - traj_y) +
+                               std::abs(far.y - (pos.y + slope * (far.x - pos.x)));
+            // Connecting: the unsupported link plus its deviation from the trajectory, plus
+            // the candidate's own course, which counts as supported only in proportion to its
+            // weight relative to the seed's, minus that relative weight. A weak candidate thus
+            // costs about as much as the unsupported extension it would replace and cannot
+            // redirect the path; a strong one can.
+            const float rel = std::min(1.0F, c.weight / w_seed);
             const float cost_connect =
-                (conn + static_cast<float>(p.jump_penalty) * jump) * inv_w -
-                static_cast<float>(p.support_gain) * std::min(1.0F, c.weight / w_seed);
+                (conn + static_cast<float>(p.jump_penalty) * jump + (1.0F - rel) * c.length()) *
+                    inv_w -
+                static_cast<float>(p.support_gain) * rel;
             // Extending the trajectory, unsupported, to the candidate's far end point.
             const float cost_extend =
                 std::abs(far.x - pos.x) * std::sqrt(1.0F + slope * slope) * inv_w;

@@ -231,5 +231,24 @@ TEST(Extend, AStrongNearbyCandidateRedirectsThePath) {
     EXPECT_NEAR(path.back().y, 58.0F, 1e-4);
 }
 
+
+TEST(Extend, AWeakAdjacentCandidateBendingAwayCannotRedirect) {
+    // Hand-computed costs (width 320, jump_penalty 2, support_gain 1) for the candidate that
+    // starts 2 px after the seed's end and falls 60 px (a near crest below a far horizon):
+    //   connect = (2 + 2 * (0 + 60) + (1 - 0.05) * hypot(98, 60)) / 320 - 0.05 = 0.672
+    //   extend  = 100 / 320 = 0.3125: the trajectory wins.
+    // With weight 0.9 relative to the seed: (2 + 120 + 0.1 * 114.9) / 320 - 0.9 < 0: joined.
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    std::vector<Segment> weak = {weighted(100, 50, 200, 50, 1.0F),
+                                 weighted(202, 50, 300, 110, 0.05F)};
+    EXPECT_EQ(extendHorizon(weak, 0, 320, ExtendParams{}, path, used), 0);
+    EXPECT_NEAR(path.back().y, 50.0F, 1e-4);
+    std::vector<Segment> strong = {weighted(100, 50, 200, 50, 1.0F),
+                                   weighted(202, 50, 300, 110, 0.9F)};
+    EXPECT_EQ(extendHorizon(strong, 0, 320, ExtendParams{}, path, used), 1);
+    EXPECT_GT(path.back().y, 100.0F);
+}
+
 }  // namespace
 }  // namespace snomote::vision

@@ -139,6 +139,51 @@ TEST(HorizonDetector, FullWhiteoutFallsBackToThePrediction) {
     EXPECT_NEAR(det.result().rows[50], 105.0, 1e-4);
 }
 
+TEST(HorizonDetector, CutsASnowCappedMountainOffAtItsFoot) {
+    // Snow below row 150, a dark rock mountain (gray 95) rising to row 60 between x = 110 and
+    // 210 with a snow cap above row 85, overcast sky above. The mountain's outline and the
+    // cap are strong edges, but below them lie non-snow pixels (eq. 14-15), so the horizon runs
+    // along the snow line at the mountain's foot, as the thesis wants (3.1.4, colour column).
+    auto snow_line = [](double) { return 150.0; };
+    cv::Mat img = test::scene(kSize, snow_line, 175, 2, 215, 4, 21);
+    cv::RNG rng(23);
+    for (int y = 60; y <= 150; ++y) {
+        const double half = 50.0 * (y - 60) / 90.0;
+        for (int x = static_cast<int>(160 - half); x <= static_cast<int>(160 + half); ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(
+                (y < 85 ? 215.0 : 95.0) + rng.gaussian(4));
+    }
+    HorizonDetector det(HorizonParams{}, kSize);
+    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    EXPECT_FALSE(det.result().fallback);
+    double mean = 0, worst = 0;
+    rowError(det.result(), snow_line, mean, worst);
+    EXPECT_LT(mean, 3.0);
+    // Under the mountain too, not over its flanks or its cap.
+    for (int x = 140; x <= 180; ++x) EXPECT_GT(det.result().rows[static_cast<size_t>(x)], 140.0F) << x;
+}
+
+TEST(HorizonDetector, FeaturelessFrameReportsNoConfidenceAndKeepsThePrediction) {
+    // A uniform frame: no edge at all, so no candidate; the result says so (confidence 0,
+    // fallback) and the rows are the given prediction, not an invented line.
+    const cv::Mat img(kSize, CV_8UC1, cv::Scalar(221));
+    HorizonDetector det(HorizonParams{}, kSize);
+    const HorizonLine pred{84.0, -0.05};
+    ASSERT_TRUE(det.detect(img, pred));
+    EXPECT_TRUE(det.result().fallback);
+    EXPECT_EQ(det.result().candidates, 0);
+    EXPECT_DOUBLE_EQ(det.result().confidence, 0.0);
+    for (int x = 0; x < kSize.width; x += 40)
+        EXPECT_NEAR(det.result().rows[static_cast<size_t>(x)], 84.0 - 0.05 * x, 1e-4);
+    EXPECT_EQ(det.result().ground_mask.at<uint8_t>(239, 0), 255);
+    EXPECT_EQ(det.result().ground_mask.at<uint8_t>(70, 0), 0);
+    // A pose-predicted horizon (camera pitched up 5 deg, rolled 3 deg) is used as given.
+    const HorizonLine posed = predictHorizonFlatGround(0.087, 0.052, 300, 300, 159.5, 119.5);
+    ASSERT_TRUE(det.detect(img, posed));
+    EXPECT_TRUE(det.result().fallback);
+    EXPECT_NEAR(det.result().rows[10], posed.rowAt(10), 1e-3);
+}
+
 TEST(HorizonDetector, WorksAtFullResolutionThroughTheWorkingScale) {
     const cv::Size big(640, 480);
     auto truth = [](double x) { return 200.0 + 0.1 * x; };
