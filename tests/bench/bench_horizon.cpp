@@ -335,6 +335,21 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 std::fprintf(stderr, "frame %s %s %s %.2f%s\n", dataset.c_str(), f.name.c_str(),
                              m.c_str(), s.errors.back(),
                              m == "HL" && seg.hl->result().fallback ? " fallback" : "");
+            if (per_frame && m == "HL") {
+                // The three best candidates with their weights (working pixels), to see why.
+                std::vector<vision::Segment> c = seg.hl->candidates();
+                std::sort(c.begin(), c.end(), [](const vision::Segment& a, const vision::Segment& b) {
+                    return a.weight > b.weight;
+                });
+                for (size_t k = 0; k < std::min<size_t>(3, c.size()); ++k)
+                    std::fprintf(stderr,
+                                 "  cand (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
+                                 "above %.2f column %.2f dist %.2f\n",
+                                 double(c[k].a.x), double(c[k].a.y), double(c[k].b.x),
+                                 double(c[k].b.y), double(c[k].weight), double(c[k].w_len),
+                                 double(c[k].w_below), double(c[k].w_above),
+                                 double(c[k].w_column), double(c[k].w_dist));
+            }
             if (!dump_dir.empty() && m == "HL")
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
         }
