@@ -35,6 +35,17 @@ bool AreaReducer::apply(const cv::Mat& src, cv::Mat& dst) {
     if (src.type() != CV_8UC1 || src.size() != src_ || dst.type() != CV_8UC1 ||
         dst.size() != dst_)
         return false;
+    if (src_.width == 2 * dst_.width && src_.height == 2 * dst_.height) {
+        // The rover's case (640x480 to 320x240): the rounded mean of each 2x2 block.
+        for (int y = 0; y < dst_.height; ++y) {
+            const uint8_t* a = src.ptr<uint8_t>(2 * y);
+            const uint8_t* b = src.ptr<uint8_t>(2 * y + 1);
+            uint8_t* d = dst.ptr<uint8_t>(y);
+            for (int x = 0; x < dst_.width; ++x)
+                d[x] = static_cast<uint8_t>((a[2 * x] + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] + 2) >> 2);
+        }
+        return true;
+    }
     const Tap* xt = xtaps_.data();
     const int* xb = xbegin_.data();
     for (int y = 0; y < src_.height; ++y) {
@@ -85,6 +96,7 @@ GaussianSmoother::GaussianSmoother(cv::Size size, double sigma_px) : size_(size)
     kernel_[static_cast<size_t>(n / 2)] =
         static_cast<uint16_t>(kernel_[static_cast<size_t>(n / 2)] + (256 - total));
     padded_.assign(static_cast<size_t>(size.width + n), 0);
+    acc_.assign(static_cast<size_t>(size.width), 0);
     hpass_.create(size, CV_16U);
 }
 
@@ -114,24 +126,26 @@ bool GaussianSmoother::apply(const cv::Mat& src, cv::Mat& dst) {
             pad[r - i] = s[reflect101(-i, w)];
             pad[r + w - 1 + i] = s[reflect101(w - 1 + i, w)];
         }
+        // Tap-outer loops over contiguous rows, so the compiler vectorises them; the sum
+        // stays below 255 * 256 and fits 16 bits.
         uint16_t* o = hpass_.ptr<uint16_t>(y);
-        for (int x = 0; x < w; ++x) {
-            uint32_t v = 0;
-            for (int j = 0; j < n; ++j) v += static_cast<uint32_t>(k[j]) * pad[x + j];
-            o[x] = static_cast<uint16_t>(v);
+        std::fill(o, o + w, static_cast<uint16_t>(0));
+        for (int j = 0; j < n; ++j) {
+            const uint16_t kj = k[j];
+            const uint8_t* pj = pad + j;
+            for (int x = 0; x < w; ++x) o[x] = static_cast<uint16_t>(o[x] + kj * pj[x]);
         }
     }
+    uint32_t* acc = acc_.data();
     for (int y = 0; y < h; ++y) {
-        uint8_t* d = dst.ptr<uint8_t>(y);
-        // Rows y - r .. y + r; all in range away from the top and bottom borders.
-        const uint16_t* rows[64];
-        const int taps = std::min(n, 64);
-        for (int j = 0; j < taps; ++j) rows[j] = hpass_.ptr<uint16_t>(reflect101(y - r + j, h));
-        for (int x = 0; x < w; ++x) {
-            uint32_t v = 1U << 15;
-            for (int j = 0; j < taps; ++j) v += static_cast<uint32_t>(k[j]) * rows[j][x];
-            d[x] = static_cast<uint8_t>(std::min<uint32_t>(255, v >> 16));
+        std::fill(acc, acc + w, 1U << 15);
+        for (int j = 0; j < n; ++j) {
+            const uint32_t kj = k[j];
+            const uint16_t* row = hpass_.ptr<uint16_t>(reflect101(y - r + j, h));
+            for (int x = 0; x < w; ++x) acc[x] += kj * row[x];
         }
+        uint8_t* d = dst.ptr<uint8_t>(y);
+        for (int x = 0; x < w; ++x) d[x] = static_cast<uint8_t>(std::min<uint32_t>(255U, acc[x] >> 16));
     }
     return true;
 }
@@ -164,15 +178,16 @@ bool CannyDetector::apply(const cv::Mat& src, cv::Mat& edges, double low, double
         int16_t* dx = gx_.ptr<int16_t>(y);
         int16_t* dy = gy_.ptr<int16_t>(y);
         int32_t* m = mag_.ptr<int32_t>(y + 1) + 1;
-        for (int x = 0; x < w; ++x) {
-            const int l = x > 0 ? x - 1 : 0;
-            const int r = x < w - 1 ? x + 1 : w - 1;
+        auto at = [&](int x, int l, int r) {
             const int gx = (p[r] + 2 * c[r] + q[r]) - (p[l] + 2 * c[l] + q[l]);
             const int gy = (q[l] + 2 * q[x] + q[r]) - (p[l] + 2 * p[x] + p[r]);
             dx[x] = static_cast<int16_t>(gx);
             dy[x] = static_cast<int16_t>(gy);
             m[x] = std::abs(gx) + std::abs(gy);
-        }
+        };
+        at(0, 0, 1);
+        for (int x = 1; x < w - 1; ++x) at(x, x - 1, x + 1);  // branch-free, vectorised
+        at(w - 1, w - 2, w - 1);
     }
     // Non-maximum suppression (cv::Canny's direction test: tan 22.5 deg in 15-bit fixed point).
     constexpr int kShift = 15;

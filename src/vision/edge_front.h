@@ -50,6 +50,7 @@ class GaussianSmoother {
     cv::Size size_;
     std::vector<uint16_t> kernel_;
     std::vector<uint8_t> padded_;  // one source row with its reflected borders
+    std::vector<uint32_t> acc_;    // one output row of the vertical pass
     cv::Mat hpass_;                // CV_16U: horizontal pass, one row per source row
 };
 
