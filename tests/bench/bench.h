@@ -19,5 +19,6 @@ int benchControlTick(const Args& args);
 int benchRender(const Args& args);
 int benchNmea(const Args& args);
 int benchSlam(const Args& args);
+int benchFeatures(const Args& args);
 
 }  // namespace snomote::bench

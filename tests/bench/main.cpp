@@ -32,6 +32,9 @@ const Subcommand kSubcommands[] = {
      "[--ticks N]  the control stage alone, time per tick (for callgrind)"},
     {"mission", snomote::bench::benchMission,
      "[--scenario NAME] [--max-s S]  the daemon's whole mission on a simulator scenario"},
+    {"features", snomote::bench::benchFeatures,
+     "[--scenario NAME] [--frames N] [--detectors orb,gftt,harris,sift,akaze,mser] [--width W]\n"
+     "             [--frames-hz F] [--capacity C] [--threads N]  tables 4-5: inliers per detector"},
     {"slam", snomote::bench::benchSlam,
      "[--scenario NAME] [--particles N] [--gps thesis|realistic]  FastSLAM + GPS vs truth"},
 };

@@ -72,4 +72,5 @@ snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
                  DEPS snomote::record snomote::opencv snomote_test_support)
 snomote_add_test(sim_world_test SOURCES sim/world_test.cpp DEPS snomote::sim)
 snomote_add_test(feature_extractor_test SOURCES features/extractor_test.cpp DEPS snomote::features LABELS core)
+snomote_add_test(feature_matching_test SOURCES features/matching_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(mission_run_test SOURCES daemon/mission_run_test.cpp DEPS snomote::daemon snomote::sim)
