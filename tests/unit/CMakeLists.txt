@@ -39,9 +39,10 @@ snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS sno
 snomote_add_test(resample_test SOURCES slam/resample_test.cpp DEPS snomote::slam LABELS core)
 
 snomote_add_test(landmark_pool_test SOURCES slam/landmark_pool_test.cpp DEPS snomote::slam LABELS core)
-# Not labelled core: under qemu-aarch64 LandmarkEkfConvergesFromKnownStraightPath creates a
-# second landmark at one step (an association on a knife edge that x86-64 and aarch64 libm
-# decide differently). Runs natively and under ASan until that is understood.
+# Not labelled core: under qemu-aarch64 LandmarkEkfConvergesFromKnownStraightPath created a
+# second landmark at one step. Its landmark then sat exactly 3 sigma (the gate) from its
+# ground-plane prior, so 13 of 300 pixel-noise draws failed on x86-64 too; it now sits at 0.75
+# sigma (0 of 300 fail). Put it back on the core label after one passing qemu run.
 snomote_add_test(fast_slam_test SOURCES slam/fast_slam_test.cpp
                  DEPS snomote::slam snomote_test_support)
 target_include_directories(fast_slam_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -100,10 +100,14 @@ TEST(FastSlam, LandmarkEkfConvergesFromKnownStraightPath) {
     FastSlamParams p = smallParams(1);
     FastSlam f(p);
     f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
-    // 0.2 m above the ground plane the initialisation assumes: its ray meets the plane at 50 m,
-    // 2.5 times too far (3 sigma of the initial inverse depth).
+    // In a 0.3 m dip below the ground plane the initialisation assumes: its ray meets the plane
+    // at 12.6 m instead of 20.2 m, an inverse-depth error of 0.75 sigma of the prior (sigma =
+    // init_inverse_depth_sigma_frac * 1 / 12.6 m). The truth then stays well inside the 3-sigma
+    // gate at every step. (The point used to sit 0.2 m above the plane, 2.5 times too far:
+    // exactly 3 sigma, on the gate's edge, so whether a step associated or made a second
+    // landmark was decided by rounding, differently on aarch64.)
     test::SyntheticWorld world(3, 0, 0, 0, 0, 0.0, 0);
-    world.add(Eigen::Vector3d(20.0, 3.0, 0.3));
+    world.add(Eigen::Vector3d(20.0, 3.0, -0.3));
     std::vector<Observation> obs;
     double first_error = -1.0;
     for (int k = 0; k <= 60; ++k) {
@@ -120,7 +124,7 @@ TEST(FastSlam, LandmarkEkfConvergesFromKnownStraightPath) {
         }
     }
     const double error = (landmarkPoint(f, 0, 0) - world.points[0]).norm();
-    EXPECT_GT(first_error, 20.0);
+    EXPECT_GT(first_error, 6.0);  // converges from metres off, not from a lucky start
     EXPECT_LT(error, 0.3);
     ExportedLandmark out[4];
     ASSERT_EQ(f.exportConverged(out), 1u);
