@@ -15,7 +15,9 @@ ActuateStage::ActuateStage(const core::Config& cfg)
 std::unique_ptr<ActuateStage> ActuateStage::create(const core::Config& cfg, int64_t loop_period_ns,
                                                    std::string& error, SimIo* sim) {
     std::unique_ptr<ActuateStage> s(new ActuateStage(cfg));
-    if (cfg.actuators.backend == "sim") {
+    // Devices supplied by the caller (the simulator's outputs, or none in replay) replace
+    // whatever backend the config names: nothing is opened.
+    if (cfg.actuators.backend == "sim" || sim) {
         drivers::ServoParams servo;
         if (!drivers::servoParamsFromConfig(cfg, servo, error)) return nullptr;
         SimIo none;

@@ -30,9 +30,9 @@ class ActuateStage {
     };
 
     // Opens what the config names (actuators.backend, gpio.estop_line, gpio.led_line,
-    // can.enable). With backend "sim" nothing is opened: `sim` supplies the devices (null =
-    // none). nullptr with a message naming the device when something configured cannot be
-    // opened.
+    // can.enable). With backend "sim" or a non-null `sim` nothing is opened: `sim` supplies the
+    // devices (null members = none; replay passes an empty set). nullptr with a message naming
+    // the device when something configured cannot be opened.
     static std::unique_ptr<ActuateStage> create(const core::Config& cfg, int64_t loop_period_ns,
                                                 std::string& error, SimIo* sim = nullptr);
     ~ActuateStage();  // shutdown()

@@ -1,12 +1,14 @@
 #include "daemon.h"
 
+#include <GeographicLib/LocalCartesian.hpp>
+
 #include <cinttypes>
 #include <cmath>
 
 #include "snomote/core/log.h"
 #include "snomote/core/realtime.h"
 #include "pipeline.h"
-#include "sim_hardware.h"
+#include "sources.h"
 #include "snomote/sim/world.h"
 
 namespace snomote::daemon {
@@ -44,6 +46,46 @@ void Daemon::adoptSimScenario(core::Config& cfg) const {
     cfg.mission.start_heading_deg = cfg.sim.start_heading_deg;
 }
 
+// A simulated dataset records its base camp (the ENU origin of its ground truth) and goal;
+// the replay adopts them, so the estimates and the truth share one frame. A recorded dataset
+// has neither: the config's mission stands.
+void Daemon::adoptReplayDataset(core::Config& cfg) const {
+    if (!sources_ || !sources_->dataset) return;
+    const replay::Dataset& d = *sources_->dataset;
+    if (!d.has_base) return;
+    GeographicLib::LocalCartesian enu(d.base_lat_deg, d.base_lon_deg, d.base_alt_m);
+    cfg.mission.base_lat_deg = d.base_lat_deg;
+    cfg.mission.base_lon_deg = d.base_lon_deg;
+    cfg.mission.base_alt_m = d.base_alt_m;
+    if (d.has_goal) {
+        enu.Reverse(d.goal_east_m, d.goal_north_m, 0.0, cfg.mission.goal_lat_deg,
+                    cfg.mission.goal_lon_deg, cfg.mission.goal_alt_m);
+        cfg.mission.goal_alt_m = d.base_alt_m;
+    }
+}
+
+// Chooses the sensors (sources.h) and, for a replay, puts the loop on the simulated clock at
+// the dataset's first timestamp. kExitOk or the exit code, with `error` set.
+int Daemon::setUpSources(std::string& error) {
+    sources_ = std::make_unique<SensorSources>();
+    if (!options_.replay_dir.empty()) {
+        replay::DatasetPtr data = replay::Dataset::open(options_.replay_dir, error);
+        if (!data) return kExitConfig;
+        SNOMOTE_INFO(kLog, "replaying %s from t = %.3f s to %.3f s: %s", data->dir().c_str(),
+                     static_cast<double>(data->firstTimeNs()) * 1e-9,
+                     static_cast<double>(data->lastTimeNs()) * 1e-9, data->summary().c_str());
+        clock_ = std::make_unique<core::SimClock>(data->firstTimeNs());
+        replaySources(cfg_, data, *clock_, *sources_);
+        adoptReplayDataset(cfg_);
+        return kExitOk;
+    }
+    if (sim_) {
+        worldSources(cfg_, *sim_, *sources_);
+        return kExitOk;
+    }
+    return roverSources(cfg_, *sources_, error) ? kExitOk : kExitHardware;
+}
+
 std::vector<core::StageSpec> Daemon::buildStages() {
     std::vector<core::StageSpec> stages;
     // First in the tick: the simulated world advances one period under the actuator outputs
@@ -77,6 +119,7 @@ void Daemon::reloadConfig() {
         return;
     }
     adoptSimScenario(fresh);
+    adoptReplayDataset(fresh);
     for (const std::string& key : core::applyReload(fresh, cfg_))
         SNOMOTE_WARN(kLog, "reload: %s is not reloadable; the new value applies after a restart",
                      key.c_str());
@@ -94,6 +137,13 @@ void Daemon::betweenTicks() {
                      cfg_.mission.exit_after_arrival_s);
         flags_.stop.store(true);
     }
+    if (sources_ && sources_->dataset && !replay_done_ &&
+        clock_->nowNs() > sources_->dataset->lastTimeNs()) {
+        replay_done_ = true;
+        SNOMOTE_INFO(kLog, "replay finished: the dataset ends at t = %.3f s",
+                     static_cast<double>(sources_->dataset->lastTimeNs()) * 1e-9);
+        flags_.stop.store(true);
+    }
     if (flags_.reload.exchange(false)) reloadConfig();
     if (flags_.dump.exchange(false)) scheduler_->logStatistics();
     if (cfg_.loop.stats_interval_s > 0.0) {
@@ -108,6 +158,12 @@ void Daemon::betweenTicks() {
 
 int Daemon::start() {
     core::applyRealtime(static_cast<int>(cfg_.loop.realtime_priority), cfg_.loop.lock_memory);
+    if (!options_.replay_dir.empty() && cfg_.sim.enabled) {
+        SNOMOTE_ERROR(kLog, "--replay and [sim] enabled = true in %s are mutually exclusive: the "
+                            "dataset replaces the simulator",
+                      cfg_.source_path.empty() ? "the config" : cfg_.source_path.c_str());
+        return kExitConfig;
+    }
     if (cfg_.sim.enabled) {
         std::string error;
         sim_ = sim::World::create(cfg_, error);
@@ -117,19 +173,18 @@ int Daemon::start() {
         }
     }
     adoptSimScenario(cfg_);
-    std::string pipeline_error;
-    pipeline_ = Pipeline::create(cfg_, sim_.get(),
-                                 static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz)),
-                                 pipeline_error);
+    std::string error;
+    if (const int rc = setUpSources(error); rc != kExitOk) {
+        SNOMOTE_ERROR(kLog, "%s", error.c_str());
+        return rc;
+    }
+    const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
+    pipeline_ = Pipeline::create(cfg_, *sources_, period_ns, error);
     if (!pipeline_) {
-        SNOMOTE_ERROR(kLog, "%s", pipeline_error.c_str());
+        SNOMOTE_ERROR(kLog, "%s", error.c_str());
         return kExitHardware;
     }
-    ActuateStage::SimIo sim_io;
-    if (sim_) sim_io.outputs = simActuatorHardware(*sim_);
-    const auto period_ns = static_cast<int64_t>(std::llround(1e9 / cfg_.loop.rate_hz));
-    std::string error;
-    actuate_ = ActuateStage::create(cfg_, period_ns, error, sim_ ? &sim_io : nullptr);
+    actuate_ = ActuateStage::create(cfg_, period_ns, error, sources_->outputs.get());
     if (!actuate_) {
         SNOMOTE_ERROR(kLog, "%s", error.c_str());
         return kExitHardware;
@@ -137,8 +192,9 @@ int Daemon::start() {
     scheduler_ =
         std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages(), &exec_clock_);
     between_ticks_ = [this] { betweenTicks(); };
-    SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock", cfg_.loop.rate_hz,
-                 cfg_.loop.clock.c_str());
+    SNOMOTE_INFO(kLog, "running at %.1f Hz on the %s clock%s", cfg_.loop.rate_hz,
+                 sources_->dataset ? "sim" : cfg_.loop.clock.c_str(),
+                 sources_->drive_actuators ? "" : " (replay: no outputs are driven)");
     notifier_.ready();
     actuate_->start();
     return kExitOk;
@@ -153,8 +209,24 @@ int Daemon::finish() {
     notifier_.stopping();
     actuate_->shutdown();  // SIGTERM, SIGINT and --duration all end here: neutral, disarmed
     pipeline_->close(clock_->nowNs());
+    if (sources_->dataset) {
+        const SensorSources& src = *sources_;
+        SNOMOTE_INFO(kLog,
+                     "replay: %" PRIu64 " GPS bytes -> %" PRIu64 " fixes, %" PRIu64
+                     " weather samples, %" PRIu64 " frames delivered (%" PRIu64
+                     " dropped, %" PRIu64 " corrupt), %" PRIu64 " dataset rows skipped",
+                     src.replay_gps ? src.replay_gps->bytesDelivered() : 0, pipeline_->gpsFixes(),
+                     pipeline_->weatherSamples(),
+                     src.replay_camera ? src.replay_camera->framesDelivered() : 0,
+                     src.replay_camera ? src.replay_camera->framesDropped() : 0,
+                     src.replay_camera ? src.replay_camera->framesCorrupt() : 0,
+                     src.dataset->stats().skipped());
+    }
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,
-                 mission_done_ ? " (mission complete)" : flags_.stop.load() ? " (signal)" : "");
+                 mission_done_  ? " (mission complete)"
+                 : replay_done_ ? " (replay finished)"
+                 : flags_.stop.load() ? " (signal)"
+                                      : "");
     scheduler_->logStatistics();
     return kExitOk;
 }

@@ -24,6 +24,7 @@ class World;
 namespace snomote::daemon {
 
 class Pipeline;
+struct SensorSources;
 
 class Daemon {
 public:
@@ -55,6 +56,8 @@ private:
     void betweenTicks();
     void reloadConfig();
     void adoptSimScenario(core::Config& cfg) const;
+    void adoptReplayDataset(core::Config& cfg) const;
+    int setUpSources(std::string& error);
 
     core::Config cfg_;
     Options options_;
@@ -69,7 +72,9 @@ private:
     std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
     msg::DriveCommand command_;              // written by the control stage, read by actuate
     std::unique_ptr<Pipeline> pipeline_;      // sensing, localizer, mission, control, record
+    std::unique_ptr<SensorSources> sources_;  // what is left of them after the hand-over
     bool mission_done_ = false;
+    bool replay_done_ = false;
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;
 };

@@ -1,6 +1,7 @@
 #include "pipeline.h"
 
-#include "sim_hardware.h"
+#include "replay.h"
+#include "sources.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
 
@@ -14,7 +15,6 @@
 #include "snomote/mission/mission.h"
 #include "snomote/record/file_system.h"
 #include "snomote/record/recorder.h"
-#include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
 #include "snomote/weather/transfer.h"
 
@@ -69,42 +69,46 @@ bool routeFromConfig(const core::Config& cfg, const GeographicLib::LocalCartesia
 Pipeline::Pipeline(const core::Config& cfg) : cfg_(cfg) {}
 Pipeline::~Pipeline() = default;
 
-std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* world,
+std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, SensorSources& sources,
                                            int64_t period_ns, std::string& error) {
     std::unique_ptr<Pipeline> p(new Pipeline(cfg));
     p->period_ns_ = period_ns;
     p->enu_ = std::make_unique<GeographicLib::LocalCartesian>(
         cfg.mission.base_lat_deg, cfg.mission.base_lon_deg, cfg.mission.base_alt_m);
 
-    // GPS: the simulator's NMEA stream, or the serial device of [gps].
-    if (world) {
-        p->gps_ = std::make_unique<gps::GpsReceiver>(
-            borrowSerial(world->gpsSerial()),
-            gps::GpsReceiver::optionsFromConfig(cfg));
-    } else if (cfg.gps.enabled) {
-        p->gps_ = gps::GpsReceiver::fromConfig(cfg);
-        if (!p->gps_) {
-            error = cfg.source_path + ": gps.baud: " + std::to_string(cfg.gps.baud) +
-                    " is not a baud rate this system supports";
-            return nullptr;
+    if (cfg.record.enabled) {
+        record::CameraInfo cam;
+        cam.width_px = static_cast<int>(cfg.slam.camera_width_px);
+        cam.height_px = static_cast<int>(cfg.slam.camera_height_px);
+        cam.fx_px = cfg.slam.camera_fx_px;
+        cam.fy_px = cfg.slam.camera_fy_px;
+        cam.cx_px = cfg.slam.camera_cx_px;
+        cam.cy_px = cfg.slam.camera_cy_px;
+        cam.height_m = cfg.slam.camera_up_m;
+        cam.forward_m = cfg.slam.camera_forward_m;
+        cam.tilt_deg = cfg.slam.camera_pitch_down_deg;
+        p->recorder_ = record::Recorder::create(record::RecorderOptions::fromConfig(cfg), cam,
+                                                record::PosixFileSystem::instance(), error);
+        if (!p->recorder_) return nullptr;
+        // A field run recorded for --replay: the GPS bytes and ADC readings as the drivers
+        // read them (the commands go in record()).
+        if (cfg.record.raw_enabled) {
+            tapForRecording(sources, *p->recorder_, p->now_ns_, p->adc_row_);
+            p->tapped_ = true;
         }
     }
-
-    // Weather: the simulator's ADC channels through the same transfer functions, or IIO.
-    if (world) {
+    if (sources.gps)
+        p->gps_ = std::make_unique<gps::GpsReceiver>(std::move(sources.gps),
+                                                     gps::GpsReceiver::optionsFromConfig(cfg));
+    if (sources.weather) {
         p->weather_ = std::make_unique<drivers::WeatherSensors>(
             weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
-        static const sim::AdcSignal kSignal[weather::kChannelCount] = {
-            sim::AdcSignal::Temperature, sim::AdcSignal::Humidity, sim::AdcSignal::Pressure,
-            sim::AdcSignal::AccelX,      sim::AdcSignal::AccelY,   sim::AdcSignal::AccelZ,
-            sim::AdcSignal::Battery};
         for (int c = 0; c < weather::kChannelCount; ++c)
-            p->weather_->attach(static_cast<weather::Channel>(c),
-                                borrowAdc(world->adc(kSignal[c])));
-    } else if (cfg.adc.enable) {
-        p->weather_ = drivers::WeatherSensors::create(cfg, error);
-        if (!p->weather_) return nullptr;
+            if (sources.adc[c])
+                p->weather_->attach(static_cast<weather::Channel>(c), std::move(sources.adc[c]));
     }
+    p->camera_ = std::move(sources.camera);
+    p->replay_motion_ = std::move(sources.motion);
 
     // Localizer, anchored at the base camp like the mission.
     slam::FastSlamParams sp = slam::FastSlamParams::fromConfig(cfg);
@@ -125,25 +129,11 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
         return nullptr;
     }
 
-    if (cfg.record.enabled) {
-        record::CameraInfo cam;
-        cam.width_px = static_cast<int>(cfg.slam.camera_width_px);
-        cam.height_px = static_cast<int>(cfg.slam.camera_height_px);
-        cam.fx_px = cfg.slam.camera_fx_px;
-        cam.fy_px = cfg.slam.camera_fy_px;
-        cam.cx_px = cfg.slam.camera_cx_px;
-        cam.cy_px = cfg.slam.camera_cy_px;
-        cam.height_m = cfg.slam.camera_up_m;
-        cam.forward_m = cfg.slam.camera_forward_m;
-        cam.tilt_deg = cfg.slam.camera_pitch_down_deg;
-        p->recorder_ = record::Recorder::create(record::RecorderOptions::fromConfig(cfg), cam,
-                                                record::PosixFileSystem::instance(), error);
-        if (!p->recorder_) return nullptr;
-    }
     return p;
 }
 
 void Pipeline::sense(int64_t now_ns) {
+    now_ns_ = now_ns;
     fix_new_ = false;
     if (gps_) {
         gps_->poll(now_ns);
@@ -154,10 +144,10 @@ void Pipeline::sense(int64_t now_ns) {
         }
     }
     sample_new_ = weather_ && weather_->poll(now_ns, sample_);
+    if (sample_new_ && tapped_) recorder_->recordAdc(adc_row_, now_ns);
 }
 
 void Pipeline::localize(int64_t now_ns) {
-    (void)now_ns;
     const double dt_s = static_cast<double>(period_ns_) * 1e-9;
     if (!slam_->initialised()) {
         if (!fix_new_ || gps_->latestFix().mode < 2) return;
@@ -177,8 +167,12 @@ void Pipeline::localize(int64_t now_ns) {
         return;
     }
     slam::Control u;
-    u.speed_mps = last_cmd_.speed_mps;
-    u.yaw_rate_rps = last_cmd_.yaw_rate_rps;
+    msg::DriveCommand recorded;
+    const msg::DriveCommand& moved =
+        replay_motion_ ? (replay_motion_->commandAt(now_ns, recorded) ? recorded : msg::DriveCommand{})
+                       : last_cmd_;
+    u.speed_mps = moved.speed_mps;
+    u.yaw_rate_rps = moved.yaw_rate_rps;
     slam_->predict(u, dt_s);
     if (fix_new_) slam_->observeGps(gps_->latestFix());
 }
@@ -273,6 +267,8 @@ bool Pipeline::positionEnu(Eigen::Vector3d& out) const {
     out = slam_->estimate().mean.position_m;
     return true;
 }
+
+uint64_t Pipeline::weatherSamples() const { return weather_ ? weather_->samples() : 0; }
 
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 

@@ -24,12 +24,13 @@
 #include "snomote/drivers/failsafe.h"
 #include "snomote/msg/command.h"
 #include "snomote/msg/weather.h"
+#include "snomote/record/raw_recorder.h"
 
 namespace GeographicLib {
 class LocalCartesian;
 }
-namespace snomote::sim {
-class World;
+namespace snomote::hal {
+class Camera;
 }
 namespace snomote::gps {
 class GpsReceiver;
@@ -52,11 +53,17 @@ class Recorder;
 
 namespace snomote::daemon {
 
+struct SensorSources;
+namespace replay {
+class ReplayMotion;
+}
+
 class Pipeline {
 public:
-    // `world` (borrowed, may be null) supplies the sensors in the simulator. Returns nullptr
-    // with a message when a configured device or file cannot be opened or a key is inconsistent.
-    static std::unique_ptr<Pipeline> create(const core::Config& cfg, sim::World* world,
+    // Takes the sensors of `sources` (sources.h: rover, simulator or replay; the GPS port, the
+    // ADC channels, the camera and the replay's motion input are moved out). Returns nullptr
+    // with a message when a configured file cannot be opened or a key is inconsistent.
+    static std::unique_ptr<Pipeline> create(const core::Config& cfg, SensorSources& sources,
                                             int64_t period_ns, std::string& error);
     ~Pipeline();
 
@@ -75,6 +82,9 @@ public:
     const char* stateName() const;
     // The localizer's mean position in the local ENU frame; false before its first fix.
     bool positionEnu(Eigen::Vector3d& out) const;
+    // Counts for the end-of-run summary.
+    uint64_t gpsFixes() const { return gps_fixes_seen_; }
+    uint64_t weatherSamples() const;
 
 private:
     explicit Pipeline(const core::Config& cfg);
@@ -84,10 +94,15 @@ private:
     std::unique_ptr<GeographicLib::LocalCartesian> enu_;
     std::unique_ptr<gps::GpsReceiver> gps_;
     std::unique_ptr<drivers::WeatherSensors> weather_;
+    std::unique_ptr<hal::Camera> camera_;  // for the vision stages; null = no camera
+    std::unique_ptr<replay::ReplayMotion> replay_motion_;  // replay: the recorded commands
     std::unique_ptr<slam::FastSlam> slam_;
     std::unique_ptr<mission::Mission> mission_;
     std::unique_ptr<control::Controller> controller_;
     std::unique_ptr<record::Recorder> recorder_;
+    int64_t now_ns_ = 0;        // the tick's time, for the raw recording taps
+    record::AdcVolts adc_row_;  // the raw ADC row the taps fill (record.raw_enabled)
+    bool tapped_ = false;
     msg::WeatherSample sample_;
     bool sample_new_ = false;
     size_t gps_fixes_seen_ = 0;

@@ -30,26 +30,6 @@ private:
     hal::GpioLine& l_;
 };
 
-class BorrowedSerial final : public hal::SerialPort {
-public:
-    explicit BorrowedSerial(hal::SerialPort& p) : p_(p) {}
-    long read(uint8_t* buf, size_t size) override { return p_.read(buf, size); }
-    bool isOpen() const override { return p_.isOpen(); }
-
-private:
-    hal::SerialPort& p_;
-};
-
-class BorrowedAdc final : public hal::AdcChannel {
-public:
-    explicit BorrowedAdc(hal::AdcChannel& a) : a_(a) {}
-    bool readVolts(double& volts) override { return a_.readVolts(volts); }
-    bool lastAtRail() const override { return a_.lastAtRail(); }
-
-private:
-    hal::AdcChannel& a_;
-};
-
 // The simulated H-bridge has no enable input: a line that only remembers its level.
 class UnconnectedLine final : public hal::GpioLine {
 public:
@@ -75,14 +55,6 @@ drivers::ActuatorHardware simActuatorHardware(sim::World& world) {
     hw.motor_enable = std::make_unique<UnconnectedLine>();
     hw.servo_pwm = std::make_unique<BorrowedPwm>(world.servoPwm());
     return hw;
-}
-
-std::unique_ptr<hal::SerialPort> borrowSerial(hal::SerialPort& port) {
-    return std::make_unique<BorrowedSerial>(port);
-}
-
-std::unique_ptr<hal::AdcChannel> borrowAdc(hal::AdcChannel& channel) {
-    return std::make_unique<BorrowedAdc>(channel);
 }
 
 }  // namespace snomote::daemon

@@ -5,8 +5,6 @@
 #include <memory>
 
 #include "snomote/drivers/actuators.h"
-#include "snomote/hal/adc.h"
-#include "snomote/hal/serial.h"
 
 namespace snomote::sim {
 class World;
@@ -16,10 +14,5 @@ namespace snomote::daemon {
 
 // Borrowing wrappers around the world's PWM channels and GPIO lines (the world outlives them).
 drivers::ActuatorHardware simActuatorHardware(sim::World& world);
-
-// Owning handles that forward to a device the world owns, for the drivers that take ownership
-// of their port or channel (GpsReceiver, WeatherSensors).
-std::unique_ptr<hal::SerialPort> borrowSerial(hal::SerialPort& port);
-std::unique_ptr<hal::AdcChannel> borrowAdc(hal::AdcChannel& channel);
 
 }  // namespace snomote::daemon

@@ -73,3 +73,7 @@ snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
 snomote_add_test(sim_world_test SOURCES sim/world_test.cpp DEPS snomote::sim)
 snomote_add_test(feature_extractor_test SOURCES features/extractor_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(mission_run_test SOURCES daemon/mission_run_test.cpp DEPS snomote::daemon snomote::sim)
+snomote_add_test(replay_test SOURCES daemon/replay_test.cpp DEPS snomote::daemon snomote::opencv)
+snomote_add_test(replay_run_test SOURCES daemon/replay_run_test.cpp DEPS snomote::geographiclib)
+target_include_directories(replay_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(replay_run_test snomoted snomote-sim)
