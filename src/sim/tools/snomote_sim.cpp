@@ -1,6 +1,7 @@
 // snomote-sim: tools around the simulated world.
 //   snomote-sim render --scenario NAME --out DIR [--seconds S] [--frame-rate-hz R]
 //                      [--world-points] [--sift-frames N]
+//   snomote-sim serve --config FILE --root DIR [--port N]      (serve.cpp: hardware in the loop)
 // drives the rover from the base camp towards the scenario's goal (a plain pursuit driver
 // writing the motor and servo through the same hal fakes the daemon uses) and writes a dataset
 // in the format of src/sim/README.md.
@@ -22,6 +23,10 @@
 
 using namespace snomote;
 
+namespace snomote_sim {
+int serve(const std::vector<std::string>& args);  // serve.cpp
+}
+
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
@@ -31,7 +36,10 @@ int usage() {
                  "usage: snomote-sim render --scenario NAME|FILE.toml --out DIR [--seconds S]\n"
                  "                          [--frame-rate-hz R] [--world-points] [--sift-frames N]\n"
                  "  NAME is a file config/scenarios/NAME.toml (rolling-hills, flat-whiteout,\n"
-                 "  crevasse-field, mountain-edge). Dataset format: src/sim/README.md.\n");
+                 "  crevasse-field, mountain-edge). Dataset format: src/sim/README.md.\n"
+                 "       snomote-sim serve --config FILE --root DIR [--port N]\n"
+                 "  hardware-in-the-loop: the world in real time behind a GPS pty, a PWM/IIO\n"
+                 "  sysfs tree and an MJPEG camera under DIR (src/sim/README.md).\n");
     return 2;
 }
 
@@ -301,5 +309,6 @@ int main(int argc, char** argv) {
     if (argc < 2) return usage();
     const std::vector<std::string> args(argv + 2, argv + argc);
     if (std::strcmp(argv[1], "render") == 0) return render(args);
+    if (std::strcmp(argv[1], "serve") == 0) return snomote_sim::serve(args);
     return usage();
 }
