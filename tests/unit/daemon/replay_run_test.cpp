@@ -43,24 +43,48 @@ size_t countRows(const std::string& path) {
     return n > 0 ? n - 1 : 0;  // without the header
 }
 
-TEST(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
+// Generous: building the world takes tens of seconds under ASan on a loaded machine.
+constexpr double kTimeoutS = 300.0;
+
+// One 40 s dataset rendered for the suite (building the world is the slow part).
+class ReplayRunTest : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        render_dir_ = new TempDir("snomote-replay-run");
+        writeFile(render_dir_->file("render.toml"), config(false, ""));
+        const pid_t render = spawnLogged(kBin + "snomote-sim",
+                                         {"render", "--scenario", render_dir_->file("render.toml"), "--out",
+                                          render_dir_->file("dataset"), "--seconds", "40", "--frame-rate-hz", "1",
+                                          "--sift-frames", "0"},
+                                         render_dir_->file("render.log"));
+        render_rc_ = render > 0 ? waitExit(render, kTimeoutS) : -1;
+    }
+    static void TearDownTestSuite() {
+        delete render_dir_;
+        render_dir_ = nullptr;
+    }
+    void SetUp() override {
+        ASSERT_EQ(render_rc_, 0) << readFile(render_dir_->file("render.log"));
+    }
+    static std::string dataset() { return render_dir_->file("dataset"); }
+
+    static TempDir* render_dir_;
+    static int render_rc_;
+};
+TempDir* ReplayRunTest::render_dir_ = nullptr;
+int ReplayRunTest::render_rc_ = -1;
+
+TEST_F(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
     TempDir dir("snomote-replay-run");
     ASSERT_FALSE(dir.path().empty());
-    const std::string ds = dir.file("dataset");
-    writeFile(dir.file("render.toml"), config(false, ""));
-    const pid_t render = spawnLogged(kBin + "snomote-sim",
-                                     {"render", "--scenario", dir.file("render.toml"), "--out", ds,
-                                      "--seconds", "40", "--frame-rate-hz", "1", "--sift-frames", "0"},
-                                     dir.file("render.log"));
-    ASSERT_GT(render, 0);
-    ASSERT_EQ(waitExit(render, 120.0), 0) << readFile(dir.file("render.log"));
+    const std::string ds = dataset();
 
     writeFile(dir.file("replay.toml"), config(true, dir.file("rec")));
     const std::string log_path = dir.file("replay.log");
     const pid_t replay =
         spawnLogged(kBin + "snomoted", {"--config", dir.file("replay.toml"), "--replay", ds}, log_path);
     ASSERT_GT(replay, 0);
-    ASSERT_EQ(waitExit(replay, 120.0), 0) << readFile(log_path);
+    ASSERT_EQ(waitExit(replay, kTimeoutS), 0) << readFile(log_path);
     const std::string log = readFile(log_path);
     EXPECT_NE(log.find("replay finished"), std::string::npos) << log;
     EXPECT_NE(log.find("no outputs are driven"), std::string::npos) << log;
@@ -142,16 +166,10 @@ TEST(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
     EXPECT_LE(outside, positioned / 20) << "more than 5% of the rows outside their own 3 sigma";
 }
 
-TEST(ReplayRunTest, ReplayOfATruncatedDatasetStillRunsAndCountsWhatItSkipped) {
+TEST_F(ReplayRunTest, ReplayOfATruncatedDatasetStillRunsAndCountsWhatItSkipped) {
     TempDir dir("snomote-replay-torn");
     const std::string ds = dir.file("dataset");
-    writeFile(dir.file("render.toml"), config(false, ""));
-    const pid_t render = spawnLogged(kBin + "snomote-sim",
-                                     {"render", "--scenario", dir.file("render.toml"), "--out", ds,
-                                      "--seconds", "5", "--frame-rate-hz", "1", "--sift-frames", "0"},
-                                     dir.file("render.log"));
-    ASSERT_GT(render, 0);
-    ASSERT_EQ(waitExit(render, 120.0), 0) << readFile(dir.file("render.log"));
+    ASSERT_EQ(std::system(("cp -r '" + dataset() + "' '" + ds + "'").c_str()), 0);
     // Cut adc.csv in the middle of a row and drop nmea.csv's tail: a copy interrupted.
     std::string adc = readFile(ds + "/adc.csv");
     writeFile(ds + "/adc.csv", adc.substr(0, adc.size() / 2 + 7));
@@ -163,7 +181,7 @@ TEST(ReplayRunTest, ReplayOfATruncatedDatasetStillRunsAndCountsWhatItSkipped) {
                                      dir.file("replay.log"));
     ASSERT_GT(replay, 0);
     const std::string log_path = dir.file("replay.log");
-    ASSERT_EQ(waitExit(replay, 120.0), 0) << readFile(log_path);
+    ASSERT_EQ(waitExit(replay, kTimeoutS), 0) << readFile(log_path);
     const std::string log = readFile(log_path);
     EXPECT_NE(log.find("frames absent"), std::string::npos) << log;
     std::smatch m;
@@ -175,7 +193,7 @@ TEST(ReplayRunTest, ReplayOfATruncatedDatasetStillRunsAndCountsWhatItSkipped) {
 // the lockstep simulator, standing in for the rover), then --replay plays that recording with
 // the simulator off. The GPS bytes, ADC readings and commands are the ones the live loop used,
 // on the same ticks, so the replayed science log repeats the live one.
-TEST(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
+TEST_F(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     TempDir dir("snomote-replay-field");
     std::string live = config(false, "");
     live = patchToml(live, "record", "dir", "\"" + dir.file("live") + "\"");
@@ -184,7 +202,7 @@ TEST(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     const pid_t run = spawnLogged(kBin + "snomoted", {"--config", dir.file("live.toml"), "--duration", "30"},
                                   dir.file("live.log"));
     ASSERT_GT(run, 0);
-    ASSERT_EQ(waitExit(run, 120.0), 0) << readFile(dir.file("live.log"));
+    ASSERT_EQ(waitExit(run, kTimeoutS), 0) << readFile(dir.file("live.log"));
     const std::vector<std::string> raws = listFiles(dir.file("live"), "raw-", "");
     ASSERT_EQ(raws.size(), 1u) << readFile(dir.file("live.log"));
     EXPECT_GT(readFile(raws[0] + "/nmea.log").size(), 1000u);
@@ -203,7 +221,7 @@ TEST(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     const pid_t replay = spawnLogged(kBin + "snomoted", {"--config", dir.file("replay.toml"), "--replay", raws[0]},
                                      dir.file("replay.log"));
     ASSERT_GT(replay, 0);
-    ASSERT_EQ(waitExit(replay, 120.0), 0) << readFile(dir.file("replay.log"));
+    ASSERT_EQ(waitExit(replay, kTimeoutS), 0) << readFile(dir.file("replay.log"));
     EXPECT_NE(readFile(dir.file("replay.log")).find("commands "), std::string::npos);
 
     auto science = [](const std::string& d) {

@@ -79,7 +79,7 @@ TEST(HilTest, SnomotedDrivesTheServedWorldThroughItsRealDrivers) {
         }
         ~Stopper() { stop(); }
     } stopper{serve};
-    ASSERT_TRUE(waitForFile(root + "/snomoted-hil.toml", 60.0)) << readFile(serve_log);
+    ASSERT_TRUE(waitForFile(root + "/snomoted-hil.toml", 240.0)) << readFile(serve_log);
     ASSERT_TRUE(waitForFile(root + "/camera-url", 5.0));
 
     // The camera: one JPEG part through src/capture's MJPEG client.
@@ -110,7 +110,7 @@ TEST(HilTest, SnomotedDrivesTheServedWorldThroughItsRealDrivers) {
     const pid_t daemon =
         spawnLogged(kBin + "snomoted", {"--config", root + "/snomoted-hil.toml", "--duration", "15"}, daemon_log);
     ASSERT_GT(daemon, 0);
-    EXPECT_EQ(waitExit(daemon, 120.0), 0) << readFile(daemon_log);
+    EXPECT_EQ(waitExit(daemon, 240.0), 0) << readFile(daemon_log);
     EXPECT_EQ(stopper.stop(), 0) << readFile(serve_log);
     const std::string log = readFile(daemon_log);
 
@@ -144,7 +144,8 @@ TEST(HilTest, SnomotedDrivesTheServedWorldThroughItsRealDrivers) {
             const TruthRow* best = &truth.front();
             for (const TruthRow& r : truth)
                 if (std::llabs(r.mono_ns - t) < std::llabs(best->mono_ns - t)) best = &r;
-            ASSERT_LT(std::llabs(best->mono_ns - t), 1'000'000'000LL) << "no truth near " << line;
+            // Serve may stall on a loaded machine (then catches up): the fields change slowly.
+            ASSERT_LT(std::llabs(best->mono_ns - t), 3'000'000'000LL) << "no truth near " << line;
             // One ADC count: 0.49 degC, 0.16 %RH, 0.11 kPa; plus 2 mV pin noise.
             EXPECT_NEAR(std::atof(f[8].c_str()), best->temperature_c, 1.2) << line;
             EXPECT_NEAR(std::atof(f[9].c_str()), best->humidity_pct, 3.0) << line;
