@@ -233,13 +233,20 @@ void Pipeline::record(int64_t now_ns, const msg::DriveCommand& cmd) {
         pos.lon_sigma_m = std::sqrt(est.covariance(0, 0));
         pos.alt_sigma_m = std::sqrt(est.covariance(2, 2));
     }
-    if (sample_new_ && now_ns >= next_sample_ns_) {
+    // Half a loop period of slack: on the real clock a tick starts a little late or early, and
+    // a sample due 500 ms after the last one must not wait a whole sample period for being
+    // 20 us early (seen in the HIL run). On the simulated clock the ticks are exact.
+    const int64_t slack_ns = period_ns_ / 2;
+    if (sample_new_ && now_ns + slack_ns >= next_sample_ns_) {
         recorder_->appendSample(sample_, pos);
-        next_sample_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.rate_hz);
+        const auto every_ns = static_cast<int64_t>(1e9 / cfg_.record.rate_hz);
+        // Keep the phase (a late tick does not delay the rest), unless a period was missed.
+        next_sample_ns_ = now_ns - next_sample_ns_ < every_ns ? next_sample_ns_ + every_ns : now_ns + every_ns;
     }
-    if (pos.valid && now_ns >= next_track_ns_) {
+    if (pos.valid && now_ns + slack_ns >= next_track_ns_) {
         recorder_->addTrackPoint(pos, now_ns);
-        next_track_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
+        const auto every_ns = static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
+        next_track_ns_ = now_ns - next_track_ns_ < every_ns ? next_track_ns_ + every_ns : now_ns + every_ns;
     }
     recorder_->recordCommand(cmd, now_ns);
     recorder_->sync(now_ns);

@@ -152,7 +152,8 @@ TEST(HilTest, SnomotedDrivesTheServedWorldThroughItsRealDrivers) {
             EXPECT_NEAR(std::atof(f[10].c_str()), best->pressure_kpa, 0.5) << line;
         }
     }
-    EXPECT_GT(rows, 10);
+    // record.rate_hz = 2 over the 15 s run: 30 rows, unless the loop had to skip ticks.
+    EXPECT_GE(rows, 20);
     EXPECT_GT(with_position, 5);
 
     // Neutral after the exit: motor duty 0 and disabled, servo centred and disabled.
