@@ -1,15 +1,13 @@
 #include "camera_source.h"
 
-#include "sim_hardware.h"
 #include "snomote/capture/image_folder_camera.h"
 #include "snomote/capture/mjpeg_stream.h"
-#include "snomote/sim/world.h"
 #include "snomote/v4l2/v4l2_camera.h"
 
 namespace snomote::daemon {
 
-bool openCamera(const core::Config& cfg, core::Clock& clock, sim::World* world,
-                std::unique_ptr<hal::Camera>& camera, std::string& error) {
+bool openCamera(const core::Config& cfg, core::Clock& clock, std::unique_ptr<hal::Camera>& camera,
+                std::string& error) {
     camera.reset();
     const cv::Size size(static_cast<int>(cfg.slam.camera_width_px),
                         static_cast<int>(cfg.slam.camera_height_px));
@@ -17,16 +15,8 @@ bool openCamera(const core::Config& cfg, core::Clock& clock, sim::World* world,
     const std::string where = cfg.source_path + ": camera.source = \"" + source + "\": ";
     if (source == "none") return true;
     if (source == "sim") {
-        if (!world) {
-            error = where + "needs [sim] enabled = true";
-            return false;
-        }
-        if (world->intrinsics().width != size.width || world->intrinsics().height != size.height) {
-            error = where + "sim.camera_width_px/height_px must equal slam.camera_width_px/height_px";
-            return false;
-        }
-        camera = borrowCamera(world->camera());
-        return true;
+        error = where + "needs [sim] enabled = true";
+        return false;
     }
     std::string why;
     if (source == "v4l2") {

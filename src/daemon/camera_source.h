@@ -1,6 +1,7 @@
 #pragma once
-// The camera of the capture stage, chosen by [camera] source: none, the simulator's renderer,
-// V4L2, MJPEG over HTTP (the rover's Axis camera) or a folder of images.
+// The rover's camera for the capture stage, chosen by [camera] source: none, V4L2, MJPEG over
+// HTTP (the Axis network camera) or a folder of images. (The simulator's camera and a replayed
+// dataset's frames come from sources.cpp.)
 
 #include <memory>
 #include <string>
@@ -11,16 +12,13 @@
 namespace snomote::core {
 class Clock;
 }
-namespace snomote::sim {
-class World;
-}
 
 namespace snomote::daemon {
 
-// `world` (may be null) is the simulator, required by source = sim. Sets `camera` to null for
-// source = none. False with a message naming the key when the source cannot be set up; devices
-// and streams are opened lazily by grab() (an absent camera is retried with back-off).
-bool openCamera(const core::Config& cfg, core::Clock& clock, sim::World* world,
-                std::unique_ptr<hal::Camera>& camera, std::string& error);
+// Sets `camera` to null for source = none. False with a message naming the key when the source
+// cannot be set up (source = sim without [sim] enabled, a bad URL, an empty folder); devices and streams are
+// opened lazily by grab(), so an absent camera is retried with back-off, not a start-up failure.
+bool openCamera(const core::Config& cfg, core::Clock& clock, std::unique_ptr<hal::Camera>& camera,
+                std::string& error);
 
 }  // namespace snomote::daemon

@@ -1,7 +1,7 @@
 #include "pipeline.h"
 
-#include "camera_source.h"
-#include "sim_hardware.h"
+#include "replay.h"
+#include "sources.h"
 #include "vision_stage.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
@@ -16,7 +16,6 @@
 #include "snomote/mission/mission.h"
 #include "snomote/record/file_system.h"
 #include "snomote/record/recorder.h"
-#include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
 #include "snomote/weather/transfer.h"
 
@@ -71,67 +70,12 @@ bool routeFromConfig(const core::Config& cfg, const GeographicLib::LocalCartesia
 Pipeline::Pipeline(const core::Config& cfg) : cfg_(cfg) {}
 Pipeline::~Pipeline() = default;
 
-std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* world,
-                                           core::Clock& clock, int64_t period_ns,
-                                           std::string& error) {
+std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, SensorSources& sources,
+                                           int64_t period_ns, std::string& error) {
     std::unique_ptr<Pipeline> p(new Pipeline(cfg));
     p->period_ns_ = period_ns;
     p->enu_ = std::make_unique<GeographicLib::LocalCartesian>(
         cfg.mission.base_lat_deg, cfg.mission.base_lon_deg, cfg.mission.base_alt_m);
-
-    // GPS: the simulator's NMEA stream, or the serial device of [gps].
-    if (world) {
-        p->gps_ = std::make_unique<gps::GpsReceiver>(
-            borrowSerial(world->gpsSerial()),
-            gps::GpsReceiver::optionsFromConfig(cfg));
-    } else if (cfg.gps.enabled) {
-        p->gps_ = gps::GpsReceiver::fromConfig(cfg);
-        if (!p->gps_) {
-            error = cfg.source_path + ": gps.baud: " + std::to_string(cfg.gps.baud) +
-                    " is not a baud rate this system supports";
-            return nullptr;
-        }
-    }
-
-    // Weather: the simulator's ADC channels through the same transfer functions, or IIO.
-    if (world) {
-        p->weather_ = std::make_unique<drivers::WeatherSensors>(
-            weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
-        static const sim::AdcSignal kSignal[weather::kChannelCount] = {
-            sim::AdcSignal::Temperature, sim::AdcSignal::Humidity, sim::AdcSignal::Pressure,
-            sim::AdcSignal::AccelX,      sim::AdcSignal::AccelY,   sim::AdcSignal::AccelZ,
-            sim::AdcSignal::Battery};
-        for (int c = 0; c < weather::kChannelCount; ++c)
-            p->weather_->attach(static_cast<weather::Channel>(c),
-                                borrowAdc(world->adc(kSignal[c])));
-    } else if (cfg.adc.enable) {
-        p->weather_ = drivers::WeatherSensors::create(cfg, error);
-        if (!p->weather_) return nullptr;
-    }
-
-    // Localizer, anchored at the base camp like the mission.
-    slam::FastSlamParams sp = slam::FastSlamParams::fromConfig(cfg);
-    sp.origin_from_first_fix = false;
-    sp.origin_lat_deg = cfg.mission.base_lat_deg;
-    sp.origin_lon_deg = cfg.mission.base_lon_deg;
-    sp.origin_alt_m = cfg.mission.base_alt_m;
-    p->slam_ = std::make_unique<slam::FastSlam>(sp);
-
-    std::vector<Eigen::Vector3d> route;
-    if (!routeFromConfig(cfg, *p->enu_, route, error)) return nullptr;
-    p->mission_ = std::make_unique<mission::Mission>(std::move(route), cfg.mission.arrival_radius_m);
-    if (cfg.mission.auto_arm) p->mission_->arm("mission.auto_arm");
-
-    // Camera and the vision stages: the slope grid for slope avoidance.
-    if (!openCamera(cfg, clock, world, p->camera_, error)) return nullptr;
-    p->vision_ = VisionStage::create(cfg, p->camera_.get(), error);
-    if (!p->vision_) return nullptr;
-
-    p->controller_ = std::make_unique<control::Controller>();
-    if (!p->controller_->init(cameraFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
-        error = cfg.source_path + ": [control] and [slam] camera keys give no usable controller";
-        return nullptr;
-    }
 
     if (cfg.record.enabled) {
         record::CameraInfo cam;
@@ -147,7 +91,49 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, sim::World* 
         p->recorder_ = record::Recorder::create(record::RecorderOptions::fromConfig(cfg), cam,
                                                 record::PosixFileSystem::instance(), error);
         if (!p->recorder_) return nullptr;
+        // A field run recorded for --replay: the GPS bytes and ADC readings as the drivers
+        // read them (the commands go in record()).
+        if (cfg.record.raw_enabled) {
+            tapForRecording(sources, *p->recorder_, p->now_ns_, p->adc_row_);
+            p->tapped_ = true;
+        }
     }
+    if (sources.gps)
+        p->gps_ = std::make_unique<gps::GpsReceiver>(std::move(sources.gps),
+                                                     gps::GpsReceiver::optionsFromConfig(cfg));
+    if (sources.weather) {
+        p->weather_ = std::make_unique<drivers::WeatherSensors>(
+            weather::transferParamsFromConfig(cfg), cfg.adc.rate_hz);
+        for (int c = 0; c < weather::kChannelCount; ++c)
+            if (sources.adc[c])
+                p->weather_->attach(static_cast<weather::Channel>(c), std::move(sources.adc[c]));
+    }
+    p->camera_ = std::move(sources.camera);
+    p->replay_motion_ = std::move(sources.motion);
+
+    // Localizer, anchored at the base camp like the mission.
+    slam::FastSlamParams sp = slam::FastSlamParams::fromConfig(cfg);
+    sp.origin_from_first_fix = false;
+    sp.origin_lat_deg = cfg.mission.base_lat_deg;
+    sp.origin_lon_deg = cfg.mission.base_lon_deg;
+    sp.origin_alt_m = cfg.mission.base_alt_m;
+    p->slam_ = std::make_unique<slam::FastSlam>(sp);
+
+    std::vector<Eigen::Vector3d> route;
+    if (!routeFromConfig(cfg, *p->enu_, route, error)) return nullptr;
+    p->mission_ = std::make_unique<mission::Mission>(std::move(route), cfg.mission.arrival_radius_m);
+    if (cfg.mission.auto_arm) p->mission_->arm("mission.auto_arm");
+
+    // The vision stages on the camera of the sources: the slope grid for slope avoidance.
+    p->vision_ = VisionStage::create(cfg, p->camera_.get(), error);
+    if (!p->vision_) return nullptr;
+
+    p->controller_ = std::make_unique<control::Controller>();
+    if (!p->controller_->init(cameraFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
+        error = cfg.source_path + ": [control] and [slam] camera keys give no usable controller";
+        return nullptr;
+    }
+
     return p;
 }
 
@@ -171,6 +157,7 @@ void Pipeline::sense(int64_t now_ns) {
             pitch_rad_ = pitch;
         }
     }
+    if (sample_new_ && tapped_) recorder_->recordAdc(adc_row_, now_ns);
 }
 
 void Pipeline::capture(int64_t now_ns) { vision_->capture(now_ns, roll_rad_, pitch_rad_); }
@@ -179,7 +166,6 @@ void Pipeline::horizon() { vision_->horizon(); }
 void Pipeline::slope() { vision_->slope(); }
 
 void Pipeline::localize(int64_t now_ns) {
-    (void)now_ns;
     const double dt_s = static_cast<double>(period_ns_) * 1e-9;
     if (!slam_->initialised()) {
         if (!fix_new_ || gps_->latestFix().mode < 2) return;
@@ -199,8 +185,12 @@ void Pipeline::localize(int64_t now_ns) {
         return;
     }
     slam::Control u;
-    u.speed_mps = last_cmd_.speed_mps;
-    u.yaw_rate_rps = last_cmd_.yaw_rate_rps;
+    msg::DriveCommand recorded;
+    const msg::DriveCommand& moved =
+        replay_motion_ ? (replay_motion_->commandAt(now_ns, recorded) ? recorded : msg::DriveCommand{})
+                       : last_cmd_;
+    u.speed_mps = moved.speed_mps;
+    u.yaw_rate_rps = moved.yaw_rate_rps;
     slam_->predict(u, dt_s);
     if (fix_new_) slam_->observeGps(gps_->latestFix());
 }
@@ -265,13 +255,20 @@ void Pipeline::record(int64_t now_ns, const msg::DriveCommand& cmd) {
         pos.lon_sigma_m = std::sqrt(est.covariance(0, 0));
         pos.alt_sigma_m = std::sqrt(est.covariance(2, 2));
     }
-    if (sample_new_ && now_ns >= next_sample_ns_) {
+    // Half a loop period of slack: on the real clock a tick starts a little late or early, and
+    // a sample due 500 ms after the last one must not wait a whole sample period for being
+    // 20 us early (seen in the HIL run). On the simulated clock the ticks are exact.
+    const int64_t slack_ns = period_ns_ / 2;
+    if (sample_new_ && now_ns + slack_ns >= next_sample_ns_) {
         recorder_->appendSample(sample_, pos);
-        next_sample_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.rate_hz);
+        const auto every_ns = static_cast<int64_t>(1e9 / cfg_.record.rate_hz);
+        // Keep the phase (a late tick does not delay the rest), unless a period was missed.
+        next_sample_ns_ = now_ns - next_sample_ns_ < every_ns ? next_sample_ns_ + every_ns : now_ns + every_ns;
     }
-    if (pos.valid && now_ns >= next_track_ns_) {
+    if (pos.valid && now_ns + slack_ns >= next_track_ns_) {
         recorder_->addTrackPoint(pos, now_ns);
-        next_track_ns_ = now_ns + static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
+        const auto every_ns = static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
+        next_track_ns_ = now_ns - next_track_ns_ < every_ns ? next_track_ns_ + every_ns : now_ns + every_ns;
     }
     recorder_->recordCommand(cmd, now_ns);
     recorder_->sync(now_ns);
@@ -300,6 +297,8 @@ bool Pipeline::positionEnu(Eigen::Vector3d& out) const {
     out = slam_->estimate().mean.position_m;
     return true;
 }
+
+uint64_t Pipeline::weatherSamples() const { return weather_ ? weather_->samples() : 0; }
 
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 

@@ -26,18 +26,13 @@
 #include "snomote/drivers/failsafe.h"
 #include "snomote/msg/command.h"
 #include "snomote/msg/weather.h"
+#include "snomote/record/raw_recorder.h"
 
 namespace GeographicLib {
 class LocalCartesian;
 }
-namespace snomote::core {
-class Clock;
-}
 namespace snomote::hal {
 class Camera;
-}
-namespace snomote::sim {
-class World;
 }
 namespace snomote::gps {
 class GpsReceiver;
@@ -61,14 +56,18 @@ class Recorder;
 namespace snomote::daemon {
 
 class VisionStage;
+struct SensorSources;
+namespace replay {
+class ReplayMotion;
+}
 
 class Pipeline {
 public:
-    // `world` (borrowed, may be null) supplies the sensors in the simulator. Returns nullptr
-    // with a message when a configured device or file cannot be opened or a key is inconsistent.
-    static std::unique_ptr<Pipeline> create(const core::Config& cfg, sim::World* world,
-                                            core::Clock& clock, int64_t period_ns,
-                                            std::string& error);
+    // Takes the sensors of `sources` (sources.h: rover, simulator or replay; the GPS port, the
+    // ADC channels, the camera and the replay's motion input are moved out). Returns nullptr
+    // with a message when a configured file cannot be opened or a key is inconsistent.
+    static std::unique_ptr<Pipeline> create(const core::Config& cfg, SensorSources& sources,
+                                            int64_t period_ns, std::string& error);
     ~Pipeline();
 
     void sense(int64_t now_ns);
@@ -93,6 +92,9 @@ public:
     bool positionEnu(Eigen::Vector3d& out) const;
     const VisionStage& vision() const { return *vision_; }
     const control::Controller& controller() const { return *controller_; }
+    // Counts for the end-of-run summary.
+    uint64_t gpsFixes() const { return gps_fixes_seen_; }
+    uint64_t weatherSamples() const;
 
 private:
     explicit Pipeline(const core::Config& cfg);
@@ -102,14 +104,17 @@ private:
     std::unique_ptr<GeographicLib::LocalCartesian> enu_;
     std::unique_ptr<gps::GpsReceiver> gps_;
     std::unique_ptr<drivers::WeatherSensors> weather_;
+    std::unique_ptr<hal::Camera> camera_;  // for the vision stages; null = no camera
+    std::unique_ptr<replay::ReplayMotion> replay_motion_;  // replay: the recorded commands
+    std::unique_ptr<VisionStage> vision_;   // the camera stages, on camera_
     std::unique_ptr<slam::FastSlam> slam_;
     std::unique_ptr<mission::Mission> mission_;
-    std::unique_ptr<hal::Camera> camera_;
-    std::unique_ptr<VisionStage> vision_;
     std::unique_ptr<control::Controller> controller_;
     std::unique_ptr<record::Recorder> recorder_;
+    int64_t now_ns_ = 0;        // start of the current tick (raw recording taps, slope age)
+    record::AdcVolts adc_row_;  // the raw ADC row the taps fill (record.raw_enabled)
+    bool tapped_ = false;
     msg::WeatherSample sample_;
-    int64_t now_ns_ = 0;  // start of the current tick
     double roll_rad_ = 0.0, pitch_rad_ = 0.0;  // chassis attitude from the accelerometer
     bool sample_new_ = false;
     size_t gps_fixes_seen_ = 0;

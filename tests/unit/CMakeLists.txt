@@ -81,3 +81,11 @@ snomote_add_test(vision_stage_test SOURCES daemon/vision_stage_test.cpp DEPS sno
                  LABELS core)
 snomote_add_test(feature_matching_test SOURCES features/matching_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(mission_run_test SOURCES daemon/mission_run_test.cpp DEPS snomote::daemon snomote::sim)
+snomote_add_test(replay_test SOURCES daemon/replay_test.cpp DEPS snomote::daemon snomote::opencv)
+# Hardware in the loop: snomote-sim serve + the real snomoted (about 20-30 s).
+snomote_add_test(hil_test SOURCES sim/hil_test.cpp DEPS snomote::capture snomote::core)
+target_include_directories(hil_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(hil_test snomoted snomote-sim)
+snomote_add_test(replay_run_test SOURCES daemon/replay_run_test.cpp DEPS snomote::geographiclib)
+target_include_directories(replay_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(replay_run_test snomoted snomote-sim)
