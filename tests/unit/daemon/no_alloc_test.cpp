@@ -1,11 +1,11 @@
 // The loop allocates nothing on the heap once warmed up (DESIGN.md "Memory and time"). Every
 // stage the daemon wires for the simulator config runs here; a stage that allocates per tick
-// fails this test. The one known exception is inside OpenCV: cv::resize, cv::GaussianBlur,
-// cv::Canny (horizon) and cv::CLAHE (enhance) allocate scratch memory inside each call, even
-// into preallocated outputs (tests/unit/vision/horizon_alloc_test.cpp measures them). So the
-// loop is checked twice: without a camera it must not allocate at all; with the simulator's
-// camera, ticks without a new frame must not allocate and frame ticks only within OpenCV's
-// per-call scratch, which must not grow over the run.
+// fails this test. The one known exception is inside OpenCV: cv::CLAHE::apply (enhance)
+// allocates three scratch blocks inside each call, even into a preallocated output
+// (tests/unit/vision/horizon_alloc_test.cpp measures it; the horizon line's front end is
+// hand-written for this reason). So the loop is checked twice: without a camera it must not
+// allocate at all; with the simulator's camera, ticks without a new frame must not allocate
+// and frame ticks only CLAHE's scratch.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -93,10 +93,11 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     ASSERT_GT(frames[1], 10u);
     const double per_frame[2] = {static_cast<double>(frame_allocations[0]) / frames[0],
                                  static_cast<double>(frame_allocations[1]) / frames[1]};
-    std::printf("camera ticks: %.0f then %.0f allocations per frame (OpenCV scratch)\n",
+    std::printf("camera ticks: %.1f then %.1f allocations per frame (cv::CLAHE's scratch)\n",
                 per_frame[0], per_frame[1]);
-    // OpenCV's scratch depends on the image content (Canny's edge stack), not on the run time.
-    EXPECT_LT(per_frame[1], 2.0 * per_frame[0] + 10.0);
+    constexpr double kClaheScratchBlocks = 3.0;
+    EXPECT_LE(per_frame[0], kClaheScratchBlocks);
+    EXPECT_LE(per_frame[1], kClaheScratchBlocks);
     d.finish();
 }
 
