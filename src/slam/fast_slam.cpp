@@ -225,7 +225,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
     buildGrid(count);
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
     ++counters_.frames;
-    finishUpdate();
+    finishUpdate(params_.max_frame_log_weight_drop);
     return true;
 }
 
@@ -373,8 +373,8 @@ void FastSlam::observeParticle(int n, int count) {
     increments_[n] = logl;
 }
 
-void FastSlam::finishUpdate() {
-    const int raised = addLogLikelihoods(log_w_, increments_, params_.max_log_weight_drop);
+void FastSlam::finishUpdate(double max_log_weight_drop) {
+    const int raised = addLogLikelihoods(log_w_, increments_, max_log_weight_drop);
     if (raised != 0) ++counters_.guarded_updates;
     last_ess_ = normaliseLogWeights(log_w_, weights_);
     if (last_ess_ < params_.resample_ess_frac * params_.particles) resample();
@@ -455,7 +455,7 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
         increments_[n] = -0.5 * q;
     }
     ++counters_.gps_updates;
-    finishUpdate();
+    finishUpdate(params_.max_log_weight_drop);
     return true;
 }
 

@@ -5,7 +5,8 @@
 // fed with the commanded (v, omega) at 10 Hz and the simulated GPS fixes (1 Hz). Figures
 // against ground truth and against the GPS fixes alone (BENCH.md keys). --no-vision: motion +
 // GPS only; --oracle-pose: every particle set to the true pose before each frame (isolates
-// feature association from pose errors).
+// feature association from pose errors); --set section.key=value overrides config/sim.toml;
+// --frame-weight-cap X bounds one frame's log-weight spread (src/slam/README.md, diagnosis).
 #include <time.h>
 
 #include <chrono>
@@ -40,6 +41,8 @@ int benchSlam(const Args& args) {
     int particles = 100, width = 320;
     double frames_hz = 2.0;
     bool vision = true, oracle = false;  // oracle: particles set to the frame's true pose
+    std::string overrides;
+    double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
     for (size_t i = 0; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         if (args[i] == "--scenario" && has) scenario = args[++i];
@@ -49,6 +52,17 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--gps" && has) gps_model = args[++i];
         else if (args[i] == "--no-vision") vision = false;
         else if (args[i] == "--oracle-pose") oracle = true;
+        else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
+        else if (args[i] == "--set" && has) {
+            // section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
+            const std::string& kv = args[++i];
+            const size_t dot = kv.find('.'), eq = kv.find('=');
+            if (dot == std::string::npos || eq == std::string::npos || dot > eq) {
+                std::fprintf(stderr, "slam: --set wants section.key=value, got '%s'\n", kv.c_str());
+                return 2;
+            }
+            overrides += "[" + kv.substr(0, dot) + "]\n" + kv.substr(dot + 1) + "\n";
+        }
         else {
             std::fprintf(stderr, "slam: unknown option '%s'\n", args[i].c_str());
             return 2;
@@ -70,6 +84,30 @@ int benchSlam(const Args& args) {
         std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
         return 1;
     }
+    if (!overrides.empty()) {
+        // parseConfig starts from the defaults: check the overrides in a fresh Config, then
+        // copy only the named keys over the loaded file.
+        core::Config over;
+        if (!core::parseConfig(overrides, "--set", over, cerr)) {
+            std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
+            return 2;
+        }
+        for (const core::KeySpec& k : core::configSchema()) {
+            const std::string name = std::string("[") + k.section + "]\n" + k.key + "=";
+            if (overrides.find(name) == std::string::npos) continue;
+            void* to = k.field(cfg);
+            void* from = k.field(over);
+            switch (k.type) {
+                case core::KeyType::Bool: *static_cast<bool*>(to) = *static_cast<bool*>(from); break;
+                case core::KeyType::Int: *static_cast<int64_t*>(to) = *static_cast<int64_t*>(from); break;
+                case core::KeyType::Double: *static_cast<double*>(to) = *static_cast<double*>(from); break;
+                case core::KeyType::String:
+                    *static_cast<std::string*>(to) = *static_cast<std::string*>(from);
+                    break;
+            }
+            std::fprintf(stderr, "slam: --set %s.%s\n", k.section, k.key);
+        }
+    }
     const double scale = width / 640.0;
     cfg.sim.enabled = true;
     cfg.sim.gps_model = gps_model;
@@ -90,7 +128,9 @@ int benchSlam(const Args& args) {
         return 1;
     }
     world->setDirectDrive(true);
-    slam::FastSlam filter(slam::FastSlamParams::fromConfig(cfg));
+    slam::FastSlamParams slam_params = slam::FastSlamParams::fromConfig(cfg);
+    if (frame_cap > 0.0) slam_params.max_frame_log_weight_drop = frame_cap;
+    slam::FastSlam filter(slam_params);
     features::FeatureExtractor extractor(features::ExtractorParams{});
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
 
@@ -213,6 +253,7 @@ int benchSlam(const Args& args) {
         .add("in95_frac", static_cast<double>(inside95) / samples)
         .add("gps_only_rmse_m", gps_n ? std::sqrt(gps_se / gps_n) : 0.0)
         .add("particles", particles)
+        .add("frame_weight_cap", slam_params.max_frame_log_weight_drop)
         .add("ms_per_update", updates ? 1e3 * slam_s / updates : 0.0)
         .add("features_ms_per_frame", updates ? 1e3 * feat_s / updates : 0.0)
         .add("frames", static_cast<double>(updates))

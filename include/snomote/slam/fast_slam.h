@@ -46,6 +46,14 @@ struct FastSlamParams {
     uint64_t seed = 1;
     double resample_ess_frac = 0.5;
     double max_log_weight_drop = 40.0;
+    // The same bound for a camera frame alone. A frame's ~40 associations are scored as
+    // independent, but on the simulator their errors share the pose error, so its likelihood
+    // is overconfident: with 40 the set collapses onto one particle almost every frame (ESS ~1)
+    // and the GPS cannot correct a cloud without spread (src/slam/README.md). 3 (what one fix
+    // does to a particle 2.5 sigma off) fixes that on the simulator but costs accuracy where
+    // associations are exact (fast_slam_test), so the default stays 40 until tempering is
+    // done properly. Not a config key yet (snomote-bench slam --frame-weight-cap sets it).
+    double max_frame_log_weight_drop = 40.0;
     double p_new = 0.05, p_missing = 0.05;
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;
@@ -141,7 +149,7 @@ private:
     }
     void observeParticle(int n, int count);
     void removeLandmark(int n, int index);
-    void finishUpdate();
+    void finishUpdate(double max_log_weight_drop);
     int bestParticle() const;
     void buildGrid(int count);
 
