@@ -87,7 +87,11 @@ class HorizonDetector {
 
     // Hot path. Extracts the horizon of `gray` (CV_8UC1, the constructor's size) into
     // result(). `predicted` is the flat-ground horizon for the current pose in frame pixels
-    // (predictHorizonFlatGround). Returns false, leaving result() unchanged, on a wrong frame.
+    // (predictHorizonFlatGround / predictHorizonFromUp); when no segment is credible
+    // (result().fallback, e.g. a full whiteout) result().rows is exactly this line.
+    // Returns false, leaving result() unchanged, on a wrong frame. No heap allocation after
+    // the constructor; about 16 million instructions per 640x480 frame (x86-64, GCC 12),
+    // all on the calling thread (no OpenCV worker threads).
     bool detect(const cv::Mat& gray, const HorizonLine& predicted);
 
     const HorizonResult& result() const { return result_; }
