@@ -28,3 +28,14 @@ add_library(snomote_dep_opencv INTERFACE)
 target_include_directories(snomote_dep_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(snomote_dep_opencv INTERFACE ${OpenCV_LIBS})
 add_library(snomote::opencv ALIAS snomote_dep_opencv)
+
+# cpp-httplib: Debian builds it as a shared library (libcpp-httplib.so.0.11); its pkg-config
+# flags say which optional parts (OpenSSL, zlib, brotli) the library was built with, and the
+# header must be compiled with the same, so take them from there.
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+# nlohmann/json, header-only: the web server's JSON documents and the tests that parse them.
+find_path(NLOHMANN_JSON_INCLUDE_DIR nlohmann/json.hpp REQUIRED)
+add_library(snomote_dep_nlohmann_json INTERFACE)
+target_include_directories(snomote_dep_nlohmann_json SYSTEM INTERFACE ${NLOHMANN_JSON_INCLUDE_DIR})
+add_library(snomote::json ALIAS snomote_dep_nlohmann_json)

@@ -20,7 +20,7 @@ case "$arch" in
   *) echo "make-sysroot: unknown architecture '$arch' (arm64 or armhf)" >&2; exit 64 ;;
 esac
 
-packages="libc6-dev,libstdc++-12-dev,libopencv-dev,libgeographiclib-dev,libgpiod-dev,libsystemd-dev,libtomlplusplus-dev,libeigen3-dev,libgtest-dev,libgmock-dev"
+packages="libc6-dev,libstdc++-12-dev,libopencv-dev,libgeographiclib-dev,libgpiod-dev,libsystemd-dev,libtomlplusplus-dev,libcpp-httplib-dev,nlohmann-json3-dev,libeigen3-dev,libgtest-dev,libgmock-dev"
 stamp="$dir/.snomote-sysroot"
 want="$arch $packages"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then

@@ -7,8 +7,8 @@ set -eu
 
 packages="build-essential cmake ninja-build pkg-config git ca-certificates
   libopencv-dev libeigen3-dev libgeographiclib-dev libgpiod-dev libsystemd-dev
-  libtomlplusplus-dev libcpp-httplib-dev libgtest-dev libgmock-dev libbenchmark-dev
-  systemd procps libxml2-utils valgrind clang libclang-rt-14-dev"
+  libtomlplusplus-dev libcpp-httplib-dev nlohmann-json3-dev libgtest-dev libgmock-dev
+  libbenchmark-dev systemd procps libxml2-utils valgrind clang libclang-rt-14-dev chromium"
 if [ "${1:-}" = "--cross" ]; then
   # mmdebstrap builds the target sysroots (cmake/make-sysroot.sh); gpg and arch-test are
   # what it would pull in as recommends for keyring and foreign-architecture checks.

@@ -3,11 +3,11 @@ configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/snomote/versio
 # Everything of the daemon but main(), so tests can drive it.
 snomote_add_module(daemon
   SOURCES options.cpp signals.cpp notify.cpp daemon.cpp safe_stop.cpp actuate.cpp sim_hardware.cpp
-          pipeline.cpp
+          pipeline.cpp web_link.cpp web_vision.cpp
   PUBLIC_DEPS snomote::core snomote::failsafe snomote::can Eigen3::Eigen
   PRIVATE_DEPS PkgConfig::LIBSYSTEMD snomote::gpio snomote::sim snomote::gps snomote::adc
                snomote::slam snomote::mission snomote::control snomote::record
-               snomote::geographiclib)
+               snomote::geographiclib snomote::web)
 target_include_directories(snomote_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${CMAKE_CURRENT_BINARY_DIR}/generated)
 

@@ -51,6 +51,8 @@ class ActuateStage {
     const drivers::Watchdog* watchdog() const { return watchdog_.get(); }
     const drivers::EStop* estop() const { return estop_.get(); }
     uint64_t heartbeatsDropped() const { return heartbeats_dropped_; }
+    // The failsafe reaction applied on the last tick.
+    drivers::Reaction reaction() const { return reaction_; }
 
   private:
     explicit ActuateStage(const core::Config& cfg);

@@ -8,6 +8,8 @@
 #include "pipeline.h"
 #include "sim_hardware.h"
 #include "snomote/sim/world.h"
+#include "snomote/web/server.h"
+#include "web_link.h"
 
 namespace snomote::daemon {
 namespace {
@@ -29,6 +31,8 @@ const char* Daemon::stateName() const { return pipeline_ ? pipeline_->stateName(
 bool Daemon::estimatedPositionEnu(Eigen::Vector3d& out) const {
     return pipeline_ && pipeline_->positionEnu(out);
 }
+
+int Daemon::webPort() const { return web_ ? web_->server().port() : 0; }
 
 // In the simulator the scenario ([sim]) defines where the base camp, the goal and the start
 // heading are; the mission takes them from there so the two can never disagree.
@@ -62,6 +66,11 @@ std::vector<core::StageSpec> Daemon::buildStages() {
                       }});
     stages.push_back({"record", 1, 5000,
                       [this](const core::TickInfo& t) { pipeline_->record(t.start_ns, command_); }});
+    // The operator's view: a snapshot for the web server's threads (never waits for them).
+    if (web_)
+        stages.push_back({"web", web_->rateDivisor(), 1000, [this](const core::TickInfo& t) {
+                              web_->publish(t.start_ns, *pipeline_, *scheduler_, *actuate_, sim_.get());
+                          }});
     // Last in the tick: tell systemd the loop is alive (WATCHDOG=1) and what it is doing.
     stages.push_back({"notify", 1, 200, [this](const core::TickInfo& t) {
                           notifier_.tick(t.start_ns, stateName(), scheduler_->loadPercent());
@@ -84,6 +93,7 @@ void Daemon::reloadConfig() {
     if (!options_.verbose && core::parseSeverity(cfg_.log.level.c_str(), sev))
         core::setLogLevel(sev);
     if (pipeline_) pipeline_->applyReload(cfg_);
+    if (web_) web_->configReloaded(cfg_);
     SNOMOTE_INFO(kLog, "reloaded %s", cfg_.source_path.c_str());
 }
 
@@ -94,6 +104,7 @@ void Daemon::betweenTicks() {
                      cfg_.mission.exit_after_arrival_s);
         flags_.stop.store(true);
     }
+    if (web_) web_->applyCommands(*pipeline_);
     if (flags_.reload.exchange(false)) reloadConfig();
     if (flags_.dump.exchange(false)) scheduler_->logStatistics();
     if (cfg_.loop.stats_interval_s > 0.0) {
@@ -134,6 +145,12 @@ int Daemon::start() {
         SNOMOTE_ERROR(kLog, "%s", error.c_str());
         return kExitHardware;
     }
+    if (cfg_.web.enabled) {
+        // The view is for people; a rover that cannot serve it still drives its mission.
+        std::string web_error;
+        web_ = WebLink::create(cfg_, *pipeline_, web_error);
+        if (!web_) SNOMOTE_ERROR(kLog, "%s; running without the operator's view", web_error.c_str());
+    }
     scheduler_ =
         std::make_unique<core::Scheduler>(*clock_, period_ns, buildStages(), &exec_clock_);
     between_ticks_ = [this] { betweenTicks(); };
@@ -151,6 +168,7 @@ bool Daemon::runTicks(uint64_t ticks) {
 
 int Daemon::finish() {
     notifier_.stopping();
+    if (web_) web_->stop();
     actuate_->shutdown();  // SIGTERM, SIGINT and --duration all end here: neutral, disarmed
     pipeline_->close(clock_->nowNs());
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,

@@ -24,6 +24,7 @@ class World;
 namespace snomote::daemon {
 
 class Pipeline;
+class WebLink;
 
 class Daemon {
 public:
@@ -49,6 +50,8 @@ public:
     const char* stateName() const;
     // The localizer's position estimate (ENU, m); false before the first fix.
     bool estimatedPositionEnu(Eigen::Vector3d& out) const;
+    // The operator's view's port ([web]), or 0 when it is not serving.
+    int webPort() const;
 
 private:
     std::vector<core::StageSpec> buildStages();
@@ -69,6 +72,7 @@ private:
     std::unique_ptr<ActuateStage> actuate_;  // outputs + watchdog + e-stop; neutral at exit
     msg::DriveCommand command_;              // written by the control stage, read by actuate
     std::unique_ptr<Pipeline> pipeline_;      // sensing, localizer, mission, control, record
+    std::unique_ptr<WebLink> web_;            // [web] enabled: the operator's view
     bool mission_done_ = false;
     int64_t next_stats_ns_ = 0;
     std::function<void()> between_ticks_;

@@ -274,6 +274,12 @@ bool Pipeline::positionEnu(Eigen::Vector3d& out) const {
     return true;
 }
 
+bool Pipeline::estimate(slam::Estimate& out) const {
+    if (!slam_->initialised()) return false;
+    out = slam_->estimate();
+    return true;
+}
+
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 
 }  // namespace snomote::daemon

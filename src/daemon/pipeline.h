@@ -39,6 +39,7 @@ class WeatherSensors;
 }
 namespace snomote::slam {
 class FastSlam;
+struct Estimate;
 }
 namespace snomote::mission {
 class Mission;
@@ -75,6 +76,19 @@ public:
     const char* stateName() const;
     // The localizer's mean position in the local ENU frame; false before its first fix.
     bool positionEnu(Eigen::Vector3d& out) const;
+
+    // Read-only views for the operator's view (web_link.cpp), valid after create(). gps() and
+    // weather() are null when there is no such sensor.
+    bool estimate(slam::Estimate& out) const;  // false before the localizer's first fix
+    const gps::GpsReceiver* gps() const { return gps_.get(); }
+    const drivers::WeatherSensors* weather() const { return weather_.get(); }
+    const msg::WeatherSample& latestSample() const { return sample_; }
+    const mission::Mission& mission() const { return *mission_; }
+    const control::Controller& controller() const { return *controller_; }
+    const GeographicLib::LocalCartesian& enu() const { return *enu_; }
+    const msg::DriveCommand& lastCommand() const { return last_cmd_; }
+    // The mission, for operator commands between ticks (never from a stage).
+    mission::Mission& missionForCommands() { return *mission_; }
 
 private:
     explicit Pipeline(const core::Config& cfg);

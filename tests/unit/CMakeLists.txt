@@ -73,3 +73,14 @@ snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
 snomote_add_test(sim_world_test SOURCES sim/world_test.cpp DEPS snomote::sim)
 snomote_add_test(feature_extractor_test SOURCES features/extractor_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(mission_run_test SOURCES daemon/mission_run_test.cpp DEPS snomote::daemon snomote::sim)
+
+# The operator's view (src/web): the server alone, inside the daemon, and end to end in
+# headless Chromium (skips when chromium is not installed).
+snomote_add_test(web_security_test SOURCES web/security_test.cpp DEPS snomote::web LABELS core)
+snomote_add_test(web_server_test SOURCES web/server_test.cpp
+                 DEPS snomote::web snomote::json PkgConfig::CPPHTTPLIB snomote_test_support Threads::Threads)
+snomote_add_test(web_daemon_test SOURCES web/daemon_web_test.cpp
+                 DEPS snomote::daemon snomote::json snomote::opencv PkgConfig::CPPHTTPLIB snomote_test_support)
+snomote_add_test(operator_view_e2e_test SOURCES web/operator_view_e2e_test.cpp
+                 DEPS snomote::opencv PkgConfig::CPPHTTPLIB Threads::Threads)
+add_dependencies(operator_view_e2e_test snomoted)

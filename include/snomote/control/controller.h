@@ -51,6 +51,7 @@ public:
     // Predicted maximum |roll| on the chosen candidate (0 without slope information).
     double predictedRollDeg() const { return predicted_roll_deg_; }
     Arbiter& arbiter() { return arbiter_; }
+    const Arbiter& arbiter() const { return arbiter_; }
     const GoalPursuit& goal() const { return goal_; }
     const SlopeAvoidance& slopeAvoidance() const { return slope_; }
     const ControllerParams& params() const { return params_; }

@@ -71,6 +71,8 @@ public:
     size_t routeSize() const { return route_.size(); }
     const Eigen::Vector3d& target() const { return route_[target_]; }
     const Eigen::Vector3d& goal() const { return route_.back(); }
+    // The waypoints then the goal (ENU, m).
+    const std::vector<Eigen::Vector3d>& route() const { return route_; }
     double distanceToTargetM() const { return distance_m_; }
     void setArrivalRadius(double r_m) { arrival_radius_m_ = r_m; }
     uint64_t transitions() const { return transitions_; }
