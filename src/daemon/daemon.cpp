@@ -148,7 +148,7 @@ int Daemon::start() {
     if (cfg_.web.enabled) {
         // The view is for people; a rover that cannot serve it still drives its mission.
         std::string web_error;
-        web_ = WebLink::create(cfg_, *pipeline_, web_error);
+        web_ = WebLink::create(cfg_, *pipeline_, sim_.get(), web_error);
         if (!web_) SNOMOTE_ERROR(kLog, "%s; running without the operator's view", web_error.c_str());
     }
     scheduler_ =

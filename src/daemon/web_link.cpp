@@ -46,7 +46,7 @@ WebLink::WebLink(const core::Config& cfg) : cfg_(cfg) {}
 WebLink::~WebLink() { stop(); }
 
 std::unique_ptr<WebLink> WebLink::create(const core::Config& cfg, const Pipeline& pipeline,
-                                         std::string& error) {
+                                         const sim::World* world, std::string& error) {
     std::unique_ptr<WebLink> w(new WebLink(cfg));
     web::ServerOptions options = web::ServerOptions::fromConfig(cfg);
     options.version = std::string(SNOMOTE_VERSION) + " (" + SNOMOTE_GIT_DESCRIBE + ")";
@@ -58,6 +58,7 @@ std::unique_ptr<WebLink> WebLink::create(const core::Config& cfg, const Pipeline
     reserve.arc_points = 64;
     w->server_ = web::Server::create(options, reserve, error);
     if (!w->server_) return nullptr;
+    if (world) w->sim_view_ = std::make_unique<SimViewRenderer>(cfg, *world);
     w->divisor_ = static_cast<uint32_t>(
         std::max(1L, std::lround(cfg.loop.rate_hz / cfg.web.publish_rate_hz)));
     return w;
@@ -65,6 +66,7 @@ std::unique_ptr<WebLink> WebLink::create(const core::Config& cfg, const Pipeline
 
 void WebLink::stop() {
     if (server_) server_->stop();
+    sim_view_.reset();
 }
 
 void WebLink::configReloaded(const core::Config& cfg) {
@@ -96,6 +98,7 @@ void WebLink::publish(int64_t now_ns, const Pipeline& pipeline, const core::Sche
     web::Snapshot& s = server_->staging();
     const GeographicLib::LocalCartesian& enu = pipeline.enu();
     s.mono_ns = now_ns;
+    if (s.start_ns == 0) s.start_ns = now_ns;
     s.wall_ns = wallNs();
     const core::SchedulerCounters& totals = scheduler.totals();
     s.ticks = totals.ticks_run;
@@ -201,6 +204,7 @@ void WebLink::publish(int64_t now_ns, const Pipeline& pipeline, const core::Sche
     feed.now_ns = now_ns;
     feed.frames_wanted = server_->framesWanted();
     feed.world = world;
+    feed.sim_view = sim_view_.get();
     feed.controller = &pipeline.controller();
     feed.controlling = m.motionAllowed();
     fillVisionSnapshot(feed, vision_, s.vision);

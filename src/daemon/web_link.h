@@ -29,8 +29,9 @@ class WebLink {
 public:
     // Starts the server. nullptr with `error` when it cannot listen (the daemon runs on
     // without it: the view must never stop the rover).
+    // `world` (may be null) is the simulator: it then also renders the view's frames.
     static std::unique_ptr<WebLink> create(const core::Config& cfg, const Pipeline& pipeline,
-                                           std::string& error);
+                                           const sim::World* world, std::string& error);
     ~WebLink();
 
     // The "web" stage: fills the snapshot and hands it to the server without waiting.
@@ -55,6 +56,7 @@ private:
     uint32_t divisor_ = 1;
     double track_spacing_m_ = 0.5;  // doubles each time the track is thinned
     VisionScratch vision_;
+    std::unique_ptr<SimViewRenderer> sim_view_;  // simulator only
 };
 
 }  // namespace snomote::daemon

@@ -1,25 +1,98 @@
 #include "web_vision.h"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
+#include <chrono>
 
 #include "snomote/control/controller.h"
+#include "snomote/core/log.h"
 #include "snomote/sim/world.h"
 #include "snomote/web/snapshot.h"
 
 namespace snomote::daemon {
 
+SimViewRenderer::SimViewRenderer(const core::Config& cfg, const sim::World& world)
+    : terrain_(world.terrain()),
+      intrinsics_(world.intrinsics()),
+      appearance_(sim::AppearanceParams::fromConfig(cfg)) {
+    thread_ = std::thread([this] { run(); });
+}
+
+SimViewRenderer::~SimViewRenderer() {
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+}
+
+bool SimViewRenderer::request(const sim::CameraPose& cam, uint64_t frame_index, int64_t time_ns) {
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) return false;
+    pending_ = true;
+    pending_cam_ = cam;
+    pending_index_ = frame_index;
+    pending_time_ns_ = time_ns;
+    lock.unlock();
+    wake_.notify_one();
+    return true;
+}
+
+bool SimViewRenderer::take(cv::Mat& gray, uint64_t& index, int64_t& time_ns) {
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock() || done_.empty() || done_index_ <= index) return false;
+    done_.copyTo(gray);
+    index = done_index_;
+    time_ns = done_time_ns_;
+    return true;
+}
+
+void SimViewRenderer::run() {
+    // Lowest priority: the view gets what the loop and everything else leave over.
+    sched_param param{};
+    if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &param) != 0)
+        SNOMOTE_DEBUG("web", "simulator view renderer: SCHED_IDLE refused, normal priority");
+    std::unique_ptr<sim::Renderer> renderer;
+    cv::Mat work;
+    for (;;) {
+        sim::CameraPose cam;
+        uint64_t index = 0;
+        int64_t time_ns = 0;
+        {
+            std::unique_lock<std::mutex> lock(mutex_);
+            wake_.wait(lock, [this] { return stop_ || pending_; });
+            if (stop_) return;
+            pending_ = false;
+            cam = pending_cam_;
+            index = pending_index_;
+            time_ns = pending_time_ns_;
+        }
+        if (!renderer) renderer = std::make_unique<sim::Renderer>(terrain_, intrinsics_, appearance_, 1);
+        renderer->render(cam, index, work, nullptr);
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            cv::swap(work, done_);
+            done_index_ = index;
+            done_time_ns_ = time_ns;
+        }
+        rendered_.fetch_add(1, std::memory_order_relaxed);
+    }
+}
+
 void fillVisionSnapshot(const VisionFeed& feed, VisionScratch& scratch, web::VisionSnapshot& out) {
-    // Frame: rendered by the simulator for the view, and only for someone watching (a render
-    // costs milliseconds of the loop's time).
-    sim::World* world = feed.world;
-    if (world && feed.frames_wanted && world->framesDue() > scratch.rendered_index &&
-        feed.now_ns >= scratch.next_render_ns) {
-        world->renderDueFrame(out.gray, nullptr);  // into the snapshot's own buffer
-        out.frame_time_ns = world->frameTimeNs();
-        out.frame_index = world->framesDue();
-        scratch.rendered_index = out.frame_index;
-        scratch.next_render_ns =
-            feed.now_ns + static_cast<int64_t>(1e9 / VisionScratch::kSimViewRateHz);
+    // Frame: the simulator's view renderer, asked only while someone watches.
+    if (feed.world && feed.sim_view) {
+        if (feed.frames_wanted && feed.now_ns >= scratch.next_request_ns &&
+            feed.sim_view->request(feed.world->cameraPoseNow(), scratch.requests + 1,
+                                   feed.world->timeNs())) {
+            ++scratch.requests;  // the frame's index (and its sensor-noise seed)
+            scratch.next_request_ns =
+                feed.now_ns + static_cast<int64_t>(1e9 / VisionScratch::kSimViewRateHz);
+        }
+        feed.sim_view->take(out.gray, out.frame_index, out.frame_time_ns);
     }
     // No horizon line or slope map without the vision stage.
     out.horizon_row.clear();

@@ -82,13 +82,27 @@ void drawVotes(const VisionSnapshot& v, cv::Mat& bgr) {
         return static_cast<int>(std::lround(bgr.cols / 2.0 - static_cast<double>(rate / max_rate) * half));
     };
     const int bar_w = std::max(1, static_cast<int>(2.0 * half / static_cast<double>(n)) - 1);
+    // The arbiter's votes are often all close to 1 (a broad goal preference, no slope veto):
+    // bars span the votes' own range so their shape shows, and the caption gives the range.
+    float lo = 1.0f, hi = 0.0f;
     for (size_t i = 0; i < n; ++i) {
-        const float vote = std::clamp(v.votes[i], 0.0f, 1.0f);
+        lo = std::min(lo, std::clamp(v.votes[i], 0.0f, 1.0f));
+        hi = std::max(hi, std::clamp(v.votes[i], 0.0f, 1.0f));
+    }
+    const float span = std::max(hi - lo, 0.02f);
+    for (size_t i = 0; i < n; ++i) {
+        const float t = (std::clamp(v.votes[i], 0.0f, 1.0f) - lo) / span;
         const int x = xOf(v.candidate_yaw_rps[i]);
-        const int h = static_cast<int>(std::lround(vote * static_cast<float>(strip_h - 4)));
+        const int h = static_cast<int>(std::lround((0.15f + 0.85f * t) * static_cast<float>(strip_h - 4)));
         cv::rectangle(bgr, cv::Rect(x - bar_w / 2, bgr.rows - 2 - h, bar_w, std::max(1, h)), kVote,
                       cv::FILLED);
     }
+    char label[48];
+    std::snprintf(label, sizeof label, "DAMN votes %.2f..%.2f", static_cast<double>(lo), static_cast<double>(hi));
+    const double scale = std::max(0.3, bgr.cols / 1100.0);
+    cv::putText(bgr, label, {4, bgr.rows - strip_h - 4}, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3,
+                cv::LINE_AA);
+    cv::putText(bgr, label, {4, bgr.rows - strip_h - 4}, cv::FONT_HERSHEY_SIMPLEX, scale, kText, 1, cv::LINE_AA);
     if (v.has_choice) {
         const int x = xOf(std::clamp(v.chosen_yaw_rps, -max_rate, max_rate));
         cv::line(bgr, {x, bgr.rows - strip_h}, {x, bgr.rows - 1}, kArc, 2);
@@ -97,8 +111,10 @@ void drawVotes(const VisionSnapshot& v, cv::Mat& bgr) {
 
 void drawCaption(const Snapshot& s, cv::Mat& bgr, const char* what) {
     char text[96];
-    std::snprintf(text, sizeof text, "%s  %s  t=%.1fs", what, s.state,
-                  static_cast<double>(s.mono_ns) * 1e-9);
+    const int64_t day_s = (s.wall_ns / 1'000'000'000) % 86400;
+    std::snprintf(text, sizeof text, "%s  %s  t=%.1fs  %02d:%02d:%02dZ", what, s.state,
+                  static_cast<double>(s.mono_ns - s.start_ns) * 1e-9, static_cast<int>(day_s / 3600),
+                  static_cast<int>(day_s / 60 % 60), static_cast<int>(day_s % 60));
     const double scale = std::max(0.35, bgr.cols / 900.0);
     cv::putText(bgr, text, {4, static_cast<int>(14 * scale / 0.35)}, cv::FONT_HERSHEY_SIMPLEX, scale,
                 cv::Scalar(0, 0, 0), 3, cv::LINE_AA);

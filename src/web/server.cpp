@@ -11,7 +11,9 @@
 #include <mutex>
 #include <thread>
 
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -36,6 +38,17 @@ int64_t steadyNs() {
     return std::chrono::duration_cast<std::chrono::nanoseconds>(
                std::chrono::steady_clock::now().time_since_epoch())
         .count();
+}
+
+// The server's threads give way to the loop and the drivers (nice 10, once per thread): the
+// loop never waits for them, and on a two-core board they should not take its CPU either.
+void lowerThisThreadsPriority() {
+    thread_local bool lowered = false;
+    if (lowered) return;
+    lowered = true;
+    errno = 0;
+    if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10) != 0)
+        SNOMOTE_LOG_EVERY(3600.0, Debug, kLog, "setpriority: %s", std::strerror(errno));
 }
 
 // A number parameter ("lat", "lon"): the whole text must be a finite number.
@@ -390,6 +403,7 @@ void Server::Impl::routes() {
     const size_t threads = static_cast<size_t>(opt_.threads);
     http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
     http_.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+        lowerThisThreadsPriority();
         bool allowed;
         {
             std::lock_guard<std::mutex> lock(limiter_mutex_);
@@ -438,6 +452,7 @@ bool Server::Impl::bindAndStart(std::string& error) {
     }
     owner_.port_ = port;
     thread_ = std::thread([this] {
+        lowerThisThreadsPriority();
         http_.listen_after_bind();
         listen_returned_.store(true);
     });

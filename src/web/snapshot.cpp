@@ -31,6 +31,7 @@ void Snapshot::reserve(size_t track_points, int image_width, size_t candidates,
 void Snapshot::copyInto(Snapshot& out) const {
     out.seq = seq;
     out.mono_ns = mono_ns;
+    out.start_ns = start_ns;
     out.wall_ns = wall_ns;
     out.ticks = ticks;
     out.ticks_skipped = ticks_skipped;

@@ -36,7 +36,7 @@ std::string statusJson(const Snapshot& s, const StatusInfo& info, const RequestC
     j["version"] = info.version;
     j["seq"] = s.seq;
     j["published"] = info.have_snapshot;
-    j["time"] = {{"loop_s", num(static_cast<double>(s.mono_ns) * 1e-9, 3)},
+    j["time"] = {{"loop_s", num(static_cast<double>(s.mono_ns - s.start_ns) * 1e-9, 3)},
                  {"utc", s.wall_ns > 0 ? json(isoUtc(s.wall_ns)) : json(nullptr)}};
     j["loop"] = {{"ticks", s.ticks},
                  {"ticks_skipped", s.ticks_skipped},

@@ -77,6 +77,7 @@ struct Snapshot {
 
     uint64_t seq = 0;         // publish counter (set by Server::publish)
     int64_t mono_ns = 0;      // loop time of the snapshot (simulated on the sim clock)
+    int64_t start_ns = 0;     // loop time of the first snapshot (the page shows time since)
     int64_t wall_ns = 0;      // CLOCK_REALTIME when published
     uint64_t ticks = 0, ticks_skipped = 0;
     float load_pct = 0.0f;

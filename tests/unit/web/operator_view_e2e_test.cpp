@@ -241,7 +241,7 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     const std::string shot = kOutDir + "/operator_view.png";
     std::remove(shot.c_str());
     std::vector<std::string> args = chromiumArgs(chromium, tmp_ + "/profile-shot");
-    args.push_back("--window-size=1280,1000");
+    args.push_back("--window-size=1280,1200");
     args.push_back("--screenshot=" + shot);
     args.push_back(url);
     EXPECT_EQ(run(args, tmp_ + "/shot.out", tmp_ + "/shot.err", 25), 0) << readFile(tmp_ + "/shot.err");
