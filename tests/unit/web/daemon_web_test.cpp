@@ -9,6 +9,7 @@
 #include <httplib.h>
 
 #include <atomic>
+#include <chrono>
 #include <string>
 #include <thread>
 #include <vector>
@@ -80,8 +81,14 @@ TEST(DaemonWebTest, LoopDoesNotAllocateWhileClientsWatch) {
             if (res && res->status == 200 && i % 3 == 1) frames.fetch_add(1);
         }
     });
-    // Warm-up: first fixes and first rendered frames for the watcher.
-    while (frames.load() == 0) ASSERT_TRUE(d.runTicks(10));
+    // Warm-up: first fixes and first frames for the watcher. The view's renderer works on its
+    // own thread (and builds its renderer first, about a second), so give it wall time
+    // rather than ticks: the lockstep loop would drive the whole mission meanwhile.
+    for (int i = 0; i < 3000 && frames.load() == 0; ++i) {
+        ASSERT_TRUE(d.runTicks(1));
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ASSERT_GT(frames.load(), 0);
     ASSERT_TRUE(d.runTicks(20));
     uint64_t allocations = 0, largest = 0;
     {
@@ -93,6 +100,9 @@ TEST(DaemonWebTest, LoopDoesNotAllocateWhileClientsWatch) {
     done.store(true);
     watcher.join();
     EXPECT_EQ(allocations, 0u) << "largest allocation " << largest << " bytes";
+    // While the watcher hammered, some publishes found the server reading and were skipped
+    // (that is the point: the loop never waits). With nobody reading, the next ones go through.
+    ASSERT_TRUE(d.runTicks(3));
 
     const json s = status(port);
     EXPECT_EQ(s["mission"]["state"], d.stateName());
