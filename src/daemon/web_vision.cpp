@@ -1,7 +1,10 @@
 #include "web_vision.h"
 
-#include <pthread.h>
-#include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <chrono>
@@ -51,10 +54,11 @@ bool SimViewRenderer::take(cv::Mat& gray, uint64_t& index, int64_t& time_ns) {
 }
 
 void SimViewRenderer::run() {
-    // Lowest priority: the view gets what the loop and everything else leave over.
-    sched_param param{};
-    if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &param) != 0)
-        SNOMOTE_DEBUG("web", "simulator view renderer: SCHED_IDLE refused, normal priority");
+    // Low priority (nice 10, like the server's threads): the view gets what the loop leaves
+    // over. Not SCHED_IDLE: on a busy laptop that starves the view completely.
+    errno = 0;
+    if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10) != 0)
+        SNOMOTE_DEBUG("web", "simulator view renderer: setpriority: %s", std::strerror(errno));
     std::unique_ptr<sim::Renderer> renderer;
     cv::Mat work;
     for (;;) {

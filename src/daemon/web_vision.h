@@ -3,7 +3,7 @@
 // the loop (called by WebLink::publish on the loop thread; no allocation after warm-up).
 //
 // Until the camera stages are in the loop, the frame comes from the simulator, rendered for
-// the view by a SimViewRenderer on a thread of its own at the lowest priority, from the camera
+// the view by a SimViewRenderer on a low-priority thread of its own, from the camera
 // pose the loop hands it while someone watches (the loop itself never renders: a 640x480
 // render takes tens of milliseconds). On the rover there is no frame and the page says
 // "no camera". The DAMN votes, the chosen yaw rate and the chosen arc come from the control
@@ -37,8 +37,8 @@ struct VisionSnapshot;
 
 namespace snomote::daemon {
 
-// Renders simulator frames for the view on its own SCHED_IDLE thread, with a renderer of its
-// own (built on the first request, about a second) so that it never shares one with the loop.
+// Renders simulator frames for the view on a low-priority thread of its own (nice 10), with a
+// renderer of its own (built on the first request, about a second), never shared with the loop.
 class SimViewRenderer {
 public:
     SimViewRenderer(const core::Config& cfg, const sim::World& world);

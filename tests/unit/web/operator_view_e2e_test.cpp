@@ -194,7 +194,7 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     httplib::Client c("127.0.0.1", port);
     c.set_read_timeout(5, 0);
     bool have_frame = false;
-    for (int i = 0; i < 100 && !have_frame; ++i) {
+    for (int i = 0; i < 400 && !have_frame; ++i) {  // up to 40 s (sanitizer builds are slow)
         auto res = c.Get("/frame.jpg");
         have_frame = res && res->status == 200;
         if (!have_frame) std::this_thread::sleep_for(std::chrono::milliseconds(100));
