@@ -38,12 +38,16 @@ int64_t wallNs() {
     return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-float us(double ns) { return static_cast<float>(ns * 1e-3); }
+float us(double ns) {
+    return static_cast<float>(ns * 1e-3);
+}
 
 }  // namespace
 
 WebLink::WebLink(const core::Config& cfg) : cfg_(cfg) {}
-WebLink::~WebLink() { stop(); }
+WebLink::~WebLink() {
+    stop();
+}
 
 std::unique_ptr<WebLink> WebLink::create(const core::Config& cfg, const Pipeline& pipeline,
                                          const sim::World* world, std::string& error) {
@@ -54,7 +58,8 @@ std::unique_ptr<WebLink> WebLink::create(const core::Config& cfg, const Pipeline
     reserve.track_points = static_cast<size_t>(cfg.web.track_points);
     reserve.image_width = static_cast<int>(
         std::max(cfg.sim.enabled ? cfg.sim.camera_width_px : 0, cfg.slam.camera_width_px));
-    reserve.candidates = static_cast<size_t>(std::max(0, pipeline.controller().arbiter().candidates()));
+    reserve.candidates =
+        static_cast<size_t>(std::max(0, pipeline.controller().arbiter().candidates()));
     reserve.arc_points = 64;
     w->server_ = web::Server::create(options, reserve, error);
     if (!w->server_) return nullptr;
@@ -80,8 +85,8 @@ void WebLink::addTrackPoint(double east_m, double north_m) {
     std::vector<web::TrackPoint>& track = server_->staging().track;
     if (!track.empty()) {
         const web::TrackPoint& last = track.back();
-        if (std::hypot(east_m - static_cast<double>(last.east_m), north_m - static_cast<double>(last.north_m)) <
-            track_spacing_m_)
+        if (std::hypot(east_m - static_cast<double>(last.east_m),
+                       north_m - static_cast<double>(last.north_m)) < track_spacing_m_)
             return;
     }
     if (track.size() == track.capacity()) {

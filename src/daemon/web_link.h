@@ -12,7 +12,7 @@
 namespace snomote::core {
 struct Config;
 class Scheduler;
-}
+}  // namespace snomote::core
 namespace snomote::sim {
 class World;
 }
@@ -26,7 +26,7 @@ class Pipeline;
 class ActuateStage;
 
 class WebLink {
-public:
+  public:
     // Starts the server. nullptr with `error` when it cannot listen (the daemon runs on
     // without it: the view must never stop the rover).
     // `world` (may be null) is the simulator: it then also renders the view's frames.
@@ -47,7 +47,7 @@ public:
     web::Server& server() { return *server_; }
     void stop();
 
-private:
+  private:
     WebLink(const core::Config& cfg);
     void addTrackPoint(double east_m, double north_m);
 

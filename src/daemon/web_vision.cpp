@@ -74,7 +74,8 @@ void SimViewRenderer::run() {
             index = pending_index_;
             time_ns = pending_time_ns_;
         }
-        if (!renderer) renderer = std::make_unique<sim::Renderer>(terrain_, intrinsics_, appearance_, 1);
+        if (!renderer)
+            renderer = std::make_unique<sim::Renderer>(terrain_, intrinsics_, appearance_, 1);
         renderer->render(cam, index, work, nullptr);
         {
             std::lock_guard<std::mutex> lock(mutex_);
@@ -111,8 +112,9 @@ void fillVisionSnapshot(const VisionFeed& feed, VisionScratch& scratch, web::Vis
     if (!feed.controller) return;
     const control::Arbiter& arbiter = feed.controller->arbiter();
     const std::vector<float>& smoothed = arbiter.smoothed();
-    const size_t n = std::min({smoothed.size(), static_cast<size_t>(std::max(0, arbiter.candidates())),
-                               out.votes.capacity()});
+    const size_t n =
+        std::min({smoothed.size(), static_cast<size_t>(std::max(0, arbiter.candidates())),
+                  out.votes.capacity()});
     for (size_t i = 0; i < n; ++i) {
         out.votes.push_back(feed.controlling ? smoothed[i] : 0.0f);
         out.candidate_yaw_rps.push_back(static_cast<float>(arbiter.yawRate(static_cast<int>(i))));

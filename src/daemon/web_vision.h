@@ -40,7 +40,7 @@ namespace snomote::daemon {
 // Renders simulator frames for the view on a low-priority thread of its own (nice 10), with a
 // renderer of its own (built on the first request, about a second), never shared with the loop.
 class SimViewRenderer {
-public:
+  public:
     SimViewRenderer(const core::Config& cfg, const sim::World& world);
     ~SimViewRenderer();  // stops and joins the thread
     SimViewRenderer(const SimViewRenderer&) = delete;
@@ -54,7 +54,7 @@ public:
     bool take(cv::Mat& gray, uint64_t& index, int64_t& time_ns);
     uint64_t rendered() const { return rendered_.load(std::memory_order_relaxed); }
 
-private:
+  private:
     void run();
 
     const sim::Terrain& terrain_;
@@ -76,11 +76,11 @@ private:
 
 struct VisionFeed {
     int64_t now_ns = 0;
-    bool frames_wanted = false;                   // a client looks at frames (Server::framesWanted)
-    sim::World* world = nullptr;                  // the simulator, or null on the rover
-    SimViewRenderer* sim_view = nullptr;          // with world: renders the view's frames
+    bool frames_wanted = false;           // a client looks at frames (Server::framesWanted)
+    sim::World* world = nullptr;          // the simulator, or null on the rover
+    SimViewRenderer* sim_view = nullptr;  // with world: renders the view's frames
     const control::Controller* controller = nullptr;
-    bool controlling = false;                     // the control stage ran this tick (driving)
+    bool controlling = false;  // the control stage ran this tick (driving)
 };
 
 // State kept between calls.

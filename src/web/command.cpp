@@ -6,11 +6,16 @@ namespace snomote::web {
 
 const char* commandName(CommandKind k) {
     switch (k) {
-        case CommandKind::Arm: return "arm";
-        case CommandKind::Disarm: return "disarm";
-        case CommandKind::Hold: return "hold";
-        case CommandKind::Resume: return "resume";
-        case CommandKind::SetGoal: return "goal";
+        case CommandKind::Arm:
+            return "arm";
+        case CommandKind::Disarm:
+            return "disarm";
+        case CommandKind::Hold:
+            return "hold";
+        case CommandKind::Resume:
+            return "resume";
+        case CommandKind::SetGoal:
+            return "goal";
     }
     return "?";
 }

@@ -12,8 +12,9 @@ bool constantTimeEquals(std::string_view given, std::string_view secret) {
     // compiler from turning the accumulation into an early exit.
     volatile unsigned char diff = given.size() == secret.size() ? 0 : 1;
     for (size_t i = 0; i < given.size(); ++i)
-        diff = static_cast<unsigned char>(diff | (static_cast<unsigned char>(given[i]) ^
-                                                  static_cast<unsigned char>(secret[i % secret.size()])));
+        diff = static_cast<unsigned char>(diff |
+                                          (static_cast<unsigned char>(given[i]) ^
+                                           static_cast<unsigned char>(secret[i % secret.size()])));
     return diff == 0;
 }
 
@@ -34,8 +35,9 @@ bool RateLimiter::allow(std::string_view address, int64_t now_ns) {
         if (used_ < kMaxClients) {
             e = &table_[used_++];
         } else {
-            e = &*std::min_element(table_.begin(), table_.end(),
-                                   [](const Entry& a, const Entry& b) { return a.last_ns < b.last_ns; });
+            e = &*std::min_element(
+                table_.begin(), table_.end(),
+                [](const Entry& a, const Entry& b) { return a.last_ns < b.last_ns; });
         }
         std::memcpy(e->address.data(), address.data(), address.size());
         e->len = address.size();

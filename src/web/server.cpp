@@ -90,13 +90,14 @@ ServerOptions ServerOptions::fromConfig(const core::Config& cfg) {
 }
 
 class Server::Impl {
-public:
+  public:
     Impl(Server& owner, const Reserve& reserve)
         : owner_(owner),
           opt_(owner.options_),
           limiter_(opt_.rate_limit_per_s, opt_.rate_burst),
           reserve_(reserve) {
-        latest_.reserve(reserve.track_points, reserve.image_width, reserve.candidates, reserve.arc_points);
+        latest_.reserve(reserve.track_points, reserve.image_width, reserve.candidates,
+                        reserve.arc_points);
         info_.config_path = opt_.config_path;
         info_.config_load_time_ns = opt_.config_load_time_ns;
         info_.version = opt_.version;
@@ -150,7 +151,7 @@ public:
         return c;
     }
 
-private:
+  private:
     struct Jpeg {
         std::string bytes;
         bool camera = false;
@@ -214,13 +215,26 @@ void Server::Impl::countStatus(int status) {
     requests_.fetch_add(1, std::memory_order_relaxed);
     if (status >= 200 && status < 300) ok_.fetch_add(1, std::memory_order_relaxed);
     switch (status) {
-        case 400: bad_request_.fetch_add(1, std::memory_order_relaxed); break;
-        case 403: auth_refused_.fetch_add(1, std::memory_order_relaxed); break;
-        case 404: not_found_.fetch_add(1, std::memory_order_relaxed); break;
-        case 413: too_large_.fetch_add(1, std::memory_order_relaxed); break;
-        case 429: rate_limited_.fetch_add(1, std::memory_order_relaxed); break;
-        case 503: unavailable_.fetch_add(1, std::memory_order_relaxed); break;
-        default: break;
+        case 400:
+            bad_request_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 403:
+            auth_refused_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 404:
+            not_found_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 413:
+            too_large_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 429:
+            rate_limited_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 503:
+            unavailable_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        default:
+            break;
     }
 }
 
@@ -297,7 +311,7 @@ void Server::Impl::handleStream(httplib::Response& res) {
         bool sent = false;
         bool camera = false;
         uint64_t key = 0;
-        int64_t next_ns = 0;       // the frame rate allows the next part from then
+        int64_t next_ns = 0;  // the frame rate allows the next part from then
         int64_t last_sent_ns = 0;
     };
     auto state = std::make_shared<StreamState>();
@@ -317,17 +331,19 @@ void Server::Impl::handleStream(httplib::Response& res) {
                     Snapshot& s = threadSnapshot();
                     readLatest(s);
                     jpeg = jpegFor(s, true);
-                    const bool fresh = jpeg && (!state->sent || jpeg->camera != state->camera ||
-                                                (jpeg->camera ? jpeg->key != state->key
-                                                              : now - state->last_sent_ns >= kCardPeriodNs));
+                    const bool fresh =
+                        jpeg && (!state->sent || jpeg->camera != state->camera ||
+                                 (jpeg->camera ? jpeg->key != state->key
+                                               : now - state->last_sent_ns >= kCardPeriodNs));
                     if (fresh) break;
                 }
                 std::this_thread::sleep_for(std::chrono::milliseconds(10));
             }
             char header[128];
-            const int n = std::snprintf(header, sizeof header,
-                                        "--%s\r\nContent-Type: image/jpeg\r\nContent-Length: %zu\r\n\r\n",
-                                        kBoundary, jpeg->bytes.size());
+            const int n =
+                std::snprintf(header, sizeof header,
+                              "--%s\r\nContent-Type: image/jpeg\r\nContent-Length: %zu\r\n\r\n",
+                              kBoundary, jpeg->bytes.size());
             if (!sink.write(header, static_cast<size_t>(n)) ||
                 !sink.write(jpeg->bytes.data(), jpeg->bytes.size()) || !sink.write("\r\n", 2))
                 return false;
@@ -360,14 +376,16 @@ void Server::Impl::handleCommand(const httplib::Request& req, httplib::Response&
     Command cmd;
     if (!parseCommandName(name.c_str(), name.size(), cmd.kind)) {
         res.status = 404;
-        res.set_content("unknown command '" + name + "' (arm, disarm, hold, resume, goal)\n", "text/plain");
+        res.set_content("unknown command '" + name + "' (arm, disarm, hold, resume, goal)\n",
+                        "text/plain");
         return;
     }
     if (cmd.kind == CommandKind::SetGoal &&
         (!numberParam(req, "lat", -90.0, 90.0, cmd.lat_deg) ||
          !numberParam(req, "lon", -180.0, 180.0, cmd.lon_deg))) {
         res.status = 400;
-        res.set_content("goal needs lat=DEG&lon=DEG (WGS84, -90..90 and -180..180)\n", "text/plain");
+        res.set_content("goal needs lat=DEG&lon=DEG (WGS84, -90..90 and -180..180)\n",
+                        "text/plain");
         return;
     }
     if (!owner_.commands_.push(cmd)) {
@@ -415,7 +433,8 @@ void Server::Impl::routes() {
         res.set_content("too many requests (web.rate_limit_per_s)\n", "text/plain");
         return httplib::Server::HandlerResponse::Handled;
     });
-    http_.set_logger([this](const httplib::Request&, const httplib::Response& res) { countStatus(res.status); });
+    http_.set_logger(
+        [this](const httplib::Request&, const httplib::Response& res) { countStatus(res.status); });
     http_.set_error_handler([](const httplib::Request&, httplib::Response& res) {
         if (res.body.empty()) res.set_content(std::to_string(res.status) + "\n", "text/plain");
     });
@@ -427,12 +446,17 @@ void Server::Impl::routes() {
                        "img-src 'self'; connect-src 'self'; base-uri 'none'; form-action 'none'");
         res.set_content(kPageHtml, "text/html; charset=utf-8");
     });
-    http_.Get("/status.json", [this](const httplib::Request&, httplib::Response& res) { handleStatus(res); });
-    http_.Get("/track.json", [this](const httplib::Request&, httplib::Response& res) { handleTrack(res); });
-    http_.Get("/frame.jpg", [this](const httplib::Request&, httplib::Response& res) { handleFrame(res); });
-    http_.Get("/stream.mjpg", [this](const httplib::Request&, httplib::Response& res) { handleStream(res); });
-    http_.Post(R"(/command/([a-z]+))",
-               [this](const httplib::Request& req, httplib::Response& res) { handleCommand(req, res); });
+    http_.Get("/status.json",
+              [this](const httplib::Request&, httplib::Response& res) { handleStatus(res); });
+    http_.Get("/track.json",
+              [this](const httplib::Request&, httplib::Response& res) { handleTrack(res); });
+    http_.Get("/frame.jpg",
+              [this](const httplib::Request&, httplib::Response& res) { handleFrame(res); });
+    http_.Get("/stream.mjpg",
+              [this](const httplib::Request&, httplib::Response& res) { handleStream(res); });
+    http_.Post(R"(/command/([a-z]+))", [this](const httplib::Request& req, httplib::Response& res) {
+        handleCommand(req, res);
+    });
 }
 
 bool Server::Impl::bindAndStart(std::string& error) {
@@ -480,7 +504,8 @@ Server::Server(const ServerOptions& options) : options_(options) {}
 
 std::unique_ptr<Server> Server::create(const ServerOptions& options, const Reserve& reserve,
                                        std::string& error) {
-    if (options.threads < 2 || options.max_streams < 0 || options.max_streams > options.threads - 2) {
+    if (options.threads < 2 || options.max_streams < 0 ||
+        options.max_streams > options.threads - 2) {
         error = "web: web.max_streams (" + std::to_string(options.max_streams) +
                 ") must leave two of web.threads (" + std::to_string(options.threads) +
                 ") for the page and the commands";
@@ -500,20 +525,28 @@ std::unique_ptr<Server> Server::create(const ServerOptions& options, const Reser
     return s;
 }
 
-Server::~Server() { stop(); }
+Server::~Server() {
+    stop();
+}
 
 void Server::stop() {
     if (impl_) impl_->stop();
 }
 
-bool Server::publish() { return impl_->publish(staging_); }
+bool Server::publish() {
+    return impl_->publish(staging_);
+}
 
-bool Server::framesWanted() const { return impl_->framesWanted(); }
+bool Server::framesWanted() const {
+    return impl_->framesWanted();
+}
 
 void Server::setConfigInfo(const std::string& path, int64_t load_time_ns) {
     impl_->setConfigInfo(path, load_time_ns);
 }
 
-RequestCounters Server::counters() const { return impl_->counters(); }
+RequestCounters Server::counters() const {
+    return impl_->counters();
+}
 
 }  // namespace snomote::web

@@ -18,8 +18,7 @@ void copyMat(const cv::Mat& from, cv::Mat& to) {
 
 }  // namespace
 
-void Snapshot::reserve(size_t track_points, int image_width, size_t candidates,
-                       size_t arc_points) {
+void Snapshot::reserve(size_t track_points, int image_width, size_t candidates, size_t arc_points) {
     track.reserve(track_points);
     route_enu.reserve(kMaxRoute);
     vision.horizon_row.reserve(static_cast<size_t>(image_width > 0 ? image_width : 0));

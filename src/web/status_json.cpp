@@ -38,9 +38,8 @@ std::string statusJson(const Snapshot& s, const StatusInfo& info, const RequestC
     j["published"] = info.have_snapshot;
     j["time"] = {{"loop_s", num(static_cast<double>(s.mono_ns - s.start_ns) * 1e-9, 3)},
                  {"utc", s.wall_ns > 0 ? json(isoUtc(s.wall_ns)) : json(nullptr)}};
-    j["loop"] = {{"ticks", s.ticks},
-                 {"ticks_skipped", s.ticks_skipped},
-                 {"load_pct", num(s.load_pct, 2)}};
+    j["loop"] = {
+        {"ticks", s.ticks}, {"ticks_skipped", s.ticks_skipped}, {"load_pct", num(s.load_pct, 2)}};
     j["mission"] = {
         {"state", s.state},
         {"in_state_s", num(static_cast<double>(s.mono_ns - s.state_since_ns) * 1e-9, 1)},
@@ -48,16 +47,20 @@ std::string statusJson(const Snapshot& s, const StatusInfo& info, const RequestC
         {"route_size", s.route_size},
         {"distance_to_target_m", num(s.distance_to_target_m, 2)},
         {"goal", {{"lat_deg", num(s.goal_lat_deg, 7)}, {"lon_deg", num(s.goal_lon_deg, 7)}}}};
-    j["pose"] = {{"valid", s.pose_valid},
-                 {"enu_m", {{"east", num(s.east_m, 2)}, {"north", num(s.north_m, 2)}, {"up", num(s.up_m, 2)}}},
-                 {"sigma_m",
-                  {{"east", num(s.sigma_east_m, 2)}, {"north", num(s.sigma_north_m, 2)}, {"up", num(s.sigma_up_m, 2)}}},
-                 {"yaw_deg", num(s.yaw_deg, 1)},
-                 {"sigma_yaw_deg", num(s.sigma_yaw_deg, 1)},
-                 {"lat_deg", num(s.lat_deg, 7)},
-                 {"lon_deg", num(s.lon_deg, 7)},
-                 {"alt_m", num(s.alt_m, 1)},
-                 {"base", {{"lat_deg", num(s.base_lat_deg, 7)}, {"lon_deg", num(s.base_lon_deg, 7)}}}};
+    j["pose"] = {
+        {"valid", s.pose_valid},
+        {"enu_m",
+         {{"east", num(s.east_m, 2)}, {"north", num(s.north_m, 2)}, {"up", num(s.up_m, 2)}}},
+        {"sigma_m",
+         {{"east", num(s.sigma_east_m, 2)},
+          {"north", num(s.sigma_north_m, 2)},
+          {"up", num(s.sigma_up_m, 2)}}},
+        {"yaw_deg", num(s.yaw_deg, 1)},
+        {"sigma_yaw_deg", num(s.sigma_yaw_deg, 1)},
+        {"lat_deg", num(s.lat_deg, 7)},
+        {"lon_deg", num(s.lon_deg, 7)},
+        {"alt_m", num(s.alt_m, 1)},
+        {"base", {{"lat_deg", num(s.base_lat_deg, 7)}, {"lon_deg", num(s.base_lon_deg, 7)}}}};
     j["gps"] = {{"present", s.gps_present},
                 {"has_fix", s.gps_has_fix},
                 {"lost", s.gps_lost},
@@ -115,9 +118,10 @@ std::string statusJson(const Snapshot& s, const StatusInfo& info, const RequestC
                          {"kind", s.last_command.kind},
                          {"accepted", s.last_command.accepted},
                          {"reason", s.last_command.reason}};
-    j["config"] = {{"path", info.config_path},
-                   {"loaded_utc", info.config_load_time_ns > 0 ? json(isoUtc(info.config_load_time_ns))
-                                                              : json(nullptr)}};
+    j["config"] = {
+        {"path", info.config_path},
+        {"loaded_utc",
+         info.config_load_time_ns > 0 ? json(isoUtc(info.config_load_time_ns)) : json(nullptr)}};
     j["web"] = {{"commands_enabled", info.commands_enabled},
                 {"requests", c.requests},
                 {"ok", c.ok},
@@ -148,11 +152,12 @@ std::string trackJson(const Snapshot& s) {
     j["route"] = route;
     j["target_index"] = s.target_index;
     j["track"] = track;
-    j["pose"] = s.pose_valid ? json{{"east", num(s.east_m, 2)},
-                                    {"north", num(s.north_m, 2)},
-                                    {"yaw_deg", num(s.yaw_deg, 1)},
-                                    {"sigma_m", num(std::hypot(s.sigma_east_m, s.sigma_north_m), 2)}}
-                             : json(nullptr);
+    j["pose"] = s.pose_valid
+                    ? json{{"east", num(s.east_m, 2)},
+                           {"north", num(s.north_m, 2)},
+                           {"yaw_deg", num(s.yaw_deg, 1)},
+                           {"sigma_m", num(std::hypot(s.sigma_east_m, s.sigma_north_m), 2)}}
+                    : json(nullptr);
     return j.dump();
 }
 

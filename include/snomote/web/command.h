@@ -24,7 +24,7 @@ struct Command {
 };
 
 class CommandQueue {
-public:
+  public:
     static constexpr size_t kCapacity = 16;
 
     // Server side. Gives the command its id; false when the queue is full (nothing queued).
@@ -35,7 +35,7 @@ public:
     // Queued commands (approximate while the server pushes).
     size_t size() const;
 
-private:
+  private:
     mutable std::mutex mutex_;
     std::array<Command, kCapacity> ring_{};
     size_t head_ = 0, count_ = 0;

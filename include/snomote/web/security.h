@@ -18,7 +18,7 @@ bool constantTimeEquals(std::string_view given, std::string_view secret);
 // the address seen longest ago is forgotten (it comes back with a full bucket). Not
 // thread-safe: the server calls it under its own lock.
 class RateLimiter {
-public:
+  public:
     static constexpr size_t kMaxClients = 64;
     static constexpr size_t kMaxAddress = 46;  // INET6_ADDRSTRLEN
 
@@ -27,7 +27,7 @@ public:
     bool allow(std::string_view address, int64_t now_ns);
     size_t clients() const { return used_; }
 
-private:
+  private:
     struct Entry {
         std::array<char, kMaxAddress> address{};
         size_t len = 0;

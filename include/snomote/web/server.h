@@ -26,8 +26,8 @@ namespace snomote::web {
 
 struct ServerOptions {
     std::string address = "127.0.0.1";
-    int port = 8080;        // 0 = any free port
-    std::string token;      // empty = read-only (every POST is refused)
+    int port = 8080;    // 0 = any free port
+    std::string token;  // empty = read-only (every POST is refused)
     int threads = 6;
     int max_streams = 2;
     double stream_fps = 5.0;
@@ -45,24 +45,24 @@ struct ServerOptions {
 
 // What the server counted since it started; the page shows them and tests check them.
 struct RequestCounters {
-    uint64_t requests = 0;         // every request answered, whatever its status
-    uint64_t ok = 0;               // 2xx
-    uint64_t not_found = 0;        // 404
-    uint64_t auth_refused = 0;     // 403: POST without the right token (or none configured)
-    uint64_t too_large = 0;        // 413: body over max_body_bytes
-    uint64_t rate_limited = 0;     // 429
-    uint64_t bad_request = 0;      // 400: e.g. a goal that is not a position
-    uint64_t unavailable = 0;      // 503: streams or the command queue full
+    uint64_t requests = 0;      // every request answered, whatever its status
+    uint64_t ok = 0;            // 2xx
+    uint64_t not_found = 0;     // 404
+    uint64_t auth_refused = 0;  // 403: POST without the right token (or none configured)
+    uint64_t too_large = 0;     // 413: body over max_body_bytes
+    uint64_t rate_limited = 0;  // 429
+    uint64_t bad_request = 0;   // 400: e.g. a goal that is not a position
+    uint64_t unavailable = 0;   // 503: streams or the command queue full
     uint64_t commands_queued = 0;
     uint64_t streams_opened = 0;
     uint64_t streams_active = 0;
-    uint64_t frames_encoded = 0;   // JPEG encodings (one per new frame, shared by clients)
-    uint64_t publishes = 0;        // snapshots the loop handed over
+    uint64_t frames_encoded = 0;     // JPEG encodings (one per new frame, shared by clients)
+    uint64_t publishes = 0;          // snapshots the loop handed over
     uint64_t publishes_skipped = 0;  // publish() found the server reading: not handed over
 };
 
 class Server {
-public:
+  public:
     // Binds `options.address:port` and starts serving on its own threads. nullptr with
     // `error` set when the address cannot be bound or an option is inconsistent. `reserve`
     // sizes the snapshot buffers (see Snapshot::reserve) so publishing never allocates.
@@ -104,7 +104,7 @@ public:
 
     class Impl;  // the httplib server and the handlers (src/web/server.cpp)
 
-private:
+  private:
     explicit Server(const ServerOptions& options);
 
     ServerOptions options_;

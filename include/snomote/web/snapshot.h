@@ -20,9 +20,9 @@ namespace snomote::web {
 // The camera frame and what the vision and control stages made of it. Empty `gray` = no
 // camera (the page says so). Every field other than gray may be empty on its own.
 struct VisionSnapshot {
-    cv::Mat gray;                    // CV_8U, the frame the stages saw
-    int64_t frame_time_ns = 0;       // monotonic capture time
-    uint64_t frame_index = 0;        // counts frames, to tell a new one from the last
+    cv::Mat gray;                      // CV_8U, the frame the stages saw
+    int64_t frame_time_ns = 0;         // monotonic capture time
+    uint64_t frame_index = 0;          // counts frames, to tell a new one from the last
     std::vector<int16_t> horizon_row;  // per image column: horizon row, -1 = none found
     // Slope map (thesis 3.2.3): slope_deg and slope_confidence are CV_32F grids of the same
     // size; cell (r, c) is centred on pixel (slope_origin_x_px + c * slope_cell_x_px,
@@ -32,8 +32,8 @@ struct VisionSnapshot {
     float slope_origin_x_px = 0.0f, slope_origin_y_px = 0.0f;
     float slope_cell_x_px = 0.0f, slope_cell_y_px = 0.0f;
     // DAMN arbiter (thesis 3.3): the combined vote of every candidate yaw rate.
-    std::vector<float> votes;                 // [0, 1], one per candidate
-    std::vector<float> candidate_yaw_rps;     // same length, counter-clockwise positive
+    std::vector<float> votes;              // [0, 1], one per candidate
+    std::vector<float> candidate_yaw_rps;  // same length, counter-clockwise positive
     bool has_choice = false;
     float chosen_yaw_rps = 0.0f;
     std::vector<cv::Point2f> arc_px;  // the chosen arc projected into the image (u right, v down)
@@ -55,8 +55,8 @@ struct TrackPoint {
 
 // The last operator command the loop handled.
 struct CommandResult {
-    uint64_t id = 0;  // 0 = none yet
-    const char* kind = "";     // static strings: command kind, and the loop's verdict
+    uint64_t id = 0;        // 0 = none yet
+    const char* kind = "";  // static strings: command kind, and the loop's verdict
     bool accepted = false;
     const char* reason = "";
 };
@@ -75,10 +75,10 @@ struct Snapshot {
     // out.reserve() with the same figures and a frame of the same size).
     void copyInto(Snapshot& out) const;
 
-    uint64_t seq = 0;         // publish counter (set by Server::publish)
-    int64_t mono_ns = 0;      // loop time of the snapshot (simulated on the sim clock)
-    int64_t start_ns = 0;     // loop time of the first snapshot (the page shows time since)
-    int64_t wall_ns = 0;      // CLOCK_REALTIME when published
+    uint64_t seq = 0;      // publish counter (set by Server::publish)
+    int64_t mono_ns = 0;   // loop time of the snapshot (simulated on the sim clock)
+    int64_t start_ns = 0;  // loop time of the first snapshot (the page shows time since)
+    int64_t wall_ns = 0;   // CLOCK_REALTIME when published
     uint64_t ticks = 0, ticks_skipped = 0;
     float load_pct = 0.0f;
 
@@ -86,7 +86,7 @@ struct Snapshot {
     const char* state = "running";  // static string
     int64_t state_since_ns = 0;
     uint32_t target_index = 0;
-    uint32_t route_size = 0;           // the whole route (route_enu may hold fewer)
+    uint32_t route_size = 0;  // the whole route (route_enu may hold fewer)
     float distance_to_target_m = 0.0f;
     std::vector<TrackPoint> route_enu;  // waypoints then the goal
     double goal_lat_deg = 0.0, goal_lon_deg = 0.0;

@@ -58,8 +58,9 @@ json status(int port) {
 
 int command(int port, const std::string& name, const std::string& body = "") {
     auto c = client(port);
-    auto res = c.Post("/command/" + name, httplib::Headers{{"Authorization", std::string("Bearer ") + kToken}},
-                      body, "application/x-www-form-urlencoded");
+    auto res = c.Post("/command/" + name,
+                      httplib::Headers{{"Authorization", std::string("Bearer ") + kToken}}, body,
+                      "application/x-www-form-urlencoded");
     return res ? res->status : -1;
 }
 
@@ -122,7 +123,8 @@ TEST(DaemonWebTest, LoopDoesNotAllocateWhileClientsWatch) {
     auto frame = c.Get("/frame.jpg");
     ASSERT_TRUE(frame);
     ASSERT_EQ(frame->status, 200);
-    const cv::Mat img = cv::imdecode(std::vector<uchar>(frame->body.begin(), frame->body.end()), cv::IMREAD_COLOR);
+    const cv::Mat img =
+        cv::imdecode(std::vector<uchar>(frame->body.begin(), frame->body.end()), cv::IMREAD_COLOR);
     ASSERT_FALSE(img.empty());
     EXPECT_EQ(img.cols, d.config().sim.camera_width_px);
 
@@ -139,7 +141,8 @@ TEST(DaemonWebTest, OperatorCommandsReachTheMission) {
     ASSERT_EQ(d.start(), daemon::kExitOk);
     const int port = d.webPort();
     ASSERT_GT(port, 0);
-    for (int i = 0; i < 100 && std::string(d.stateName()) != "driving"; ++i) ASSERT_TRUE(d.runTicks(5));
+    for (int i = 0; i < 100 && std::string(d.stateName()) != "driving"; ++i)
+        ASSERT_TRUE(d.runTicks(5));
     ASSERT_STREQ(d.stateName(), "driving");
 
     EXPECT_EQ(command(port, "hold"), 202);
@@ -162,7 +165,8 @@ TEST(DaemonWebTest, OperatorCommandsReachTheMission) {
 
     // A new goal 50 m north of the base camp (58.4306 N: 1 deg of latitude is 111.2 km).
     const double lat = d.config().mission.base_lat_deg + 50.0 / 111'200.0;
-    const std::string body = "lat=" + std::to_string(lat) + "&lon=" + std::to_string(d.config().mission.base_lon_deg);
+    const std::string body =
+        "lat=" + std::to_string(lat) + "&lon=" + std::to_string(d.config().mission.base_lon_deg);
     EXPECT_EQ(command(port, "goal", body), 202);
     ASSERT_TRUE(d.runTicks(2));
     s = status(port);

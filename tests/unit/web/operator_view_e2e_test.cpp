@@ -41,7 +41,8 @@ std::string readFile(const std::string& path) {
 }
 
 // Sets `key = value` in [section] of a TOML text; false when the section has no such line.
-bool setKey(std::string& toml, const std::string& section, const std::string& key, const std::string& value) {
+bool setKey(std::string& toml, const std::string& section, const std::string& key,
+            const std::string& value) {
     const size_t sec = toml.find("\n[" + section + "]\n");
     if (sec == std::string::npos) return false;
     const size_t next = toml.find("\n[", sec + 1);
@@ -54,15 +55,16 @@ bool setKey(std::string& toml, const std::string& section, const std::string& ke
 
 std::string findChromium() {
     if (const char* env = std::getenv("SNOMOTE_CHROMIUM")) return env;
-    for (const char* p : {"/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/lib/chromium/chromium"})
+    for (const char* p :
+         {"/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/lib/chromium/chromium"})
         if (access(p, X_OK) == 0) return p;
     return {};
 }
 
 // Runs argv with stdout and stderr to files, in its own process group; kills the group after
 // `timeout_s`. Returns the exit status (-1 when it had to be killed or could not start).
-int run(const std::vector<std::string>& args, const std::string& out, const std::string& err, int timeout_s,
-        pid_t* background = nullptr) {
+int run(const std::vector<std::string>& args, const std::string& out, const std::string& err,
+        int timeout_s, pid_t* background = nullptr) {
     std::vector<char*> argv;
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
@@ -144,7 +146,7 @@ std::string attribute(const std::string& tag, const std::string& name) {
 }
 
 class OperatorViewE2E : public ::testing::Test {
-protected:
+  protected:
     void TearDown() override {
         if (daemon_ > 0) {
             kill(daemon_, SIGTERM);
@@ -160,7 +162,8 @@ protected:
 TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     const std::string chromium = findChromium();
     if (chromium.empty())
-        GTEST_SKIP() << "chromium is not installed (apt-get install chromium; cmake/setup-debian.sh lists it)";
+        GTEST_SKIP() << "chromium is not installed (apt-get install chromium; "
+                        "cmake/setup-debian.sh lists it)";
 
     char tmpl[] = "/tmp/snomote-web-e2e-XXXXXX";
     ASSERT_TRUE(mkdtemp(tmpl));
@@ -177,14 +180,18 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     std::ofstream(config) << toml;
 
     const std::string daemon_log = tmp_ + "/snomoted.log";
-    ASSERT_EQ(run({kDaemon, "--config", config, "--duration", "50"}, daemon_log, daemon_log, 0, &daemon_), 0);
+    ASSERT_EQ(
+        run({kDaemon, "--config", config, "--duration", "50"}, daemon_log, daemon_log, 0, &daemon_),
+        0);
     int port = 0;
     const std::regex listening("operator's view on http://127\\.0\\.0\\.1:([0-9]+)/");
     for (int i = 0; i < 400 && port == 0; ++i) {
         std::smatch m;
         const std::string log = readFile(daemon_log);
-        if (std::regex_search(log, m, listening)) port = std::stoi(m[1].str());
-        else std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (std::regex_search(log, m, listening))
+            port = std::stoi(m[1].str());
+        else
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     ASSERT_GT(port, 0) << readFile(daemon_log);
     const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
@@ -244,7 +251,8 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     args.push_back("--window-size=1280,1200");
     args.push_back("--screenshot=" + shot);
     args.push_back(url);
-    EXPECT_EQ(run(args, tmp_ + "/shot.out", tmp_ + "/shot.err", 25), 0) << readFile(tmp_ + "/shot.err");
+    EXPECT_EQ(run(args, tmp_ + "/shot.out", tmp_ + "/shot.err", 25), 0)
+        << readFile(tmp_ + "/shot.err");
     const cv::Mat png = cv::imread(shot, cv::IMREAD_COLOR);
     ASSERT_FALSE(png.empty()) << shot;
     EXPECT_EQ(png.cols, 1280);

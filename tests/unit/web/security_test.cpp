@@ -13,9 +13,9 @@ namespace {
 
 TEST(ConstantTimeEqualsTest, MatchesOnlyTheSameBytes) {
     EXPECT_TRUE(constantTimeEquals("s3cret-token", "s3cret-token"));
-    EXPECT_FALSE(constantTimeEquals("S3cret-token", "s3cret-token"));  // first byte differs
-    EXPECT_FALSE(constantTimeEquals("s3cret-tokeN", "s3cret-token"));  // last byte differs
-    EXPECT_FALSE(constantTimeEquals("s3cret-toke", "s3cret-token"));   // a prefix
+    EXPECT_FALSE(constantTimeEquals("S3cret-token", "s3cret-token"));   // first byte differs
+    EXPECT_FALSE(constantTimeEquals("s3cret-tokeN", "s3cret-token"));   // last byte differs
+    EXPECT_FALSE(constantTimeEquals("s3cret-toke", "s3cret-token"));    // a prefix
     EXPECT_FALSE(constantTimeEquals("s3cret-token!", "s3cret-token"));  // longer
     // The secret repeated is still not the secret: the lengths must agree.
     EXPECT_FALSE(constantTimeEquals("abab", "ab"));
@@ -60,7 +60,7 @@ TEST(RateLimiterTest, AFullTableForgetsTheLongestSilentClient) {
     RateLimiter limiter(1.0, 1.0);
     for (size_t i = 0; i < RateLimiter::kMaxClients; ++i)
         EXPECT_TRUE(limiter.allow("10.0.0." + std::to_string(i), static_cast<int64_t>(i)));
-    EXPECT_FALSE(limiter.allow("10.0.0.5", 100));  // still known, bucket empty
+    EXPECT_FALSE(limiter.allow("10.0.0.5", 100));    // still known, bucket empty
     EXPECT_TRUE(limiter.allow("192.168.1.1", 200));  // evicts 10.0.0.0, the oldest
     EXPECT_EQ(limiter.clients(), RateLimiter::kMaxClients);
     EXPECT_FALSE(limiter.allow("10.0.0.5", 300));

@@ -119,7 +119,8 @@ void fill(web::Snapshot& s, int k, bool with_frame) {
         v.chosen_yaw_rps = 0.1f;
         v.arc_px.clear();
         for (int i = 0; i < 16; ++i)
-            v.arc_px.emplace_back(80.0f + static_cast<float>(i), 119.0f - 4.0f * static_cast<float>(i));
+            v.arc_px.emplace_back(80.0f + static_cast<float>(i),
+                                  119.0f - 4.0f * static_cast<float>(i));
     }
 }
 
@@ -220,7 +221,8 @@ TEST(WebServerTest, PageIsSelfContained) {
     EXPECT_EQ(html.find("http://"), std::string::npos);
     EXPECT_EQ(html.find("https://"), std::string::npos);
     EXPECT_EQ(html.find("src=\"//"), std::string::npos);
-    EXPECT_NE(res->get_header_value("Content-Security-Policy").find("default-src 'none'"), std::string::npos);
+    EXPECT_NE(res->get_header_value("Content-Security-Policy").find("default-src 'none'"),
+              std::string::npos);
     auto missing = c.Get("/nothing-here");
     ASSERT_TRUE(missing);
     EXPECT_EQ(missing->status, 404);
@@ -234,7 +236,7 @@ TEST(WebServerTest, FrameIsAnAnnotatedJpeg) {
     server->publish();
     auto none = c.Get("/frame.jpg?n=1");
     ASSERT_TRUE(none);
-    EXPECT_EQ(none->status, 404);  // no camera: the page says so
+    EXPECT_EQ(none->status, 404);         // no camera: the page says so
     EXPECT_TRUE(server->framesWanted());  // someone asked
 
     fill(server->staging(), 1, true);
@@ -367,7 +369,8 @@ TEST(WebServerTest, StreamWithoutCameraSendsTheNoCameraCard) {
     std::string type;
     const std::vector<std::string> parts = readStream(*server, 1, &status, &type);
     ASSERT_EQ(parts.size(), 1u);
-    const cv::Mat img = cv::imdecode(std::vector<uchar>(parts[0].begin(), parts[0].end()), cv::IMREAD_COLOR);
+    const cv::Mat img =
+        cv::imdecode(std::vector<uchar>(parts[0].begin(), parts[0].end()), cv::IMREAD_COLOR);
     ASSERT_FALSE(img.empty());
     EXPECT_EQ(img.cols, kWidth);
 }
@@ -376,7 +379,8 @@ TEST(WebServerTest, CommandsAreRefusedWithoutAToken) {
     auto server = startServer(testOptions());  // no token configured: read-only
     ASSERT_TRUE(server);
     auto c = client(*server);
-    auto res = c.Post("/command/arm", httplib::Headers{{"Authorization", "Bearer anything"}}, "", "text/plain");
+    auto res = c.Post("/command/arm", httplib::Headers{{"Authorization", "Bearer anything"}}, "",
+                      "text/plain");
     ASSERT_TRUE(res);
     EXPECT_EQ(res->status, 403);
     EXPECT_NE(res->body.find("web.token is not set"), std::string::npos);
@@ -394,11 +398,13 @@ TEST(WebServerTest, TokenChecks) {
     auto missing = c.Post("/command/hold", "", "text/plain");
     ASSERT_TRUE(missing);
     EXPECT_EQ(missing->status, 403);
-    auto wrong = c.Post("/command/hold", httplib::Headers{{"Authorization", "Bearer correct horse battery stapler"}},
+    auto wrong = c.Post("/command/hold",
+                        httplib::Headers{{"Authorization", "Bearer correct horse battery stapler"}},
                         "", "text/plain");
     ASSERT_TRUE(wrong);
     EXPECT_EQ(wrong->status, 403);
-    auto basic = c.Post("/command/hold", httplib::Headers{{"Authorization", "Basic Y29ycmVjdA=="}}, "", "text/plain");
+    auto basic = c.Post("/command/hold", httplib::Headers{{"Authorization", "Basic Y29ycmVjdA=="}},
+                        "", "text/plain");
     ASSERT_TRUE(basic);
     EXPECT_EQ(basic->status, 403);
     EXPECT_TRUE(eventually([&] { return server->counters().auth_refused == 3u; }))
@@ -410,13 +416,16 @@ TEST(WebServerTest, TokenChecks) {
     ASSERT_TRUE(right);
     EXPECT_EQ(right->status, 202);
     EXPECT_NE(right->body.find("queued #1 hold"), std::string::npos);
-    auto bad_goal = c.Post("/command/goal", auth, "lat=91&lon=10", "application/x-www-form-urlencoded");
+    auto bad_goal =
+        c.Post("/command/goal", auth, "lat=91&lon=10", "application/x-www-form-urlencoded");
     ASSERT_TRUE(bad_goal);
     EXPECT_EQ(bad_goal->status, 400);
-    auto text_goal = c.Post("/command/goal", auth, "lat=58.4x&lon=10", "application/x-www-form-urlencoded");
+    auto text_goal =
+        c.Post("/command/goal", auth, "lat=58.4x&lon=10", "application/x-www-form-urlencoded");
     ASSERT_TRUE(text_goal);
     EXPECT_EQ(text_goal->status, 400);
-    auto goal = c.Post("/command/goal", auth, "lat=58.4181&lon=-134.5401", "application/x-www-form-urlencoded");
+    auto goal = c.Post("/command/goal", auth, "lat=58.4181&lon=-134.5401",
+                       "application/x-www-form-urlencoded");
     ASSERT_TRUE(goal);
     EXPECT_EQ(goal->status, 202);
     auto unknown = c.Post("/command/selfdestruct", auth, "", "text/plain");
@@ -457,7 +466,8 @@ TEST(WebServerTest, BodySizeIsBounded) {
     EXPECT_TRUE(eventually([&] { return server->counters().too_large == 1u; }))
         << server->counters().too_large;
     EXPECT_EQ(server->commands().size(), 0u);
-    auto small = c.Post("/command/goal", auth, "lat=58.4&lon=-134.5", "application/x-www-form-urlencoded");
+    auto small =
+        c.Post("/command/goal", auth, "lat=58.4&lon=-134.5", "application/x-www-form-urlencoded");
     ASSERT_TRUE(small);
     EXPECT_EQ(small->status, 202);
 }
@@ -483,8 +493,9 @@ TEST(WebServerTest, RequestRateIsBoundedPerClient) {
     EXPECT_GE(ok, 5);
     EXPECT_LE(ok, 6);
     EXPECT_EQ(ok + limited, 12);
-    EXPECT_TRUE(eventually([&] { return server->counters().rate_limited == static_cast<uint64_t>(limited); }))
-        << server->counters().rate_limited;
+    EXPECT_TRUE(eventually([&] {
+        return server->counters().rate_limited == static_cast<uint64_t>(limited);
+    })) << server->counters().rate_limited;
 }
 
 TEST(WebServerTest, BindErrorsAreReported) {
@@ -494,7 +505,8 @@ TEST(WebServerTest, BindErrorsAreReported) {
     o.port = first->port();
     std::string error;
     EXPECT_FALSE(web::Server::create(o, testReserve(), error));
-    EXPECT_NE(error.find("cannot listen on 127.0.0.1:" + std::to_string(o.port)), std::string::npos) << error;
+    EXPECT_NE(error.find("cannot listen on 127.0.0.1:" + std::to_string(o.port)), std::string::npos)
+        << error;
     o.port = 0;
     o.max_streams = 5;
     o.threads = 6;
