@@ -85,12 +85,18 @@ TEST(DaemonWebTest, LoopDoesNotAllocateWhileClientsWatch) {
     // Warm-up: first fixes and first frames for the watcher. The view's renderer works on its
     // own thread (and builds its renderer first, about a second), so give it wall time
     // rather than ticks: the lockstep loop would drive the whole mission meanwhile.
-    for (int i = 0; i < 3000 && frames.load() == 0; ++i) {
-        ASSERT_TRUE(d.runTicks(1));
+    // Up to 90 s: sanitizer builds on a busy machine are slow, natively it takes about one.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+    bool running = true;
+    while (running && frames.load() == 0 && std::chrono::steady_clock::now() < deadline) {
+        running = d.runTicks(1);
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    ASSERT_GT(frames.load(), 0);
-    ASSERT_TRUE(d.runTicks(20));
+    if (!running || frames.load() == 0 || !d.runTicks(20)) {
+        done.store(true);
+        watcher.join();
+        FAIL() << "no frame for the watcher within 90 s, or the mission ended first";
+    }
     uint64_t allocations = 0, largest = 0;
     {
         test::AllocCounter counter;
