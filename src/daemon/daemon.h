@@ -25,6 +25,7 @@ namespace snomote::daemon {
 
 class Pipeline;
 struct SensorSources;
+class WebLink;
 
 class Daemon {
 public:
@@ -50,6 +51,8 @@ public:
     const char* stateName() const;
     // The localizer's position estimate (ENU, m); false before the first fix.
     bool estimatedPositionEnu(Eigen::Vector3d& out) const;
+    // The operator's view's port ([web]), or 0 when it is not serving.
+    int webPort() const;
 
 private:
     std::vector<core::StageSpec> buildStages();
@@ -73,6 +76,7 @@ private:
     msg::DriveCommand command_;              // written by the control stage, read by actuate
     std::unique_ptr<Pipeline> pipeline_;      // sensing, localizer, mission, control, record
     std::unique_ptr<SensorSources> sources_;  // what is left of them after the hand-over
+    std::unique_ptr<WebLink> web_;            // [web] enabled: the operator's view
     bool mission_done_ = false;
     bool replay_done_ = false;
     int64_t next_stats_ns_ = 0;

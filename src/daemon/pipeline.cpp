@@ -299,6 +299,11 @@ bool Pipeline::positionEnu(Eigen::Vector3d& out) const {
 }
 
 uint64_t Pipeline::weatherSamples() const { return weather_ ? weather_->samples() : 0; }
+bool Pipeline::estimate(slam::Estimate& out) const {
+    if (!slam_->initialised()) return false;
+    out = slam_->estimate();
+    return true;
+}
 
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 

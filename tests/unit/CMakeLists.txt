@@ -89,3 +89,14 @@ add_dependencies(hil_test snomoted snomote-sim)
 snomote_add_test(replay_run_test SOURCES daemon/replay_run_test.cpp DEPS snomote::geographiclib)
 target_include_directories(replay_run_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(replay_run_test snomoted snomote-sim)
+
+# The operator's view (src/web): the server alone, inside the daemon, and end to end in
+# headless Chromium (skips when chromium is not installed).
+snomote_add_test(web_security_test SOURCES web/security_test.cpp DEPS snomote::web LABELS core)
+snomote_add_test(web_server_test SOURCES web/server_test.cpp
+                 DEPS snomote::web snomote::json PkgConfig::CPPHTTPLIB snomote_test_support Threads::Threads)
+snomote_add_test(web_daemon_test SOURCES web/daemon_web_test.cpp
+                 DEPS snomote::daemon snomote::json snomote::opencv PkgConfig::CPPHTTPLIB snomote_test_support)
+snomote_add_test(operator_view_e2e_test SOURCES web/operator_view_e2e_test.cpp
+                 DEPS snomote::opencv PkgConfig::CPPHTTPLIB Threads::Threads)
+add_dependencies(operator_view_e2e_test snomoted)
