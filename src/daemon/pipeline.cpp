@@ -270,6 +270,9 @@ void Pipeline::record(int64_t now_ns, const msg::DriveCommand& cmd) {
         const auto every_ns = static_cast<int64_t>(1e9 / cfg_.record.track_rate_hz);
         next_track_ns_ = now_ns - next_track_ns_ < every_ns ? next_track_ns_ + every_ns : now_ns + every_ns;
     }
+    // The raw dataset's frames (record.raw_frame_rate_hz; the recorder thins and encodes them
+    // on its own thread), stamped on the loop's clock like the NMEA bytes.
+    if (vision_->newFrame()) recorder_->recordFrame(vision_->frame(), vision_->frameProcessedNs());
     recorder_->recordCommand(cmd, now_ns);
     recorder_->sync(now_ns);
 }

@@ -65,6 +65,8 @@ public:
     double slopeOffsetDeg() const { return roll_deg_; }
 
     bool hasCamera() const { return camera_ != nullptr; }
+    // True on the tick whose capture() got a new frame.
+    bool newFrame() const { return new_frame_; }
     const cv::Mat& frame() const { return gray_; }
     const cv::Mat& enhanced() const;
     const vision::HorizonResult& horizonResult() const { return horizon_->result(); }

@@ -215,6 +215,8 @@ TEST_F(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     EXPECT_GT(readFile(raws[0] + "/nmea.log").size(), 1000u);
     EXPECT_GT(countRows(raws[0] + "/commands.csv"), 200u);
     EXPECT_GT(countRows(raws[0] + "/adc.csv"), 50u);
+    // The camera stages' frames at record.raw_frame_rate_hz (2 Hz over 30 s).
+    EXPECT_GT(countRows(raws[0] + "/frames.csv"), 40u);
 
     // The replay: the rover's view only (no [sim]); the base camp as the live run adopted it.
     std::string cfg = config(true, dir.file("replayed"));
@@ -230,6 +232,11 @@ TEST_F(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     ASSERT_GT(replay, 0);
     ASSERT_EQ(waitExit(replay, kTimeoutS), 0) << readFile(dir.file("replay.log"));
     EXPECT_NE(readFile(dir.file("replay.log")).find("commands "), std::string::npos);
+    // The recorded frames went through the replayed loop's camera stages.
+    const std::string replay_log = readFile(dir.file("replay.log"));
+    ASSERT_TRUE(std::regex_search(replay_log, m, std::regex(R"((\d+) frames delivered)")))
+        << replay_log;
+    EXPECT_GT(std::stoi(m[1]), 40);
 
     auto science = [](const std::string& d) {
         std::map<long long, std::vector<std::string>> rows;
