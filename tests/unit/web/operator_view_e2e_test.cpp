@@ -200,13 +200,24 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     // one until it is there, so the page finds a frame within its virtual time.
     httplib::Client c("127.0.0.1", port);
     c.set_read_timeout(5, 0);
-    bool have_frame = false;
-    for (int i = 0; i < 400 && !have_frame; ++i) {  // up to 40 s (sanitizer builds are slow)
-        auto res = c.Get("/frame.jpg");
-        have_frame = res && res->status == 200;
-        if (!have_frame) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The map needs a first track point too (the localizer's first fix, then the first
+    // metres): on a slow sanitizer build it can come after the first frame.
+    bool have_frame = false, have_track = false;
+    for (int i = 0; i < 900 && !(have_frame && have_track); ++i) {  // up to 90 s (sanitizers)
+        if (!have_frame) {
+            auto res = c.Get("/frame.jpg");
+            have_frame = res && res->status == 200;
+        }
+        if (!have_track) {
+            auto res = c.Get("/track.json");
+            have_track = res && res->status == 200 &&
+                         res->body.find("\"track\":[]") == std::string::npos &&
+                         res->body.find("\"track\":[") != std::string::npos;
+        }
+        if (!(have_frame && have_track)) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ASSERT_TRUE(have_frame) << readFile(daemon_log);
+    ASSERT_TRUE(have_track) << readFile(daemon_log);
 
     auto load = [&](const std::string& name) {
         const std::string out = tmp_ + "/" + name + ".html";

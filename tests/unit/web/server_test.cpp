@@ -547,9 +547,14 @@ TEST(WebServerTest, PublishFromTheLoopWhileClientsHammer) {
     }
     uint64_t allocations = 0, largest = 0;
     int published = 0;
+    int k = 80;
     {
         test::AllocCounter counter;
-        for (int k = 80; k < 480; ++k) {
+        // At least 400 publishes, and on until the clients got 20 answers in between (a slow
+        // sanitizer build on a busy machine answers few per publish), for at most 120 s.
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+        for (; k < 480 || (answers.load() < 20 && std::chrono::steady_clock::now() < deadline);
+             ++k) {
             fill(s, k, true);
             published += server->publish() ? 1 : 0;
             std::this_thread::sleep_for(std::chrono::microseconds(500));
@@ -561,9 +566,9 @@ TEST(WebServerTest, PublishFromTheLoopWhileClientsHammer) {
     for (std::thread& t : clients) t.join();
     EXPECT_EQ(allocations, 0u) << "largest allocation " << largest << " bytes";
     EXPECT_GT(published, 0);
-    EXPECT_GT(answers.load(), 10u);
+    EXPECT_GE(answers.load(), 20u);
     const web::RequestCounters c = server->counters();
-    EXPECT_EQ(c.publishes + c.publishes_skipped, 480u);
+    EXPECT_EQ(c.publishes + c.publishes_skipped, static_cast<uint64_t>(k));
     // The last snapshot is the one the server shows.
     fill(s, 1000, true);
     while (!server->publish()) std::this_thread::yield();
