@@ -9,4 +9,12 @@ if(SNOMOTE_SANITIZE)
   add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=${_san})
   add_compile_definitions(SNOMOTE_SANITIZED=1)
+  # At -O0 (plain Debug) the simulator-driven tests ran 40x slower than native (one took 5 min
+  # of CI); -O1 is the optimisation the sanitizers' documentation recommends, keeps assertions
+  # (no NDEBUG) and still gives usable stack traces.
+  # GCC 12's flow warnings at -O1 under instrumentation are false positives here (inside
+  # libstdc++'s std::regex, new/free through the allocation counter, snprintf ranges); the
+  # native build keeps them all as errors, this build is for the runtime checks.
+  add_compile_options($<$<CONFIG:Debug>:-O1> -Wno-maybe-uninitialized -Wno-mismatched-new-delete
+                      -Wno-format-truncation)
 endif()

@@ -9,6 +9,7 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
 #include <sstream>
 #include <toml++/toml.h>
 
@@ -25,11 +26,13 @@ const std::vector<SectionSpec>& sections() {
 #define SNOMOTE_CONFIG_SECTION(sec, doc) {#sec, doc},
 #define SNOMOTE_CONFIG_KEY(sec, key, type, def, lo, hi, reload, doc)
 #define SNOMOTE_CONFIG_ENUM(sec, key, def, choices, reload, doc)
+#define SNOMOTE_CONFIG_SECRET(sec, key, doc)
 #define SNOMOTE_CONFIG_END(sec)
 #include "snomote/core/config_keys.def"
 #undef SNOMOTE_CONFIG_SECTION
 #undef SNOMOTE_CONFIG_KEY
 #undef SNOMOTE_CONFIG_ENUM
+#undef SNOMOTE_CONFIG_SECRET
 #undef SNOMOTE_CONFIG_END
     };
     return kSections;
@@ -173,11 +176,15 @@ const std::vector<KeySpec>& configSchema() {
 #define SNOMOTE_CONFIG_ENUM(sec, key, def, choices, reload, doc)          \
     {#sec, #key, KeyType::String, 0.0, 0.0, reload, doc, choices, \
      [](Config& c) -> void* { return &c.sec.key; }},
+#define SNOMOTE_CONFIG_SECRET(sec, key, doc)                     \
+    {#sec, #key, KeyType::String, 0.0, 0.0, false, doc, nullptr, \
+     [](Config& c) -> void* { return &c.sec.key; }, true},
 #define SNOMOTE_CONFIG_END(sec)
 #include "snomote/core/config_keys.def"
 #undef SNOMOTE_CONFIG_SECTION
 #undef SNOMOTE_CONFIG_KEY
 #undef SNOMOTE_CONFIG_ENUM
+#undef SNOMOTE_CONFIG_SECRET
 #undef SNOMOTE_CONFIG_END
     };
     return kSchema;
@@ -325,7 +332,27 @@ std::vector<std::string> applyReload(const Config& fresh, Config& live) {
     return ignored;
 }
 
-std::string formatConfig(const Config& cfg) {
+namespace {
+
+// The value as formatConfig shows it: a URL's password (scheme://user:password@host/...)
+// masked unless secrets are included.
+std::string shownValue(const KeySpec& spec, const Config& cfg, Secrets secrets) {
+    std::string v = formatValue(spec, cfg);
+    if (secrets == Secrets::Include || spec.type != KeyType::String) return v;
+    const size_t scheme = v.find("://");
+    if (scheme == std::string::npos) return v;
+    const size_t host_start = scheme + 3;
+    const size_t authority_end = std::min(v.find('/', host_start), v.size());
+    const size_t at = v.rfind('@', authority_end);
+    if (at == std::string::npos || at < host_start) return v;
+    const size_t colon = v.find(':', host_start);
+    if (colon == std::string::npos || colon > at) return v;
+    return v.replace(colon + 1, at - colon - 1, "***");
+}
+
+}  // namespace
+
+std::string formatConfig(const Config& cfg, Secrets secrets) {
     std::ostringstream os;
     os << "# snomoted effective configuration"
        << (cfg.source_path.empty() ? " (built-in defaults)" : " from " + cfg.source_path) << "\n";
@@ -338,7 +365,12 @@ std::string formatConfig(const Config& cfg) {
                 os << " [" << formatNumber(k.min) << ", " << formatNumber(k.max) << "]";
             if (k.choices) os << " (" << k.choices << ")";
             if (k.reloadable) os << " (reloadable)";
-            os << "\n" << k.key << " = " << formatValue(k, cfg) << "\n";
+            os << "\n";
+            if (k.secret && secrets == Secrets::Redact &&
+                !static_cast<const std::string*>(k.field(const_cast<Config&>(cfg)))->empty())
+                os << "# " << k.key << " is set (not printed)\n";
+            else
+                os << k.key << " = " << shownValue(k, cfg, secrets) << "\n";
         }
     }
     return os.str();

@@ -13,6 +13,8 @@
 //                                                  (min/max are ignored for Bool and String)
 //   SNOMOTE_CONFIG_ENUM(section, key, "default", "a|b|c", reloadable, "doc")
 //                                                  a String limited to the listed choices
+//   SNOMOTE_CONFIG_SECRET(section, key, "doc")     a String that --print-config does not show
+//                                                  (a password or token; not reloadable)
 //   SNOMOTE_CONFIG_END(name)                        ends it
 // Key names carry their unit (rate_hz, budget_us, max_roll_deg).
 
@@ -36,6 +38,7 @@ struct Config {
 #define SNOMOTE_CONFIG_SECTION(sec, doc) struct sec##_section {
 #define SNOMOTE_CONFIG_KEY(sec, key, type, def, lo, hi, reload, doc) config_detail::type key = def;
 #define SNOMOTE_CONFIG_ENUM(sec, key, def, choices, reload, doc) std::string key = def;
+#define SNOMOTE_CONFIG_SECRET(sec, key, doc) std::string key;
 #define SNOMOTE_CONFIG_END(sec) \
     }                           \
     sec;
@@ -43,6 +46,7 @@ struct Config {
 #undef SNOMOTE_CONFIG_SECTION
 #undef SNOMOTE_CONFIG_KEY
 #undef SNOMOTE_CONFIG_ENUM
+#undef SNOMOTE_CONFIG_SECRET
 #undef SNOMOTE_CONFIG_END
     std::string source_path;   // the file it was loaded from ("" = built-in defaults)
     int64_t load_time_ns = 0;  // CLOCK_REALTIME when it was loaded
@@ -58,6 +62,7 @@ struct KeySpec {
     const char* doc;
     const char* choices;  // String: "a|b|c", or nullptr for free text
     void* (*field)(Config&);  // where the value lives in a Config
+    bool secret = false;      // never printed (SNOMOTE_CONFIG_SECRET)
 };
 
 // The schema: every key in declaration order.
@@ -79,7 +84,12 @@ bool parseConfig(std::string_view text, const std::string& name, Config& out, Co
 // non-reloadable keys whose values differ (they keep their old value until a restart).
 std::vector<std::string> applyReload(const Config& fresh, Config& live);
 
+// Whether formatConfig writes secrets: `snomoted --print-config` output ends up in terminals,
+// notes and bug reports, so by default a set secret is only mentioned and the password of a
+// URL (http://user:password@host) is masked; a tool writing a config to run from includes them.
+enum class Secrets { Redact, Include };
+
 // The effective configuration as a commented TOML document.
-std::string formatConfig(const Config& cfg);
+std::string formatConfig(const Config& cfg, Secrets secrets = Secrets::Redact);
 
 }  // namespace snomote::core

@@ -389,7 +389,7 @@ int serve(const std::vector<std::string>& args) {
     hil.camera.url = url;
     if (!writeAtomically(root + "/snomoted-hil.toml",
                          "# Written by snomote-sim serve for a hardware-in-the-loop run of " + config_path +
-                             "\n" + core::formatConfig(hil)) ||
+                             "\n" + core::formatConfig(hil, core::Secrets::Include)) ||
         !writeAtomically(root + "/camera-url", url + "\n"))
         return 1;
 

@@ -134,6 +134,32 @@ TEST(ConfigTest, PrintedConfigParsesBackToTheSameValues) {
     EXPECT_EQ(text2.substr(text2.find('\n')), text.substr(text.find('\n')));
 }
 
+TEST(ConfigTest, PrintedConfigHidesSecretsUnlessAskedFor) {
+    Config cfg;
+    ConfigError err;
+    ASSERT_TRUE(parseConfig("[web]\ntoken = \"s3cret-token\"\n[camera]\n"
+                            "url = \"http://viewer:hunter2@192.168.0.90/mjpg/video.mjpg\"\n",
+                            "a", cfg, err))
+        << err.message;
+    const std::string shown = formatConfig(cfg);
+    EXPECT_EQ(shown.find("s3cret-token"), std::string::npos) << shown;
+    EXPECT_EQ(shown.find("hunter2"), std::string::npos) << shown;
+    EXPECT_NE(shown.find("# token is set (not printed)"), std::string::npos) << shown;
+    EXPECT_NE(shown.find("http://viewer:***@192.168.0.90/mjpg/video.mjpg"), std::string::npos) << shown;
+    // Read back, the redacted text leaves the token unset rather than set to a placeholder.
+    Config back;
+    ASSERT_TRUE(parseConfig(shown, "printed", back, err)) << err.message;
+    EXPECT_EQ(back.web.token, "");
+
+    const std::string full = formatConfig(cfg, Secrets::Include);
+    Config again;
+    ASSERT_TRUE(parseConfig(full, "full", again, err)) << err.message;
+    EXPECT_EQ(again.web.token, "s3cret-token");
+    EXPECT_EQ(again.camera.url, cfg.camera.url);
+    // Unset, the secret is printed as its (empty) value like any other key.
+    EXPECT_NE(formatConfig(Config{}).find("token = \"\""), std::string::npos);
+}
+
 // The shipped files name every key of the schema, and nothing else (unknown keys fail to load).
 class ShippedConfigTest : public ::testing::TestWithParam<const char*> {};
 

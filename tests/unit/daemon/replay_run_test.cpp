@@ -113,16 +113,8 @@ TEST_F(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
 
     // Truth poses by time.
     std::map<long long, std::pair<double, double>> poses;
-    {
-        std::istringstream in(readFile(ds + "/truth/poses.csv"));
-        std::string line;
-        std::getline(in, line);
-        while (std::getline(in, line)) {
-            const std::vector<std::string> f = splitCsv(line);
-            if (f.size() < 3) continue;
-            poses[std::atoll(f[0].c_str())] = {std::atof(f[1].c_str()), std::atof(f[2].c_str())};
-        }
-    }
+    for (const std::vector<std::string>& f : csvRows(ds + "/truth/poses.csv"))
+        if (f.size() >= 3) poses[std::atoll(f[0].c_str())] = {std::atof(f[1].c_str()), std::atof(f[2].c_str())};
     ASSERT_GT(poses.size(), 300u);
     const double moved = std::hypot(poses.rbegin()->second.first, poses.rbegin()->second.second);
     EXPECT_GT(moved, 10.0) << "the dataset's rover should have driven";
@@ -137,31 +129,24 @@ TEST_F(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
     GeographicLib::LocalCartesian enu(yamlValue("base_lat_deg"), yamlValue("base_lon_deg"),
                                       yamlValue("base_alt_m"));
 
-    const std::vector<std::string> logs = listFiles(dir.file("rec"), "science-", ".csv");
-    ASSERT_FALSE(logs.empty()) << log;
+    ASSERT_FALSE(listFiles(dir.file("rec"), "science-", ".csv").empty()) << log;
     int rows = 0, positioned = 0, outside = 0;
     double err2 = 0.0;
-    for (const std::string& file : logs) {
-        std::istringstream in(readFile(file));
-        std::string line;
-        std::getline(in, line);
-        while (std::getline(in, line)) {
-            const std::vector<std::string> f = splitCsv(line);
-            ASSERT_GE(f.size(), 8u) << line;
-            ++rows;
-            if (f[2].empty()) continue;
-            const long long t = std::atoll(f[1].c_str());
-            auto it = poses.upper_bound(t);  // the truth at or just before the sample time
-            if (it == poses.begin()) continue;
-            --it;
-            double e = 0, n = 0, u = 0;
-            enu.Forward(std::atof(f[2].c_str()), std::atof(f[3].c_str()), std::atof(f[4].c_str()), e, n, u);
-            const double err = std::hypot(e - it->second.first, n - it->second.second);
-            const double sigma = std::hypot(std::atof(f[5].c_str()), std::atof(f[6].c_str()));
-            err2 += err * err;
-            ++positioned;
-            if (err > 3.0 * sigma + 1.0) ++outside;
-        }
+    for (const std::vector<std::string>& f : scienceRows(dir.file("rec"))) {
+        ASSERT_GE(f.size(), 8u);
+        ++rows;
+        if (f[2].empty()) continue;
+        const long long t = std::atoll(f[1].c_str());
+        auto it = poses.upper_bound(t);  // the truth at or just before the sample time
+        if (it == poses.begin()) continue;
+        --it;
+        double e = 0, n = 0, u = 0;
+        enu.Forward(std::atof(f[2].c_str()), std::atof(f[3].c_str()), std::atof(f[4].c_str()), e, n, u);
+        const double err = std::hypot(e - it->second.first, n - it->second.second);
+        const double sigma = std::hypot(std::atof(f[5].c_str()), std::atof(f[6].c_str()));
+        err2 += err * err;
+        ++positioned;
+        if (err > 3.0 * sigma + 1.0) ++outside;
     }
     EXPECT_NEAR(rows, samples, 2);
     ASSERT_GT(positioned, 50);
@@ -240,15 +225,8 @@ TEST_F(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
 
     auto science = [](const std::string& d) {
         std::map<long long, std::vector<std::string>> rows;
-        for (const std::string& file : listFiles(d, "science-", ".csv")) {
-            std::istringstream in(readFile(file));
-            std::string line;
-            std::getline(in, line);
-            while (std::getline(in, line)) {
-                std::vector<std::string> f = splitCsv(line);
-                if (f.size() > 10 && !f[2].empty()) rows[std::atoll(f[1].c_str())] = f;
-            }
-        }
+        for (std::vector<std::string>& f : scienceRows(d))
+            if (f.size() > 10 && !f[2].empty()) rows[std::atoll(f[1].c_str())] = std::move(f);
         return rows;
     };
     const auto a = science(dir.file("live")), b = science(dir.file("replayed"));

@@ -34,11 +34,7 @@ struct TruthRow {
 
 std::vector<TruthRow> readTruth(const std::string& path) {
     std::vector<TruthRow> rows;
-    std::istringstream in(readFile(path));
-    std::string line;
-    std::getline(in, line);  // header
-    while (std::getline(in, line)) {
-        const std::vector<std::string> f = splitCsv(line);
+    for (const std::vector<std::string>& f : csvRows(path)) {
         if (f.size() != 15) continue;
         rows.push_back({std::atoll(f[0].c_str()), std::atof(f[2].c_str()), std::atof(f[3].c_str()),
                         std::atof(f[10].c_str()), std::atof(f[12].c_str()), std::atof(f[13].c_str()),
@@ -127,30 +123,24 @@ TEST(HilTest, SnomotedDrivesTheServedWorldThroughItsRealDrivers) {
     EXPECT_GT(toGoal(truth.front()) - toGoal(truth.back()), 3.0) << "the rover did not approach the goal";
 
     // Science log: positions, and weather through the real IIO driver matching the fields.
-    const std::vector<std::string> logs = listFiles(root + "/record", "science-", ".csv");
-    ASSERT_FALSE(logs.empty()) << log;
+    ASSERT_FALSE(listFiles(root + "/record", "science-", ".csv").empty()) << log;
     int rows = 0, with_position = 0;
-    for (const std::string& file : logs) {
-        std::istringstream in(readFile(file));
-        std::string line;
-        std::getline(in, line);
-        while (std::getline(in, line)) {
-            const std::vector<std::string> f = splitCsv(line);
-            ASSERT_GE(f.size(), 11u) << line;
-            ++rows;
-            if (!f[2].empty()) ++with_position;
-            const long long t = std::atoll(f[1].c_str());
-            // The truth row nearest in time (both on CLOCK_MONOTONIC).
-            const TruthRow* best = &truth.front();
-            for (const TruthRow& r : truth)
-                if (std::llabs(r.mono_ns - t) < std::llabs(best->mono_ns - t)) best = &r;
-            // Serve may stall on a loaded machine (then catches up): the fields change slowly.
-            ASSERT_LT(std::llabs(best->mono_ns - t), 3'000'000'000LL) << "no truth near " << line;
-            // One ADC count: 0.49 degC, 0.16 %RH, 0.11 kPa; plus 2 mV pin noise.
-            EXPECT_NEAR(std::atof(f[8].c_str()), best->temperature_c, 1.2) << line;
-            EXPECT_NEAR(std::atof(f[9].c_str()), best->humidity_pct, 3.0) << line;
-            EXPECT_NEAR(std::atof(f[10].c_str()), best->pressure_kpa, 0.5) << line;
-        }
+    for (const std::vector<std::string>& f : scienceRows(root + "/record")) {
+        const std::string line = joinCsv(f);
+        ASSERT_GE(f.size(), 11u) << line;
+        ++rows;
+        if (!f[2].empty()) ++with_position;
+        const long long t = std::atoll(f[1].c_str());
+        // The truth row nearest in time (both on CLOCK_MONOTONIC).
+        const TruthRow* best = &truth.front();
+        for (const TruthRow& r : truth)
+            if (std::llabs(r.mono_ns - t) < std::llabs(best->mono_ns - t)) best = &r;
+        // Serve may stall on a loaded machine (then catches up): the fields change slowly.
+        ASSERT_LT(std::llabs(best->mono_ns - t), 3'000'000'000LL) << "no truth near " << line;
+        // One ADC count: 0.49 degC, 0.16 %RH, 0.11 kPa; plus 2 mV pin noise.
+        EXPECT_NEAR(std::atof(f[8].c_str()), best->temperature_c, 1.2) << line;
+        EXPECT_NEAR(std::atof(f[9].c_str()), best->humidity_pct, 3.0) << line;
+        EXPECT_NEAR(std::atof(f[10].c_str()), best->pressure_kpa, 0.5) << line;
     }
     // record.rate_hz = 2 over the 15 s run: 30 rows, unless the loop had to skip ticks.
     EXPECT_GE(rows, 20);

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -158,6 +159,33 @@ inline std::vector<std::string> splitCsv(const std::string& line) {
         if (c == std::string::npos) return f;
         start = c + 1;
     }
+}
+
+// The fields joined back into a CSV row (for failure messages).
+inline std::string joinCsv(const std::vector<std::string>& fields) {
+    std::string line;
+    for (const std::string& f : fields) line += (line.empty() ? "" : ",") + f;
+    return line;
+}
+
+// The data rows of a CSV file (the header row skipped), each split at commas.
+inline std::vector<std::vector<std::string>> csvRows(const std::string& path) {
+    std::vector<std::vector<std::string>> rows;
+    std::istringstream in(readFile(path));
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) rows.push_back(splitCsv(line));
+    return rows;
+}
+
+// The data rows of every science log (science-*.csv) in dir, file after file.
+inline std::vector<std::vector<std::string>> scienceRows(const std::string& dir) {
+    std::vector<std::vector<std::string>> rows;
+    for (const std::string& file : listFiles(dir, "science-", ".csv")) {
+        std::vector<std::vector<std::string>> r = csvRows(file);
+        rows.insert(rows.end(), std::make_move_iterator(r.begin()), std::make_move_iterator(r.end()));
+    }
+    return rows;
 }
 
 }  // namespace snomote::test
