@@ -27,6 +27,7 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.cues.column_margin = h.column_margin_levels;
     p.cues.weight_floor = h.weight_floor;
     p.predicted_sigma_frac = h.predicted_sigma_frac;
+    p.below_sigma_frac = h.below_sigma_frac;
     p.extend.jump_penalty = h.jump_penalty;
     p.extend.support_gain = h.support_gain;
     p.extend.max_slope = h.max_segment_slope;

@@ -60,6 +60,9 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     work_size_ = cv::Size(std::max(8, static_cast<int>(std::lround(frame_size.width * scale_))),
                           std::max(8, static_cast<int>(std::lround(frame_size.height * scale_))));
     params_.cues.sigma_px = std::max(1.0, params.predicted_sigma_frac * work_size_.height);
+    params_.cues.sigma_below_px =
+        params.below_sigma_frac > 0.0 ? std::max(1.0, params.below_sigma_frac * work_size_.height)
+                                      : 0.0;
     seed_full_ = makeSeed(params_, size_);
     seed_work_ = makeSeed(params_, work_size_);
     small_.create(work_size_, CV_8UC1);

@@ -270,17 +270,19 @@ float SegmentScorer::weightDistance(const Segment& s, const HorizonLine& predict
     const int x0 = static_cast<int>(std::ceil(s.a.x));
     const int x1 = static_cast<int>(std::floor(s.b.x));
     const double inv2s2 = 1.0 / (2.0 * params_.sigma_px * params_.sigma_px);
+    const double sb = params_.sigma_below_px > 0.0 ? params_.sigma_below_px : params_.sigma_px;
+    const double inv2s2_below = 1.0 / (2.0 * sb * sb);
+    // d < 0: the segment lies below the prediction.
+    auto kernel = [&](double d) { return std::exp(-d * d * (d < 0.0 ? inv2s2_below : inv2s2)); };
     double sum = 0.0;
     int n = 0;
     for (int x = x0; x <= x1; ++x) {
-        const double d = predicted.rowAt(x) - static_cast<double>(s.rowAt(static_cast<float>(x)));
-        sum += std::exp(-d * d * inv2s2);
+        sum += kernel(predicted.rowAt(x) - static_cast<double>(s.rowAt(static_cast<float>(x))));
         ++n;
     }
     if (n == 0) {
         const double xm = 0.5 * static_cast<double>(s.a.x + s.b.x);
-        const double d = predicted.rowAt(xm) - static_cast<double>(s.rowAt(static_cast<float>(xm)));
-        sum = std::exp(-d * d * inv2s2);
+        sum = kernel(predicted.rowAt(xm) - static_cast<double>(s.rowAt(static_cast<float>(xm))));
         n = 1;
     }
     return clampWeight(sum / n, params_.weight_floor);

@@ -150,6 +150,36 @@ void writeOverlay(const fs::path& dir, const std::string& name, const cv::Mat& g
     cv::imwrite((dir / (fs::path(name).stem().string() + ".png")).string(), bgr);
 }
 
+// The gray image with the true sky/land boundary (green), HL's horizon (red) and HL's
+// candidate segments (yellow, brighter = heavier), to see which edge HL followed and why.
+void writeLines(const fs::path& dir, const std::string& name, const cv::Mat& gray,
+                const cv::Mat& truth, const vision::HorizonDetector& hl) {
+    cv::Mat bgr;
+    cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
+    const std::vector<vision::Segment>& cands = hl.candidates();
+    float w_max = 1e-12F;
+    for (const vision::Segment& c : cands) w_max = std::max(w_max, c.weight);
+    const double inv_s = 1.0 / hl.workScale();
+    for (const vision::Segment& c : cands) {
+        const double k = 0.25 + 0.75 * static_cast<double>(c.weight / w_max);
+        auto full = [&](float v) { return cvRound((static_cast<double>(v) + 0.5) * inv_s - 0.5); };
+        const cv::Point a(full(c.a.x), full(c.a.y));
+        const cv::Point b(full(c.b.x), full(c.b.y));
+        cv::line(bgr, a, b, cv::Scalar(0, 255 * k, 255 * k), 1);
+    }
+    for (int x = 0; x < gray.cols; ++x) {
+        for (int y = 1; y < gray.rows; ++y)
+            if (truth.at<uint8_t>(y, x) != truth.at<uint8_t>(y - 1, x))
+                bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 200, 0);
+        const int r = cvRound(hl.result().rows[static_cast<size_t>(x)]);
+        if (r >= 0 && r < gray.rows) bgr.at<cv::Vec3b>(r, x) = cv::Vec3b(0, 0, 255);
+    }
+    cv::imwrite((dir / (fs::path(name).stem().string() + "_lines.png")).string(), bgr);
+    // The frame and its truth as the algorithms saw them, to rerun or inspect one frame.
+    cv::imwrite((dir / (fs::path(name).stem().string() + "_gray.png")).string(), gray);
+    cv::imwrite((dir / (fs::path(name).stem().string() + "_truth.png")).string(), truth);
+}
+
 // One labelled frame of a dataset: the gray image the algorithms see, the ground mask they are
 // scored against (255 = ground) and the horizon predicted from the camera pose.
 struct Labelled {
@@ -336,6 +366,38 @@ int runDataset(const std::string& dataset, FrameSource& source,
                              m.c_str(), s.errors.back(),
                              m == "HL" && seg.hl->result().fallback ? " fallback" : "");
             if (per_frame && m == "HL") {
+                // Candidates on the true boundary (within 2 working pixels over their length).
+                const double sc = seg.hl->workScale();
+                int n_true = 0;
+                float w_true = 0.0F, w_all = 0.0F;
+                vision::Segment best_true;
+                for (const vision::Segment& c : seg.hl->candidates()) {
+                    w_all = std::max(w_all, c.weight);
+                    double dev = 0.0;
+                    int n = 0;
+                    for (int xw = static_cast<int>(std::ceil(c.a.x)); xw <= static_cast<int>(c.b.x); ++xw) {
+                        const int xf = std::clamp(static_cast<int>((xw + 0.5) / sc), 0, f.truth.cols - 1);
+                        int yt = 0;
+                        while (yt < f.truth.rows && f.truth.at<uint8_t>(yt, xf) == 0) ++yt;
+                        dev += std::abs(yt * sc - static_cast<double>(c.rowAt(static_cast<float>(xw))));
+                        ++n;
+                    }
+                    if (n > 0 && dev / n < 2.0) {
+                        ++n_true;
+                        if (c.weight > w_true) best_true = c;
+                        w_true = std::max(w_true, c.weight);
+                    }
+                }
+                if (n_true > 0)
+                    std::fprintf(stderr,
+                                 "  true (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
+                                 "above %.2f column %.2f dist %.2f\n",
+                                 double(best_true.a.x), double(best_true.a.y), double(best_true.b.x),
+                                 double(best_true.b.y), double(best_true.weight), double(best_true.w_len),
+                                 double(best_true.w_below), double(best_true.w_above),
+                                 double(best_true.w_column), double(best_true.w_dist));
+                std::fprintf(stderr, "  true candidates %d, best true w %.4f, best w %.4f\n", n_true,
+                             double(w_true), double(w_all));
                 // The three best candidates with their weights (working pixels), to see why.
                 std::vector<vision::Segment> c = seg.hl->candidates();
                 std::sort(c.begin(), c.end(), [](const vision::Segment& a, const vision::Segment& b) {
@@ -350,8 +412,10 @@ int runDataset(const std::string& dataset, FrameSource& source,
                                  double(c[k].w_below), double(c[k].w_above),
                                  double(c[k].w_column), double(c[k].w_dist));
             }
-            if (!dump_dir.empty() && m == "HL")
+            if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
+                writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl);
+            }
         }
     }
     for (const std::string& m : methods) {

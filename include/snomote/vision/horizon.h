@@ -44,6 +44,8 @@ struct HorizonParams {
     // Sigma of the eq. 16 kernel around the predicted horizon, as a fraction of the height;
     // wide when the pose is uncertain or unknown.
     double predicted_sigma_frac = 0.35;
+    // The same below the predicted horizon (0 = predicted_sigma_frac).
+    double below_sigma_frac = 0.04;
     CueParams cues;  // eq. 12-16; cues.sigma_px is set from predicted_sigma_frac
     ExtendParams extend;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.

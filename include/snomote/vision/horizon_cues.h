@@ -94,6 +94,8 @@ struct CueParams {
     double column_margin = 2.0;    // widening of (Q_S(1), Q_S(3)) in eq. 14, gray levels
     double weight_floor = 0.02;    // lower bound of every weight, so no single cue vetoes
     double sigma_px = 80.0;        // sigma of the Gaussian kernel of eq. 16
+    // Sigma of eq. 16 for segments below the predicted horizon; <= 0: sigma_px on both sides.
+    double sigma_below_px = 0.0;
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and

@@ -182,6 +182,33 @@ TEST_F(WeightsTest, DistanceIsAGaussianOfTheOffsetFromThePrediction) {  // eq. 1
     EXPECT_NEAR(scorer_.weightDistance(t, pred), sum / 11.0, 1e-6);
 }
 
+// The terrain can rise above the flat-ground horizon (hills, mountains) but the land/sky
+// boundary cannot lie far below it: a narrower kernel below the prediction.
+TEST_F(WeightsTest, DistanceKernelIsNarrowerBelowThePrediction) {  // eq. 16
+    CueParams p = params_;
+    p.sigma_below_px = 5.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    const HorizonLine pred{100.0, 0.0};
+    EXPECT_NEAR(scorer_.weightDistance(seg(50, 80, 150, 80), pred), std::exp(-0.5), 1e-6);
+    EXPECT_NEAR(scorer_.weightDistance(seg(50, 105, 150, 105), pred), std::exp(-0.5), 1e-6);
+    // 20 px below: exp(-8) is under the floor.
+    EXPECT_FLOAT_EQ(scorer_.weightDistance(seg(50, 120, 150, 120), pred),
+                    static_cast<float>(p.weight_floor));
+    // A segment crossing the prediction: each column takes its own side's kernel.
+    const Segment t = seg(0, 95, 10, 105);
+    double sum = 0.0;
+    for (int x = 0; x <= 10; ++x) {
+        const double d = 5.0 - x;  // predicted row - segment row
+        const double sg = d < 0.0 ? 5.0 : 20.0;
+        sum += std::exp(-0.5 * (d / sg) * (d / sg));
+    }
+    EXPECT_NEAR(scorer_.weightDistance(t, pred), sum / 11.0, 1e-6);
+    // sigma_below_px <= 0: symmetric, as before.
+    p.sigma_below_px = 0.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    EXPECT_NEAR(scorer_.weightDistance(seg(50, 120, 150, 120), pred), std::exp(-0.5), 1e-6);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});

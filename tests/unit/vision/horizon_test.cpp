@@ -109,7 +109,11 @@ TEST(HorizonDetector, IgnoresAStrongerCloudEdgeAboveTheHorizon) {
         for (int x = 0; x < kSize.width; ++x)
             img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
     HorizonDetector det(HorizonParams{}, kSize);
-    ASSERT_TRUE(det.detect(img, levelPrediction(kSize)));
+    // The prediction of a camera pose known to 1 deg (5 px at f = 320 px), here 5 px above the
+    // horizon. (A level-camera guess 10-27 px above it no longer works: eq. 16's kernel below
+    // the prediction is narrow, below_sigma_frac, since the land/sky boundary cannot lie far
+    // below the flat-ground horizon of a correct pose.)
+    ASSERT_TRUE(det.detect(img, HorizonLine{125.0, 0.05}));
     // The cloud edge is there as a long candidate, with at least the horizon's length cue...
     float cloud_len = 0.0F, horizon_len = 0.0F;
     for (const Segment& c : det.candidates()) {
