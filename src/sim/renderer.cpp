@@ -42,6 +42,8 @@ constexpr double kCloudBaseM = 1200.0;
 constexpr double kGain = 1.18;  // radiance -> gray/255 at exposure 1 (flat snow ~ 225)
 constexpr int kTexN = 512;      // texture tiles are kTexN x kTexN (power of two: wrap by mask)
 constexpr int kPanoAz = 2048;
+constexpr int kReliefLayers = 6;
+constexpr double kCavityGain = 1.0;  // diffuse-light contrast per unit of relief curvature
 constexpr double kPanoElMin = -30.0, kPanoElMax = 90.0, kPanoElStep = 0.1;
 
 double smoothstep(double x) {
@@ -92,18 +94,42 @@ cv::Mat periodicGradient(const cv::Mat& h, double rms) {
     return g;
 }
 
+// Slope and curvature of one relief layer: channels (dz/de, dz/dn) scaled to an RMS slope of
+// `rms`, and the periodic Laplacian scaled to an RMS of `rms` too (the cavity term).
+cv::Mat reliefTexture(const cv::Mat& h, double rms) {
+    const cv::Mat g = periodicGradient(h, rms);
+    cv::Mat lap(kTexN, kTexN, CV_32F);
+    double sum = 0.0;
+    for (int y = 0; y < kTexN; ++y)
+        for (int x = 0; x < kTexN; ++x) {
+            const float l = h.at<float>(y, (x + 1) & (kTexN - 1)) + h.at<float>(y, (x - 1) & (kTexN - 1)) +
+                            h.at<float>((y + 1) & (kTexN - 1), x) + h.at<float>((y - 1) & (kTexN - 1), x) -
+                            4.0f * h.at<float>(y, x);
+            lap.at<float>(y, x) = l;
+            sum += static_cast<double>(l * l);
+        }
+    lap *= rms / std::max(std::sqrt(sum / (kTexN * kTexN)), 1e-12);
+    cv::Mat planes[2];
+    cv::split(g, planes);
+    const cv::Mat all[3] = {planes[0], planes[1], lap};
+    cv::Mat out;
+    cv::merge(all, 3, out);
+    return out;
+}
+
 // Bilinear sample of a wrapping kTexN x kTexN texture at texel coordinates.
-inline cv::Vec2f sampleWrap2(const cv::Mat& t, double x, double y) {
+inline cv::Vec3f sampleWrap3(const cv::Mat& t, double x, double y) {
     const double fx0 = std::floor(x), fy0 = std::floor(y);
     const int x0 = static_cast<int>(static_cast<int64_t>(fx0) & (kTexN - 1));
     const int y0 = static_cast<int>(static_cast<int64_t>(fy0) & (kTexN - 1));
     const int x1 = (x0 + 1) & (kTexN - 1), y1 = (y0 + 1) & (kTexN - 1);
     const float ax = static_cast<float>(x - fx0), ay = static_cast<float>(y - fy0);
-    const cv::Vec2f* r0 = t.ptr<cv::Vec2f>(y0);
-    const cv::Vec2f* r1 = t.ptr<cv::Vec2f>(y1);
+    const cv::Vec3f* r0 = t.ptr<cv::Vec3f>(y0);
+    const cv::Vec3f* r1 = t.ptr<cv::Vec3f>(y1);
     return (1.0f - ay) * ((1.0f - ax) * r0[x0] + ax * r0[x1]) +
            ay * ((1.0f - ax) * r1[x0] + ax * r1[x1]);
 }
+
 inline float sampleWrap1(const cv::Mat& t, double x, double y) {
     const double fx0 = std::floor(x), fy0 = std::floor(y);
     const int x0 = static_cast<int>(static_cast<int64_t>(fx0) & (kTexN - 1));
@@ -118,7 +144,7 @@ inline float sampleWrap1(const cv::Mat& t, double x, double y) {
 
 // One scale of snow relief: a wrapping gradient texture of `tile_m` metres.
 struct ReliefLayer {
-    cv::Mat grad;        // CV_32FC2 slope (dz/de, dz/dn)
+    cv::Mat grad;        // CV_32FC3 slope (dz/de, dz/dn) and curvature (reliefTexture)
     double texel_m = 0;  // metres per texel
     double lambda_m = 0; // shortest significant wavelength (for fading out when aliased)
     double off_e = 0, off_n = 0;
@@ -145,7 +171,7 @@ double trueSlopeDeg(const Terrain& terrain, const Eigen::Vector3d& p, const Eige
 }
 
 struct Renderer::Impl {
-    ReliefLayer layers[4];
+    ReliefLayer layers[kReliefLayers];
     cv::Mat albedo;  // CV_32F, wrapping, texel albedo_texel_m
     double albedo_texel_m = 0.8;
     cv::Mat ice;     // CV_32F on the terrain grid, 0..1
@@ -201,29 +227,54 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
     const double w = std::clamp(a_.whiteout, 0.0, 1.0);
     const double wind = rng.uniform(0.0, kPi);  // prevailing wind direction
     const Eigen::Vector2d wd(std::cos(wind), std::sin(wind));
+    // The relief has its own stream; the main one skips the draws of the earlier four-layer
+    // relief so the albedo, ice, mountains and clouds of a seed stay what they were.
+    Rng relief_rng(subSeed(a_.seed, 7));
+    rng.skip(4ull * (4ull * kTexN * kTexN + 2ull));
 
-    // Fine wind ripples: crests across the wind, wavelength ~12 cm, on a 6.4 m tile.
-    // Sastrugi: ridges along the wind, 0.5-3 m, sharpened, on a 51.2 m tile.
-    // Drifts: isotropic 4-40 m undulations of the snow surface, on a 409.6 m tile.
-    // Grain: isotropic roughness of 2-8 cm on a 3.2 m tile.
-    struct Spec { double tile_m, lambda_m, rms; int kind; };
-    const Spec specs[4] = {{3.2, 0.02, 0.10, 3}, {6.4, 0.08, 0.12, 0}, {51.2, 0.5, 0.07, 1},
-                           {409.6, 3.0, 0.035, 2}};
-    for (int l = 0; l < 4; ++l) {
+    // Snow relief at six scales, world-anchored wrapping gradient textures:
+    //   grain      isotropic 2-8 cm roughness (3.2 m tile);
+    //   ripples    wind ripples ~12 cm, crests across two winds (the prevailing one and a
+    //              secondary one 35-85 degrees off it, as after a wind shift) (6.4 m tile);
+    //   roughness  isotropic wind-packed surface 0.12-0.5 m (12.8 m tile);
+    //   sastrugi   ridges along the prevailing wind, 0.5-3 m, sharpened (51.2 m tile);
+    //   hummocks   isotropic 0.6-2.5 m (51.2 m tile);
+    //   drifts     isotropic 4-40 m undulations (409.6 m tile).
+    // The isotropic layers carry most of the slope (gradient) energy at every scale and the
+    // directional ones (scaled by AppearanceParams::directional_relief) a smaller share: seen
+    // from 0.45 m, the image orientation of a strongly directional texture follows the heading
+    // relative to the wind, not the terrain's cross-slope (src/slope/README.md, measured).
+    const double wind2 = wind + (relief_rng.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0) * relief_rng.uniform(35.0, 85.0) * kDeg;
+    const Eigen::Vector2d wd2(std::cos(wind2), std::sin(wind2));
+    const double dirw = std::max(0.0, a_.directional_relief);
+    struct Spec { double tile_m, lambda_m, center_m, width_ln, rms; int kind; };
+    // kind: 0 ripples, 1 sastrugi, 2 isotropic log-normal band around center_m.
+    const Spec specs[kReliefLayers] = {{3.2, 0.02, 0.04, 0.6, 0.10, 2},
+                                       {6.4, 0.08, 0.12, 0.3, 0.05 * dirw, 0},
+                                       {12.8, 0.12, 0.25, 0.5, 0.09, 2},
+                                       {51.2, 0.5, 1.2, 0.55, 0.03 * dirw, 1},
+                                       {51.2, 0.6, 1.3, 0.5, 0.06, 2},
+                                       {409.6, 3.0, 12.0, 0.7, 0.035, 2}};
+    for (int l = 0; l < kReliefLayers; ++l) {
         const Spec s = specs[l];
-        cv::Mat h = spectralField(rng, [&](double fx, double fy) {
+        ReliefLayer& L = m.layers[l];
+        L.texel_m = s.tile_m / kTexN;
+        L.lambda_m = s.lambda_m;
+        if (s.rms <= 0.0) {
+            L.grad.release();
+            continue;
+        }
+        cv::Mat h = spectralField(relief_rng, [&](double fx, double fy) {
             const double f = std::hypot(fx, fy) / s.tile_m;  // cycles per metre
-            const double c = std::abs(fx * wd.x() + fy * wd.y()) / std::max(std::hypot(fx, fy), 1e-9);
-            if (s.kind == 0) return gaussianBand(f, 1.0 / 0.12, 0.3) * std::exp(-(1.0 - c * c) / 0.12);
-            if (s.kind == 1) {
-                const double q = std::log(std::max(f, 1e-9) / (1.0 / 1.2)) / 0.55;
-                return std::exp(-q * q) * std::exp(-(c * c) / 0.08);
+            const double fr = std::max(std::hypot(fx, fy), 1e-9);
+            const double c = std::abs(fx * wd.x() + fy * wd.y()) / fr;
+            if (s.kind == 0) {
+                const double c2 = std::abs(fx * wd2.x() + fy * wd2.y()) / fr;
+                return gaussianBand(f, 1.0 / s.center_m, s.width_ln) *
+                       (std::exp(-(1.0 - c * c) / 0.2) + 0.7 * std::exp(-(1.0 - c2 * c2) / 0.2));
             }
-            if (s.kind == 3) {
-                const double q = std::log(std::max(f, 1e-9) / (1.0 / 0.04)) / 0.6;
-                return std::exp(-q * q);
-            }
-            const double q = std::log(std::max(f, 1e-9) / (1.0 / 12.0)) / 0.7;
+            const double q = std::log(std::max(f, 1e-9) * s.center_m) / s.width_ln;
+            if (s.kind == 1) return std::exp(-q * q) * std::exp(-(c * c) / 0.08);
             return std::exp(-q * q);
         });
         if (s.kind == 1) {
@@ -232,12 +283,9 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
             cv::pow(pos, 1.6, pos);
             h = pos - 0.25 * cv::max(-h, 0.0);
         }
-        ReliefLayer& L = m.layers[l];
-        L.texel_m = s.tile_m / kTexN;
-        L.lambda_m = s.lambda_m;
-        L.grad = periodicGradient(h, s.rms) / L.texel_m * L.texel_m;  // slope, dimensionless
-        L.off_e = rng.uniform(0.0, s.tile_m);
-        L.off_n = rng.uniform(0.0, s.tile_m);
+        L.grad = reliefTexture(h, s.rms);  // dimensionless
+        L.off_e = relief_rng.uniform(0.0, s.tile_m);
+        L.off_n = relief_rng.uniform(0.0, s.tile_m);
     }
     m.albedo = spectralField(rng, [](double fx, double fy) {
         const double f = std::hypot(fx, fy);
@@ -272,8 +320,9 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
     m.sky = Eigen::Vector3d(0.5 * std::sin(sa), 0.5 * std::cos(sa), 1.0).normalized();
     m.direct = a_.direct_light * (1.0 - w);
     m.diffuse = 1.0 - m.direct;
-    // 1.1: calibrated so the default scene meets thesis table 4 (raw SIFT ~300, CLAHE ~9.6x).
-    m.micro_scale = 1.1 * a_.texture_contrast * (1.0 - 0.85 * w);
+    // 0.7: calibrated so the scenes meet thesis table 4 (snomote-sim render --sift-frames 5:
+    // rolling-hills raw SIFT 333, CLAHE 5.3x; crevasse-field 157, 8.3x).
+    m.micro_scale = 0.7 * a_.texture_contrast * (1.0 - 0.85 * w);
     // Normalise the light so flat snow has the same radiance (0.78) in any light: the fixed
     // exposure then shows snow near gray 235 and whiteout is not overexposed.
     const double light = 0.95 * (m.diffuse * (0.75 + 0.25 * m.sky.z()) + m.direct * std::max(0.0, m.sun.z()));
@@ -533,19 +582,36 @@ void Renderer::renderColumns(int u0, int u1) {
                     const double c10 = m.ice.at<float>(j + 1, i), c11 = m.ice.at<float>(j + 1, i + 1);
                     ice = (1 - ay) * ((1 - ax) * c00 + ax * c01) + ay * ((1 - ax) * c10 + ax * c11);
                 }
+                // Footprint along the image's vertical: the lateral one over the grazing
+                // angle. A layer fades out before its shortest wavelength spans less than
+                // two footprints in either direction (it would alias into a pattern whose
+                // orientation has nothing to do with the terrain).
+                const double graze = std::abs(d.dot(Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized()));
+                const double fpv = fp / std::max(graze, 0.01);
                 Eigen::Vector2d gm(0.0, 0.0);
+                double cav = 0.0;
                 for (const ReliefLayer& L2 : m.layers) {
-                    const double wgt = std::clamp((L2.lambda_m / fp - 3.0) / 3.0, 0.0, 1.0);
+                    if (L2.grad.empty()) continue;
+                    const double wgt = std::min(std::clamp((L2.lambda_m / fp - 3.0) / 3.0, 0.0, 1.0),
+                                                std::clamp((L2.lambda_m / fpv - 2.0) / 2.0, 0.0, 1.0));
                     if (wgt <= 0.0) continue;
-                    const cv::Vec2f s = sampleWrap2(L2.grad, (p.x() + L2.off_e) / L2.texel_m,
+                    const cv::Vec3f s = sampleWrap3(L2.grad, (p.x() + L2.off_e) / L2.texel_m,
                                                     (p.y() + L2.off_n) / L2.texel_m);
                     gm += wgt * Eigen::Vector2d(s[0], s[1]);
+                    cav += wgt * static_cast<double>(s[2]);
                 }
-                g += gm * (m.micro_scale * (1.0 - 0.75 * ice));
+                const double relief = m.micro_scale * (1.0 - 0.75 * ice);
+                // The overcast sky lights the terrain's own slope; the relief under it shows
+                // by its hollows (occluded, darker) and crests, an isotropic cue, while the sun
+                // shades the relief's facets (a directional one).
+                const Eigen::Vector3d nt = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
+                g += gm * relief;
                 const Eigen::Vector3d n = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
+                const double occlusion = std::clamp(1.0 - kCavityGain * relief * cav, 0.5, 1.2);
                 const double alb_var = sampleWrap1(m.albedo, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m);
                 const double albedo = (1.0 - ice) * (0.95 + 0.012 * alb_var) + ice * 0.64;
-                L = albedo * (m.diffuse * (0.75 + 0.25 * n.dot(m.sky)) + m.direct * std::max(0.0, n.dot(m.sun)));
+                L = albedo * (m.diffuse * (0.75 + 0.25 * nt.dot(m.sky)) * occlusion +
+                              m.direct * std::max(0.0, n.dot(m.sun)));
                 const double f = 1.0 - std::exp(-t / m.fog_m);
                 L = (1.0 - f) * L + f * m.haze;
             } else {

@@ -36,6 +36,8 @@ public:
         return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
     }
     double normal(double mean, double sd) { return mean + sd * normal(); }
+    // Advances the stream by n draws of next() (as if they had been made).
+    void skip(uint64_t n) { state_ += n * 0x9E3779B97F4A7C15ull; }
 
 private:
     uint64_t state_;

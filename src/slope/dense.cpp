@@ -20,7 +20,47 @@ double wrapOrientationDeg(double a) {
     return a;
 }
 
+struct Vec2 {
+    double x, y;
+};
+double cross(const Vec2& a, const Vec2& b) { return a.x * b.y - a.y * b.x; }
+
+// J(up x d) and J(r x d) at normalised image point (x, y) (slopeFromOrientationDeg).
+// Camera axes x right, y down, z forward; the chassis is level, the camera tilted down by
+// tilt: up = (0, -cos tilt, -sin tilt). J w = (fx (w_x - x w_z), fy (w_y - y w_z)), up to the
+// positive factor 1/depth, which the ratio does not need.
+void projectedDirections(double x, double y, double fx, double fy, double tilt, Vec2& a, Vec2& b) {
+    const double ux = 0.0, uy = -std::cos(tilt), uz = -std::sin(tilt);
+    const double dx = x, dy = y, dz = 1.0;
+    // r = d x up, normalised (image right for the central ray).
+    double rx = dy * uz - dz * uy, ry = dz * ux - dx * uz, rz = dx * uy - dy * ux;
+    const double rn = std::sqrt(rx * rx + ry * ry + rz * rz);
+    rx /= rn;
+    ry /= rn;
+    rz /= rn;
+    const double ax = uy * dz - uz * dy, ay = uz * dx - ux * dz, az = ux * dy - uy * dx;  // up x d
+    const double bx = ry * dz - rz * dy, by = rz * dx - rx * dz, bz = rx * dy - ry * dx;  // r x d
+    a = {fx * (ax - x * az), fy * (ay - y * az)};
+    b = {fx * (bx - x * bz), fy * (by - y * bz)};
+}
+
+double slopeFromDirections(double orientation_deg, const Vec2& a, const Vec2& b) {
+    const double o = orientation_deg / kRadToDeg;
+    const Vec2 e{std::cos(o), std::sin(o)};
+    const double ca = cross(e, a), cb = cross(e, b);
+    // alpha in (-90, 90]: the sign of cb only flips both terms.
+    const double alpha = std::atan2(cb >= 0.0 ? -ca : ca, std::abs(cb)) * kRadToDeg;
+    return wrapOrientationDeg(alpha);
+}
+
 }  // namespace
+
+double slopeFromOrientationDeg(double orientation_deg, double x, double y, double fx, double fy,
+                               double tilt_rad) {
+    Vec2 a{}, b{};
+    projectedDirections(x, y, fx, fy, tilt_rad, a, b);
+    return slopeFromDirections(orientation_deg, a, b);
+}
 
 void SlopeGrid::allocate(int width, int height, int spacing) {
     image_width = width;
@@ -62,6 +102,12 @@ DenseParams denseParamsFromConfig(const core::Config& cfg) {
     p.min_coherence = cfg.slope.min_coherence;
     p.calibration.gain = cfg.slope.calib_gain;
     p.calibration.offset_deg = cfg.slope.calib_offset_deg;
+    p.camera.fx = cfg.slam.camera_fx_px;
+    p.camera.fy = cfg.slam.camera_fy_px;
+    p.camera.cx = cfg.slam.camera_cx_px;
+    p.camera.cy = cfg.slam.camera_cy_px;
+    p.camera.width = static_cast<int>(cfg.slam.camera_width_px);
+    p.camera.tilt_deg = cfg.slam.camera_pitch_down_deg;
     return p;
 }
 
@@ -79,6 +125,32 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
     satEnergy_.assign(n, 0);
     satGxy_.assign(n, 0);
     satVy_.assign(n, 0);
+    geomA_.clear();
+    geomB_.clear();
+    const SlopeCamera& cam = params.camera;
+    if (cam.fx > 0.0 && cam.fy > 0.0 && cam.width > 0) {
+        // Intrinsics for a frame of another size scale with its width (pixel centres on
+        // integer coordinates).
+        const double k = static_cast<double>(width) / cam.width;
+        const double fx = cam.fx * k, fy = cam.fy * k;
+        const double cx = (cam.cx + 0.5) * k - 0.5, cy = (cam.cy + 0.5) * k - 0.5;
+        const int rows = height / params.spacing_px, cols = width / params.spacing_px;
+        geomA_.resize(2 * static_cast<size_t>(rows) * static_cast<size_t>(cols));
+        geomB_.resize(geomA_.size());
+        const double tilt = cam.tilt_deg / kRadToDeg;
+        for (int r = 0; r < rows; ++r)
+            for (int c = 0; c < cols; ++c) {
+                const int u = params.spacing_px / 2 + c * params.spacing_px;
+                const int v = params.spacing_px / 2 + r * params.spacing_px;
+                Vec2 a{}, b{};
+                projectedDirections((u - cx) / fx, (v - cy) / fy, fx, fy, tilt, a, b);
+                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c));
+                geomA_[i] = static_cast<float>(a.x);
+                geomA_[i + 1] = static_cast<float>(a.y);
+                geomB_[i] = static_cast<float>(b.x);
+                geomB_[i + 1] = static_cast<float>(b.y);
+            }
+    }
     return true;
 }
 
@@ -198,10 +270,17 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
             const double gradientDeg = 0.5 * std::atan2(vx, vy) * kRadToDeg;
             const double lineDeg = wrapOrientationDeg(gradientDeg + 90.0);
             const double rc = std::min(coherence, 1.0);
+            double alphaDeg = lineDeg, dAlpha = 1.0;
+            if (!geomA_.empty()) {
+                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(out.cols) + static_cast<size_t>(c));
+                const Vec2 a{geomA_[i], geomA_[i + 1]}, b{geomB_[i], geomB_[i + 1]};
+                alphaDeg = slopeFromDirections(lineDeg, a, b);
+                dAlpha = wrapOrientationDeg(slopeFromDirections(lineDeg + 0.5, a, b) - alphaDeg) / 0.5;
+            }
             orient[c] = static_cast<float>(lineDeg);
-            slope[c] = static_cast<float>(params_.calibration.apply(lineDeg));
+            slope[c] = static_cast<float>(params_.calibration.apply(alphaDeg));
             conf[c] = static_cast<float>(rc);
-            var[c] = static_cast<float>(-std::log(rc) * varScale);
+            var[c] = static_cast<float>(-std::log(rc) * varScale * dAlpha * dAlpha);
             ok[c] = 1;
         }
     }

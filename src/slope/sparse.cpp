@@ -19,6 +19,8 @@ SparseParams sparseParamsFromConfig(const core::Config& cfg) {
     p.min_ground_fraction = cfg.slope.min_ground_fraction;
     p.calibration.gain = cfg.slope.calib_gain;
     p.calibration.offset_deg = cfg.slope.calib_offset_deg;
+    const DenseParams d = denseParamsFromConfig(cfg);
+    p.camera = d.camera;
     return p;
 }
 
@@ -72,7 +74,16 @@ bool SparseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground,
             e.center_x = bx + b / 2;
             e.center_y = by + b / 2;
             e.orientation_deg = lineDeg;
-            e.slope_deg = params_.calibration.apply(lineDeg);
+            double alphaDeg = lineDeg;
+            const SlopeCamera& cam = params_.camera;
+            if (cam.fx > 0.0 && cam.fy > 0.0 && cam.width > 0) {
+                const double k = static_cast<double>(width_) / cam.width;
+                const double fx = cam.fx * k, fy = cam.fy * k;
+                const double cx = (cam.cx + 0.5) * k - 0.5, cy = (cam.cy + 0.5) * k - 0.5;
+                alphaDeg = slopeFromOrientationDeg(lineDeg, (e.center_x - cx) / fx, (e.center_y - cy) / fy,
+                                                   fx, fy, cam.tilt_deg * std::numbers::pi / 180.0);
+            }
+            e.slope_deg = params_.calibration.apply(alphaDeg);
             e.votes = static_cast<int>(lines[0][2]);
             out.push_back(e);
         }

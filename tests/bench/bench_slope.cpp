@@ -7,7 +7,9 @@
 // the true slope at its centre pixel. Visual slopes are relative to the camera, so the
 // camera's own roll (known here, from the accelerometer on the rover) is added. Per method:
 // Pearson r, the fit visual = a truth + b (the thesis' 0.86), error mean and sd, time per frame;
-// plus the calibration fit truth - roll = gain * orientation + offset for config [slope].
+// plus the calibration fit truth - roll = gain * slope + offset for config [slope] (slope = the
+// estimator's, after its geometric inversion, before the roll is added; shipped gain 1,
+// offset 0); error sd per image band. `--planes`: the controlled experiment (planeExperiment).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,6 +26,8 @@
 #include "bench.h"
 #include "json.h"
 #include "snomote/core/config.h"
+#include "snomote/sim/renderer.h"
+#include "snomote/sim/terrain.h"
 #include "snomote/sim/world.h"
 #include "snomote/slope/slope_map.h"
 
@@ -134,15 +138,35 @@ bool runScenario(const std::string& name, core::Config cfg, int frames, Samples&
     return true;
 }
 
-void report(const char* method, const Samples& s) {
+void report(const char* method, const Samples& s, const char* scenario = nullptr) {
     const slope::LinearFit fit = slope::fitLine(s.truth, s.visual);
     std::vector<double> target(s.truth.size());
     for (size_t i = 0; i < s.truth.size(); ++i) target[i] = s.truth[i] - s.roll[i];
-    const slope::LinearFit calib = slope::fitLine(s.orientation, target);
+    // The calibration fit on the estimator's slope before the roll is added (after the
+    // geometric inversion): truth - roll = gain * (visual - roll) + offset.
+    std::vector<double> own(s.visual.size());
+    for (size_t i = 0; i < s.visual.size(); ++i) own[i] = s.visual[i] - s.roll[i];
+    const slope::LinearFit calib = slope::fitLine(own, target);
     const Stats e = errorStats(s);
     const slope::LinearFit fitW = slope::fitLine(s.truthWindow, s.visual);
-    JsonLine("slope")
-        .add("method", method)
+    JsonLine line("slope");
+    line.add("method", method);
+    if (scenario) line.add("scenario", scenario);
+    // Error sd by image band (rows from the top): where the estimates are good.
+    double bandSd[3] = {0, 0, 0};
+    int64_t bandN[3] = {0, 0, 0};
+    for (size_t i = 0; i < s.row.size() && i < s.visual.size(); ++i) {
+        const int b = s.row[i] < 240.0 ? 0 : (s.row[i] < 360.0 ? 1 : 2);
+        const double d = s.visual[i] - s.truth[i] - e.mean;
+        bandSd[b] += d * d;
+        ++bandN[b];
+    }
+    if (!s.row.empty()) {
+        line.add("err_sd_rows_0_240_deg", bandN[0] ? std::sqrt(bandSd[0] / bandN[0]) : 0.0);
+        line.add("err_sd_rows_240_360_deg", bandN[1] ? std::sqrt(bandSd[1] / bandN[1]) : 0.0);
+        line.add("err_sd_rows_360_480_deg", bandN[2] ? std::sqrt(bandSd[2] / bandN[2]) : 0.0);
+    }
+    line
         .add("frames", s.frames)
         .add("estimates", static_cast<int64_t>(s.visual.size()))
         .add("r", fit.r)
@@ -156,6 +180,84 @@ void report(const char* method, const Samples& s) {
         .add("calib_gain_fit", calib.slope)
         .add("calib_offset_fit_deg", calib.intercept)
         .print();
+}
+
+
+// The controlled experiment (--planes): a plane inclined across the line of sight by a known
+// angle, the camera level above it (no roll), random headings, the renderer's snow with its
+// directional relief scaled by --directional (0 = isotropic only). Every estimate should read
+// the angle. Prints per angle the orientation statistics and the median and sd of the slope
+// error in five image bands (rows 80-160 ... 400-480), then the fit over all angles.
+int planeExperiment(const core::Config& cfg, int frames, double directional) {
+    const sim::CameraIntrinsics k = sim::CameraIntrinsics::fromConfig(cfg);
+    const sim::CameraMount mount = sim::CameraMount::fromConfig(cfg);
+    sim::AppearanceParams app = sim::AppearanceParams::fromConfig(cfg);
+    app.directional_relief = directional;
+    slope::DenseSlopeEstimator denseEst;
+    slope::DenseParams dp = slope::denseParamsFromConfig(cfg);
+    if (!denseEst.init(k.width, k.height, dp)) return 2;
+    cv::Ptr<cv::CLAHE> clahe = cv::createCLAHE(2.0, cv::Size(8, 8));
+    std::mt19937_64 rng(99);
+    std::uniform_real_distribution<double> uy(-std::numbers::pi, std::numbers::pi);
+    const double angles[] = {-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0};
+    Samples all;
+    cv::Mat gray, enhanced;
+    sim::GroundTruth truth;
+    slope::SlopeGrid grid;
+    for (double a : angles) {
+        std::vector<double> o, byRow[6];
+        for (int f = 0; f < frames; ++f) {
+            const double yaw = uy(rng);
+            const double ta = std::tan(a * std::numbers::pi / 180.0);
+            // Falls to the right of heading yaw: right = (sin yaw, -cos yaw).
+            const sim::Terrain plane = sim::Terrain::plane(-300.0, -300.0, 600.0, 1.0, 0.0,
+                                                          -ta * std::sin(yaw), ta * std::cos(yaw));
+            sim::Renderer renderer(plane, k, app, 2);
+            const sim::Pose pose = sim::makePose(0, Eigen::Vector3d(0.0, 0.0, 0.0), 0.0, 0.0, yaw);
+            renderer.render(sim::cameraPose(pose, mount), static_cast<uint64_t>(f), gray, &truth);
+            clahe->apply(gray, enhanced);
+            denseEst.estimate(enhanced, truth.terrain_mask, grid);
+            for (int r = 0; r < grid.rows; ++r)
+                for (int c = 0; c < grid.cols; ++c) {
+                    if (!grid.valid.at<uint8_t>(r, c)) continue;
+                    const float t = truth.slope_deg.at<float>(grid.centerY(r), grid.centerX(c));
+                    if (!std::isfinite(t)) continue;
+                    const double v = grid.orientation_deg.at<float>(r, c);
+                    o.push_back(v);
+                    byRow[std::min(5, grid.centerY(r) * 6 / k.height)].push_back(
+                        static_cast<double>(grid.slope_deg.at<float>(r, c) - t));
+                    all.visual.push_back(grid.slope_deg.at<float>(r, c));
+                    all.truth.push_back(t);
+                    all.orientation.push_back(v);
+                    all.roll.push_back(0.0);
+                }
+        }
+        auto median = [](std::vector<double> v) {
+            if (v.empty()) return 0.0;
+            std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+            return v[v.size() / 2];
+        };
+        double mean = 0.0, sd = 0.0;
+        for (double x : o) mean += x;
+        mean /= std::max<size_t>(1, o.size());
+        for (double x : o) sd += (x - mean) * (x - mean);
+        sd = std::sqrt(sd / std::max<size_t>(1, o.size()));
+        JsonLine line("slope_plane");
+        line.add("angle_deg", a).add("estimates", static_cast<int64_t>(o.size()))
+            .add("median_orient_deg", median(o)).add("mean_orient_deg", mean).add("sd_orient_deg", sd);
+        for (int b = 1; b < 6; ++b) {
+            double m = 0.0, q = 0.0;
+            for (double x : byRow[b]) m += x;
+            m /= std::max<size_t>(1, byRow[b].size());
+            for (double x : byRow[b]) q += (x - m) * (x - m);
+            line.add(("err_band" + std::to_string(b)).c_str(), median(byRow[b]));
+            line.add(("sd_band" + std::to_string(b)).c_str(), std::sqrt(q / std::max<size_t>(1, byRow[b].size())));
+        }
+        line.print();
+    }
+    all.frames = frames * 7;
+    report("dense-plane", all);
+    return 0;
 }
 
 }  // namespace
@@ -177,15 +279,37 @@ int benchSlope(const Args& args) {
         std::fprintf(stderr, "slope: %s\n", cerr.message.c_str());
         return 2;
     }
-    Samples dense, sparse;
+    if (hasFlag(args, "--planes")) {
+        double directional = 1.0;
+        if (!optionDouble(args, "--directional", 1.0, directional)) return 2;
+        return planeExperiment(cfg, frames, directional);
+    }
+    Samples denseA, sparseA, denseB, sparseB;
     core::Config crevasse = cfg;
     crevasse.sim.seed = cfg.sim.seed + 2;
     crevasse.sim.crevasses = 8;
-    if (!runScenario("rolling-hills", cfg, (frames + 1) / 2, dense, sparse) ||
-        !runScenario("crevasse-field", crevasse, frames / 2, dense, sparse))
+    if (!runScenario("rolling-hills", cfg, (frames + 1) / 2, denseA, sparseA) ||
+        !runScenario("crevasse-field", crevasse, frames / 2, denseB, sparseB))
         return 1;
-    report("dense", dense);
-    report("sparse", sparse);
+    auto merged = [](const Samples& a, const Samples& b) {
+        Samples m = a;
+        auto cat = [](std::vector<double>& x, const std::vector<double>& y) { x.insert(x.end(), y.begin(), y.end()); };
+        cat(m.visual, b.visual);
+        cat(m.truth, b.truth);
+        cat(m.orientation, b.orientation);
+        cat(m.roll, b.roll);
+        cat(m.conf, b.conf);
+        cat(m.row, b.row);
+        cat(m.truthWindow, b.truthWindow);
+        m.seconds += b.seconds;
+        m.frames += b.frames;
+        return m;
+    };
+    report("dense", merged(denseA, denseB));
+    report("sparse", merged(sparseA, sparseB));
+    // Per scenario (the same estimates split), for the README's table.
+    report("dense", denseA, "rolling-hills");
+    report("dense", denseB, "crevasse-field");
     return 0;
 }
 

@@ -4,8 +4,8 @@
 // The terrain is cast per pixel against the height field (coarse steps over per-tile maxima,
 // then fine steps and bisection); beyond the grid lies a plain at the border height and a ring
 // of distant mountains under an overcast sky with clouds. Snow appearance is a world-anchored
-// relief of grain, wind ripples, sastrugi and drifts at four scales (so it can be tracked, and its
-// projection changes with the terrain slope), bare blue-ice patches, diffuse plus directional
+// relief of grain, wind ripples, roughness, sastrugi, hummocks and drifts at six scales (so it can
+// be tracked, and its projection changes with the terrain slope), bare blue-ice patches, diffuse plus directional
 // light, distance haze, a `whiteout` amount, fixed exposure and sensor noise.
 
 #include <cstdint>
@@ -36,6 +36,9 @@ struct AppearanceParams {
     double exposure = 1.0;
     double noise_gray = 1.2;
     double mountain_ring_deg = 3.0;  // 0 = no mountains
+    // Scale of the directional relief (wind ripples, sastrugi) against its default share;
+    // 0 = isotropic snow only (the slope estimator's controlled experiment).
+    double directional_relief = 1.0;
     static AppearanceParams fromConfig(const core::Config& cfg);
 };
 

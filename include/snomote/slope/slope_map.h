@@ -6,7 +6,8 @@
 // across the line of sight rotates the stretched texture by about the slope angle. The dense
 // estimator measures the dominant texture orientation on a grid (structure tensor, thesis
 // equations 23-25); the sparse one takes the dominant Hough line of each image block (3.2.2).
-// A linear calibration (SlopeCalibration) maps orientation to slope.
+// A geometric inversion for the camera (slopeFromOrientationDeg) and a linear calibration
+// (SlopeCalibration) map orientation to slope.
 //
 // Conventions (shared with the simulator's ground truth and the control module):
 //   - orientation_deg: angle of the texture lines in image axes (x right, y down), i.e.
@@ -29,16 +30,14 @@ struct Config;
 
 namespace snomote::slope {
 
-// slope_deg = gain * orientation_deg + offset_deg. The shipped (1, 0) is the ideal geometry
-// (a cross-slope rotates the perspective-stretched texture by the slope angle). Fit against the
-// simulator (`snomote-bench slope --frames 100`, 344k dense estimates, camera roll added):
-// visual = 0.84 truth - 0.04 deg (the thesis had 0.86), but r = 0.58 only, so the reverse
-// regression truth = 0.23 orientation - 0.33 deg is attenuation, not a usable gain; (1, 0) is
-// kept until the estimator meets its bar (r >= 0.93).
+// slope_deg = gain * alpha + offset_deg, alpha the slope from the geometric inversion of the
+// orientation (slopeFromOrientationDeg; the orientation itself without a camera). The shipped
+// (1, 0): the inversion is the geometry, and the simulator's fit (`snomote-bench slope`,
+// src/slope/README.md) leaves no gain to correct beyond the attenuation its noise causes.
 struct SlopeCalibration {
     double gain = 1.0;
     double offset_deg = 0.0;
-    double apply(double orientation_deg) const { return gain * orientation_deg + offset_deg; }
+    double apply(double alpha_deg) const { return gain * alpha_deg + offset_deg; }
 };
 
 // A regular grid of slope estimates over the image. Cell (row, col) is centred on pixel
@@ -65,6 +64,26 @@ struct SlopeGrid {
     int validCount() const;
 };
 
+// The camera the estimates are made for (the rover's: config [slam] camera_*). fx <= 0 = none:
+// then slope = calibration(orientation) without the geometric inversion below.
+struct SlopeCamera {
+    double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
+    int width = 0;            // image width the intrinsics are for (frames are scaled to it)
+    double tilt_deg = 0.0;    // optical axis below the chassis' forward axis
+};
+
+// The inclination alpha across the line of sight that makes isotropic ground texture appear
+// at image orientation `orientation_deg` at normalised image point (x, y) = ((u-cx)/fx,
+// (v-cy)/fy) of a camera tilted down by tilt_rad, chassis level. A plane's texture seen along
+// ray d is least foreshortened along n x d (n the plane's normal): its image lines run along
+// J (n x d), J the projection's Jacobian. With n = cos(alpha) up + sin(alpha) r (r the
+// horizontal right of the ray: falling to the right is positive), J (n x d) is parallel to
+// e = (cos o, sin o) when  tan(alpha) = -cross(e, J(up x d)) / cross(e, J(r x d)).
+// At the image centre this is tan(alpha) = cos(tilt) tan(o); towards the image edges it
+// removes the perspective tilt of horizontal texture (about 9 degrees at the bottom corners).
+double slopeFromOrientationDeg(double orientation_deg, double x, double y, double fx, double fy,
+                               double tilt_rad);
+
 struct DenseParams {
     int spacing_px = 8;
     int neighbourhood_px = 25;
@@ -72,6 +91,7 @@ struct DenseParams {
     double min_gradient_energy = 4.0;
     double min_coherence = 0.02;
     SlopeCalibration calibration;
+    SlopeCamera camera;
 };
 DenseParams denseParamsFromConfig(const core::Config& cfg);
 
@@ -80,8 +100,11 @@ DenseParams denseParamsFromConfig(const core::Config& cfg);
 //   Vx = sum 2 gx gy,  Vy = sum (gx^2 - gy^2)                         (eqs. 23, 24)
 //   dominant gradient angle = 1/2 atan2(Vx, Vy), texture lines perpendicular  (eq. 25)
 //   coherence = sqrt(Vx^2 + Vy^2) / sum (gx^2 + gy^2)
-//   variance  = gain^2 * (-ln(coherence) / 2) in deg^2: the circular variance of the
-//               orientations inside the window (a wrapped-normal model of the doubled angles).
+//   slope     = calibration(alpha), alpha from the orientation by slopeFromOrientationDeg
+//               when the params name a camera (else alpha = orientation)
+//   variance  = (gain dalpha/do)^2 * (-ln(coherence) / 2) in deg^2: the circular variance of
+//               the orientations inside the window (a wrapped-normal model of the doubled
+//               angles), carried through the inversion.
 // Window sums come from summed-area tables kept in 32-bit unsigned wrap-around arithmetic,
 // exact because with the scaled gradients (|g| <= 510) and neighbourhood_px <= 81 no window
 // sum of gx gy or gx^2 - gy^2 exceeds 2^31 in magnitude, nor one of gx^2 + gy^2 2^32.
@@ -102,6 +125,9 @@ private:
     DenseParams params_;
     int width_ = 0;
     int height_ = 0;
+    // Per grid cell (row-major, spacing_px grid): the projected directions J(up x d) and
+    // J(r x d) of slopeFromOrientationDeg, empty without a camera.
+    std::vector<float> geomA_, geomB_;
     // Summed-area tables, (height+1) x (width+1): ground count, gx^2+gy^2, gx gy, gx^2-gy^2.
     std::vector<uint32_t> satCount_;
     std::vector<uint32_t> satEnergy_;
@@ -116,6 +142,7 @@ struct SparseParams {
     int min_votes = 12;
     double min_ground_fraction = 0.6;
     SlopeCalibration calibration;
+    SlopeCamera camera;  // as DenseParams::camera: the geometric inversion of each block's line
 };
 SparseParams sparseParamsFromConfig(const core::Config& cfg);
 

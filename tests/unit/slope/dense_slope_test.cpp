@@ -60,7 +60,9 @@ double signedAngleDiff(double a, double b) {
     while (d <= -90.0) d += 180.0;
     return d;
 }
-double angleDiff(double a, double b) { return std::abs(signedAngleDiff(a, b)); }
+double angleDiff(double a, double b) {
+    return std::abs(signedAngleDiff(a, b));
+}
 
 struct Errors {
     int valid = 0;
@@ -137,7 +139,8 @@ TEST(DenseSlope, CalibrationMapsOrientationToSlope) {
         for (int c = 0; c < grid.cols; ++c) {
             if (!grid.valid.at<uint8_t>(r, c)) continue;
             EXPECT_NEAR(grid.slope_deg.at<float>(r, c),
-                        0.8 * static_cast<double>(grid.orientation_deg.at<float>(r, c)) + 2.0, 1e-4);
+                        0.8 * static_cast<double>(grid.orientation_deg.at<float>(r, c)) + 2.0,
+                        1e-4);
         }
     }
 }
@@ -151,8 +154,10 @@ TEST(DenseSlope, MaskExcludesSkyAndTheHorizonEdge) {
     for (int x = 0; x < w; ++x) {
         const int horizon = 80 + x / 4;  // a 14 degree step edge, 1 degree off the texture
         for (int y = 0; y < h; ++y) {
-            if (y < horizon) img.at<uint8_t>(y, x) = 250;
-            else mask.at<uint8_t>(y, x) = 255;
+            if (y < horizon)
+                img.at<uint8_t>(y, x) = 250;
+            else
+                mask.at<uint8_t>(y, x) = 255;
         }
     }
     DenseSlopeEstimator est;
@@ -166,7 +171,8 @@ TEST(DenseSlope, MaskExcludesSkyAndTheHorizonEdge) {
             if (!grid.valid.at<uint8_t>(r, c)) continue;
             ++valid;
             EXPECT_NE(mask.at<uint8_t>(grid.centerY(r), grid.centerX(c)), 0);
-            EXPECT_LT(angleDiff(static_cast<double>(grid.orientation_deg.at<float>(r, c)), -15.0), 1.5);
+            EXPECT_LT(angleDiff(static_cast<double>(grid.orientation_deg.at<float>(r, c)), -15.0),
+                      1.5);
         }
     }
     EXPECT_GT(valid, 300);
@@ -192,6 +198,132 @@ TEST(DenseSlope, CoherenceSeparatesTextureFromNoise) {
     EXPECT_LT(cNoise, 0.2);
     EXPECT_LT(cv::mean(oriented.variance_deg2, oriented.valid)[0],
               cv::mean(isotropic.variance_deg2, isotropic.valid)[0]);
+}
+
+// An isotropic band-limited texture (random cosines, wavelengths 12-36 cm, every direction)
+// on a plane that falls to the right across the line of sight by `alpha_deg`, seen by a level
+// camera `height_m` above it, tilted down by `tilt_deg`. Analytic ray casting, no renderer.
+cv::Mat inclinedPlane(int w, int h, double fx, double tilt_deg, double height_m, double alpha_deg,
+                      uint64_t seed, cv::Mat& mask) {
+    const double tilt = tilt_deg * kPi / 180.0, alpha = alpha_deg * kPi / 180.0;
+    // World: x forward, y right, z up. Camera axes (right, down, optical) in world coordinates.
+    const cv::Vec3d right(0, 1, 0), down(-std::sin(tilt), 0, -std::cos(tilt)),
+        fwd(std::cos(tilt), 0, -std::sin(tilt));
+    // Plane through (0, 0, -height): normal tilted towards +y (falls to the right).
+    const cv::Vec3d n(0, std::sin(alpha), std::cos(alpha));
+    const cv::Vec3d p0(0, 0, -height_m);
+    // In-plane orthonormal axes.
+    const cv::Vec3d s1(1, 0, 0);
+    const cv::Vec3d s2 = n.cross(s1);
+    cv::RNG rng(seed);
+    struct Wave {
+        double kx, ky, phase;
+    };
+    // Directions stratified over the half circle so that no direction dominates.
+    std::vector<Wave> waves(128);
+    for (size_t i = 0; i < waves.size(); ++i) {
+        Wave& wv = waves[i];
+        const double dir = (static_cast<double>(i) + rng.uniform(0.0, 1.0)) * kPi /
+                           static_cast<double>(waves.size());
+        const double lambda = std::exp(rng.uniform(std::log(0.12), std::log(0.36)));
+        wv = {2.0 * kPi * std::cos(dir) / lambda, 2.0 * kPi * std::sin(dir) / lambda,
+              rng.uniform(0.0, 2.0 * kPi)};
+    }
+    cv::Mat img(h, w, CV_8U, cv::Scalar(0));
+    mask = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+    const double cx = (w - 1) / 2.0, cy = (h - 1) / 2.0;
+    for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) {
+            const cv::Vec3d d = fwd + ((u - cx) / fx) * right + ((v - cy) / fx) * down;
+            const double dn = d.dot(n);
+            if (dn >= -1e-6) continue;
+            const double t = p0.dot(n) / dn;
+            if (t * std::sqrt(d.dot(d)) > 4.0) continue;  // beyond 4 m the texture would alias
+            const cv::Vec3d q = t * d - p0;
+            const double a = q.dot(s1), b = q.dot(s2);
+            double sum = 0.0;
+            for (const Wave& wv : waves) sum += std::cos(wv.kx * a + wv.ky * b + wv.phase);
+            img.at<uint8_t>(v, u) =
+                cv::saturate_cast<uint8_t>(128.0 + 60.0 * sum / std::sqrt(waves.size()));
+            mask.at<uint8_t>(v, u) = 255;
+        }
+    return img;
+}
+
+TEST(DenseSlope, GeometricInversionAtTheImageCentre) {
+    // tan(alpha) = cos(tilt) tan(orientation) on the optical axis.
+    const double tilt = 8.0 * kPi / 180.0;
+    for (const double o : {-20.0, -5.0, 0.0, 7.0, 30.0}) {
+        const double expected = std::atan(std::cos(tilt) * std::tan(o * kPi / 180.0)) * 180.0 / kPi;
+        EXPECT_NEAR(slopeFromOrientationDeg(o, 0.0, 0.0, 560.0, 560.0, tilt), expected, 1e-9) << o;
+    }
+    // Flat ground: horizontal texture at the centre, tilted lines towards the bottom corners
+    // (falling to the right at the bottom right, to the left at the bottom left) read zero.
+    EXPECT_NEAR(slopeFromOrientationDeg(0.0, 0.0, 0.3, 560.0, 560.0, tilt), 0.0, 1e-9);
+    const double x = 0.55, y = 0.43;  // bottom right of a 640x480 frame at f = 560
+    const double zeroAt = [&] {
+        double lo = -30.0, hi = 30.0;  // the orientation that reads zero slope
+        for (int i = 0; i < 60; ++i) {
+            const double mid = 0.5 * (lo + hi);
+            (slopeFromOrientationDeg(mid, x, y, 560.0, 560.0, tilt) > 0.0 ? hi : lo) = mid;
+        }
+        return 0.5 * (lo + hi);
+    }();
+    EXPECT_GT(zeroAt, 5.0);
+    EXPECT_LT(zeroAt, 15.0);
+    EXPECT_NEAR(slopeFromOrientationDeg(-zeroAt, -x, y, 560.0, 560.0, tilt), 0.0, 1e-6);
+}
+
+TEST(DenseSlope, InclinedTexturedPlaneAtKnownAngles) {
+    const int w = 320, h = 240;
+    const double fx = 280.0, tilt = 8.0;
+    DenseParams p;
+    p.neighbourhood_px = 41;
+    p.camera = {fx, fx, (w - 1) / 2.0, (h - 1) / 2.0, w, tilt};
+    DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(w, h, p));
+    DenseParams raw = p;
+    raw.camera = SlopeCamera{};
+    DenseSlopeEstimator estRaw;
+    ASSERT_TRUE(estRaw.init(w, h, raw));
+    SlopeGrid grid, gridRaw;
+    for (const double alpha : {-12.0, -4.0, 0.0, 6.0, 15.0}) {
+        std::vector<double> err, errRaw;
+        for (const uint64_t seed : {5u, 6u, 7u}) {
+            cv::Mat mask;
+            const cv::Mat img = inclinedPlane(w, h, fx, tilt, 0.45, alpha, seed, mask);
+            ASSERT_TRUE(est.estimate(img, mask, grid));
+            ASSERT_TRUE(estRaw.estimate(img, mask, gridRaw));
+            for (int r = 0; r < grid.rows; ++r)
+                for (int c = 0; c < grid.cols; ++c) {
+                    if (!grid.valid.at<uint8_t>(r, c)) continue;
+                    // The plane's inclination across this pixel's line of sight: a ray turned by
+                    // psi to the right sees atan(tan(alpha) cos(psi)).
+                    const double xn = (grid.centerX(c) - (w - 1) / 2.0) / fx;
+                    const double yn = (grid.centerY(r) - (h - 1) / 2.0) / fx;
+                    const double t = tilt * kPi / 180.0;
+                    const double psi = std::atan2(xn, std::cos(t) - yn * std::sin(t));
+                    const double truth =
+                        std::atan(std::tan(alpha * kPi / 180.0) * std::cos(psi)) * 180.0 / kPi;
+                    err.push_back(static_cast<double>(grid.slope_deg.at<float>(r, c)) - truth);
+                    errRaw.push_back(static_cast<double>(gridRaw.slope_deg.at<float>(r, c)) -
+                                     truth);
+                }
+        }
+        ASSERT_GT(err.size(), 100u) << alpha;
+        std::sort(err.begin(), err.end());
+        std::sort(errRaw.begin(), errRaw.end());
+        const double med = err[err.size() / 2];
+        // The texture is random: single windows scatter by a few degrees; the median is the
+        // geometry's.
+        EXPECT_LT(std::abs(med), 1.0) << alpha;
+        const double iqr = err[err.size() * 3 / 4] - err[err.size() / 4];
+        EXPECT_LT(iqr, 8.0) << alpha;
+        // Without the inversion the perspective tilt towards the image's sides spreads the
+        // errors more (the estimator is not merely reading the angle off the texture).
+        const double iqrRaw = errRaw[errRaw.size() * 3 / 4] - errRaw[errRaw.size() / 4];
+        EXPECT_GT(iqrRaw, iqr) << alpha;
+    }
 }
 
 TEST(DenseSlope, TexturelessAndBadInput) {
