@@ -23,7 +23,9 @@ double wrapOrientationDeg(double a) {
 struct Vec2 {
     double x, y;
 };
-double cross(const Vec2& a, const Vec2& b) { return a.x * b.y - a.y * b.x; }
+double cross(const Vec2& a, const Vec2& b) {
+    return a.x * b.y - a.y * b.x;
+}
 
 // J(up x d) and J(r x d) at normalised image point (x, y) (slopeFromOrientationDeg).
 // Camera axes x right, y down, z forward; the chassis is level, the camera tilted down by
@@ -91,7 +93,9 @@ bool SlopeGrid::lookup(double u, double v, float& slope, float& conf) const {
     return true;
 }
 
-int SlopeGrid::validCount() const { return rows > 0 ? cv::countNonZero(valid) : 0; }
+int SlopeGrid::validCount() const {
+    return rows > 0 ? cv::countNonZero(valid) : 0;
+}
 
 DenseParams denseParamsFromConfig(const core::Config& cfg) {
     DenseParams p;
@@ -144,7 +148,8 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
                 const int v = params.spacing_px / 2 + r * params.spacing_px;
                 Vec2 a{}, b{};
                 projectedDirections((u - cx) / fx, (v - cy) / fy, fx, fy, tilt, a, b);
-                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c));
+                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(cols) +
+                                      static_cast<size_t>(c));
                 geomA_[i] = static_cast<float>(a.x);
                 geomA_[i + 1] = static_cast<float>(a.y);
                 geomB_[i] = static_cast<float>(b.x);
@@ -272,10 +277,12 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
             const double rc = std::min(coherence, 1.0);
             double alphaDeg = lineDeg, dAlpha = 1.0;
             if (!geomA_.empty()) {
-                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(out.cols) + static_cast<size_t>(c));
+                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(out.cols) +
+                                      static_cast<size_t>(c));
                 const Vec2 a{geomA_[i], geomA_[i + 1]}, b{geomB_[i], geomB_[i + 1]};
                 alphaDeg = slopeFromDirections(lineDeg, a, b);
-                dAlpha = wrapOrientationDeg(slopeFromDirections(lineDeg + 0.5, a, b) - alphaDeg) / 0.5;
+                dAlpha =
+                    wrapOrientationDeg(slopeFromDirections(lineDeg + 0.5, a, b) - alphaDeg) / 0.5;
             }
             orient[c] = static_cast<float>(lineDeg);
             slope[c] = static_cast<float>(params_.calibration.apply(alphaDeg));

@@ -80,8 +80,9 @@ bool SparseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground,
                 const double k = static_cast<double>(width_) / cam.width;
                 const double fx = cam.fx * k, fy = cam.fy * k;
                 const double cx = (cam.cx + 0.5) * k - 0.5, cy = (cam.cy + 0.5) * k - 0.5;
-                alphaDeg = slopeFromOrientationDeg(lineDeg, (e.center_x - cx) / fx, (e.center_y - cy) / fy,
-                                                   fx, fy, cam.tilt_deg * std::numbers::pi / 180.0);
+                alphaDeg =
+                    slopeFromOrientationDeg(lineDeg, (e.center_x - cx) / fx, (e.center_y - cy) / fy,
+                                            fx, fy, cam.tilt_deg * std::numbers::pi / 180.0);
             }
             e.slope_deg = params_.calibration.apply(alphaDeg);
             e.votes = static_cast<int>(lines[0][2]);
