@@ -7,6 +7,7 @@
 #include <limits>
 #include <numbers>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <GeographicLib/LocalCartesian.hpp>
@@ -22,6 +23,18 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr int kCellPx = 32;  // feature grid cell: a gate a few pixels wide touches 1-4 cells
+// Added to the proposal's prior covariance so a particle without pending motion noise (set by
+// setParticle, two measurements in one tick) still has an invertible prior: it barely moves.
+constexpr double kPriorFloor = 1e-10;
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+    Eigen::Matrix3d s;
+    s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+    return s;
+}
 
 int hamming(const Descriptor& a, const Descriptor& b) {
     int d = 0;
@@ -70,6 +83,10 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.seed = static_cast<uint64_t>(s.seed);
     p.resample_ess_frac = s.resample_ess_frac;
     p.max_log_weight_drop = s.max_log_weight_drop;
+    p.optimal_proposal = s.optimal_proposal;
+    p.proposal_iterations = static_cast<int>(s.proposal_iterations);
+    p.huber_sigma = s.huber_sigma;
+    p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
     p.p_new = s.p_new;
     p.p_missing = s.p_missing;
     p.pixel_sigma_px = s.pixel_sigma_px;
@@ -77,6 +94,10 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.max_descriptor_distance = static_cast<int>(s.max_descriptor_distance);
     p.speed_sigma_frac = s.speed_sigma_frac;
     p.speed_sigma_min_mps = s.speed_sigma_min_mps;
+    p.speed_scale_sigma = s.speed_scale_sigma;
+    p.map_offset_sigma_m_per_sqrt_s = s.map_offset_sigma_m_per_sqrt_s;
+    p.map_offset_rate_sigma_mps_per_sqrt_s = s.map_offset_rate_sigma_mps_per_sqrt_s;
+    p.speed_scale_sigma_per_sqrt_s = s.speed_scale_sigma_per_sqrt_s;
     p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
     p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;
     p.z_sigma_m_per_sqrt_s = s.z_sigma_m_per_sqrt_s;
@@ -122,6 +143,9 @@ FastSlam::FastSlam(const FastSlamParams& params)
     obs_.resize(k);
     cell_items_.resize(k);
     taken_.assign(k, 0);
+    assoc_lm_.assign(m, 0);
+    assoc_obs_.assign(m, 0);
+    drop_.assign(m, 0);
     grid_cols_ = (params_.camera.width_px + kCellPx - 1) / kCellPx;
     grid_rows_ = (params_.camera.height_px + kCellPx - 1) / kCellPx;
     cell_start_.assign(static_cast<size_t>(grid_cols_ * grid_rows_) + 1, 0);
@@ -153,6 +177,10 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
                            sigma[5] * normal_(rng_));
         if (n == 0) rv.setZero();
         p.pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
+        p.pending.setZero();
+        p.offset.setZero();
+        for (auto& oc : p.offset_cov) oc.setZero();
+        p.speed_scale = n == 0 ? 1.0 : 1.0 + params_.speed_scale_sigma * normal_(rng_);
         log_w_[n] = 0.0;
     }
     last_ess_ = params_.particles;
@@ -166,11 +194,67 @@ bool FastSlam::predict(const Control& u, double dt) {
     const double sq = std::sqrt(dt);
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
+    if (params_.optimal_proposal) {
+        // FastSLAM 2.0: the mean motion now, its noise as the pose covariance the next
+        // measurement's proposal starts from. Error state (dp world, dtheta body):
+        // dp' = dp - v dt R [e_x]x dtheta + R e_x dt dv + slip, dtheta' = Exp(-rv) dtheta + ...
+        const double w = u.yaw_rate_rps;
+        const Eigen::Matrix3d r_step =
+            Eigen::AngleAxisd(w * dt, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        const double q_pos = params_.position_sigma_m_per_sqrt_s * params_.position_sigma_m_per_sqrt_s * dt;
+        const double q_z = params_.z_sigma_m_per_sqrt_s * params_.z_sigma_m_per_sqrt_s * dt;
+        const double q_tilt = params_.tilt_sigma_rad_per_sqrt_s * params_.tilt_sigma_rad_per_sqrt_s * dt;
+        const double q_yaw = params_.yaw_sigma_rad_per_sqrt_s * params_.yaw_sigma_rad_per_sqrt_s * dt +
+                             params_.yaw_rate_sigma_rps * params_.yaw_rate_sigma_rps * dt * dt;
+        for (int n = 0; n < params_.particles; ++n) {
+            Particle& p = particles_[cur_][n];
+            const Eigen::Matrix3d r = p.pose.orientation.toRotationMatrix();
+            const Eigen::Vector3d fwd = r.col(0);
+            if (params_.speed_scale_sigma_per_sqrt_s > 0.0)
+                p.speed_scale = std::clamp(
+                    p.speed_scale + params_.speed_scale_sigma_per_sqrt_s * sq * normal_(rng_), 0.5, 1.5);
+            const double v = u.speed_mps * p.speed_scale;
+            p.pose.position_m += fwd * (v * dt);
+            p.pose.orientation =
+                (p.pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(w * dt, Eigen::Vector3d::UnitZ())))
+                    .normalized();
+            Mat6 f = Mat6::Identity();
+            f.topRightCorner<3, 3>() = -(v * dt) * r * skew(Eigen::Vector3d::UnitX());
+            f.bottomRightCorner<3, 3>() = r_step.transpose();
+            Mat6 pn = f * p.pending * f.transpose();
+            pn.topLeftCorner<3, 3>() += (sv * sv * dt * dt) * fwd * fwd.transpose();
+            pn(0, 0) += q_pos;
+            pn(1, 1) += q_pos;
+            pn(2, 2) += q_z;
+            pn(3, 3) += q_tilt;
+            pn(4, 4) += q_tilt;
+            pn(5, 5) += q_yaw;
+            p.pending = 0.5 * (pn + pn.transpose());
+            if (mapOffsetOn()) {
+                const double qo = params_.map_offset_sigma_m_per_sqrt_s * params_.map_offset_sigma_m_per_sqrt_s * dt;
+                const double qr = params_.map_offset_rate_sigma_mps_per_sqrt_s *
+                                  params_.map_offset_rate_sigma_mps_per_sqrt_s * dt;
+                for (int a = 0; a < 3; ++a) {
+                    p.offset(a, 0) += p.offset(a, 1) * dt;
+                    Eigen::Matrix2d& oc = p.offset_cov[a];
+                    // F = [1 dt; 0 1]
+                    const double p00 = oc(0, 0) + dt * (oc(0, 1) + oc(1, 0)) + dt * dt * oc(1, 1);
+                    const double p01 = oc(0, 1) + dt * oc(1, 1);
+                    oc << p00 + qo, p01, p01, oc(1, 1) + qr;
+                }
+            }
+        }
+        return true;
+    }
     for (int n = 0; n < params_.particles; ++n) {
         Pose& pose = particles_[cur_][n].pose;
         // Eq. 35-38: the executed (v, omega) are the commanded ones plus Gaussian errors, the
         // pose adds slip and terrain-induced random walks.
-        const double v = u.speed_mps + sv * normal_(rng_);
+        if (params_.speed_scale_sigma_per_sqrt_s > 0.0)
+            particles_[cur_][n].speed_scale = std::clamp(
+                particles_[cur_][n].speed_scale + params_.speed_scale_sigma_per_sqrt_s * sq * normal_(rng_),
+                0.5, 1.5);
+        const double v = u.speed_mps * particles_[cur_][n].speed_scale + sv * normal_(rng_);
         const double w = u.yaw_rate_rps + params_.yaw_rate_sigma_rps * normal_(rng_);
         const Eigen::Matrix3d r = pose.orientation.toRotationMatrix();
         pose.position_m += r.col(0) * (v * dt);
@@ -241,10 +325,10 @@ void FastSlam::observeParticle(int n, int count) {
     Particle& p = particles_[cur_][n];
     SlotRef* refs = slots(cur_, n);
     const CameraModel& cam = params_.camera;
-    const Eigen::Matrix3d r_wb = p.pose.orientation.toRotationMatrix();
-    const Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
-    const Eigen::Matrix3d r_cw = r_wc.transpose();
-    const Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
+    const bool proposal = params_.optimal_proposal;
+    Eigen::Matrix3d r_wb = p.pose.orientation.toRotationMatrix();
+    Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
+    Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
     const Eigen::Vector3d view = r_wc.col(2);
     const Eigen::Vector3d cull_point = x_c - params_.cull_behind_m * view;  // algorithm 2
 
@@ -261,8 +345,12 @@ void FastSlam::observeParticle(int n, int count) {
     const double log_2pi = std::log(2.0 * std::numbers::pi);
     double logl = 0.0;
     int assoc = 0;
+    const Mat6& pose_cov = p.pending;
 
+    // Association at the predicted pose. Removals are marked and done afterwards, so the
+    // indices of the association list stay valid through the pose step.
     for (int i = p.count - 1; i >= 0; --i) {
+        drop_[i] = 0;
         const Landmark& lm = pool_[refs[i].slot];
         // Algorithm 2: a plane cull_behind_m behind the camera; points at infinity by their
         // direction alone.
@@ -271,14 +359,20 @@ void FastSlam::observeParticle(int n, int count) {
                                  ? (lm.anchor_m + m / lm.y[2] - cull_point).dot(view)
                                  : m.dot(view);
         if (ahead < 0.0) {
-            removeLandmark(n, i);
+            drop_[i] = 1;
             continue;
         }
         Eigen::Vector2d uv;
         Eigen::Matrix<double, 2, 3> h;
-        if (!predictInverseDepth(cam, r_cw, x_c, lm.anchor_m, lm.y, uv, h) || !cam.inImage(uv))
+        Eigen::Matrix<double, 2, 6> hx;
+        if (!predictInverseDepthFromPose(cam, r_wb, p.pose.position_m, lm.anchor_m, lm.y, uv, h,
+                                         hx) ||
+            !cam.inImage(uv))
             continue;  // not expected in this frame: neither observed nor missed
+        // Innovation covariance: landmark + pixel, and the pose's pending uncertainty when the
+        // proposal will absorb it (the gate must hold the truth wherever the pose is).
         Eigen::Matrix2d s = h * lm.covariance * h.transpose();
+        if (proposal) s += hx * pose_cov * hx.transpose();
         s(0, 0) += var_px;
         s(1, 1) += var_px;
         const double det = s.determinant();
@@ -313,14 +407,43 @@ void FastSlam::observeParticle(int n, int count) {
         }
         if (best < 0) {
             logl += log_missing;
-            if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames))
-                removeLandmark(n, i);
+            if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames)) drop_[i] = 1;
             continue;
         }
         taken_[static_cast<size_t>(best)] = stamp;
-        ++assoc;
         refs[i].missed = 0;
-        logl += -0.5 * best_d2 - log_2pi - 0.5 * std::log(det);  // eq. 47
+        assoc_lm_[assoc] = i;
+        assoc_obs_[assoc] = best;
+        ++assoc;
+        if (!proposal) logl += -0.5 * best_d2 - log_2pi - 0.5 * std::log(det);  // eq. 47
+    }
+
+    if (proposal) {
+        logl += proposePose(n, assoc);
+        r_wb = p.pose.orientation.toRotationMatrix();
+        r_wc = r_wb * cam.r_body_cam;
+        x_c = p.pose.position_m + r_wb * cam.t_body_m;
+    }
+
+    // Landmark EKF updates (algorithm 1) at the particle's (sampled) pose.
+    for (int j = 0; j < assoc; ++j) {
+        const int i = assoc_lm_[j];
+        const Landmark& lm = pool_[refs[i].slot];
+        Eigen::Vector2d uv;
+        Eigen::Matrix<double, 2, 3> h;
+        Eigen::Matrix<double, 2, 6> hx;
+        if (!predictInverseDepthFromPose(cam, r_wb, p.pose.position_m, lm.anchor_m, lm.y, uv, h,
+                                         hx))
+            continue;
+        Eigen::Matrix2d s = h * lm.covariance * h.transpose();
+        s(0, 0) += var_px;
+        s(1, 1) += var_px;
+        if (!(s.determinant() > 0.0)) continue;
+        const Eigen::Matrix2d s_inv = s.inverse();
+        const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(assoc_obs_[j])]) - uv;
+        // A match the pose step left far outside its ellipse is likely wrong: the landmark
+        // keeps its estimate rather than being dragged onto it.
+        if (proposal && nu.dot(s_inv * nu) > g2) continue;
         const uint32_t slot = pool_.makeUnique(refs[i].slot);
         if (slot == LandmarkPool::kNone) {
             ++counters_.pool_exhausted;
@@ -328,14 +451,17 @@ void FastSlam::observeParticle(int n, int count) {
         }
         refs[i].slot = slot;
         Landmark& w = pool_[slot];
-        // Landmark EKF update (algorithm 1); P - K S K^T keeps P symmetric.
+        // P - K S K^T keeps P symmetric.
         const Eigen::Matrix<double, 3, 2> k = w.covariance * h.transpose() * s_inv;
-        const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(best)]) - uv;
         w.y += k * nu;
         if (w.y[2] < 0.0) w.y[2] = 0.0;  // a negative inverse depth is behind the anchor
         w.covariance -= k * s * k.transpose();
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
     }
+    // Culled and long-missed landmarks leave; from the top, so the landmark swapped into a
+    // removed index is one already kept.
+    for (int i = p.count - 1; i >= 0; --i)
+        if (drop_[i]) removeLandmark(n, i);
 
     // Unassociated features: p_new each; the first few become landmarks (eq. 42-46).
     LandmarkInitParams ip;
@@ -371,6 +497,98 @@ void FastSlam::observeParticle(int n, int count) {
     p.associations = assoc;
     p.created = created;
     increments_[n] = logl;
+}
+
+double FastSlam::proposePose(int n, int assoc) {
+    Particle& p = particles_[cur_][n];
+    const SlotRef* refs = slots(cur_, n);
+    const CameraModel& cam = params_.camera;
+    const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
+    const double k_h = params_.huber_sigma;
+    const double log_2pi = std::log(2.0 * std::numbers::pi);
+    Mat6 prior = p.pending;
+    prior.diagonal().array() += kPriorFloor;
+    const Eigen::LDLT<Mat6> prior_ldlt(prior);
+    const Mat6 prior_inv = prior_ldlt.solve(Mat6::Identity());
+    const Pose start = p.pose;
+    Vec6 delta = Vec6::Zero();
+    Mat6 a = prior_inv;
+    double cost = 0.0, log_det_s = 0.0;
+    // No pending noise (the pose was set, e.g. the bench's oracle): the pose is known, the
+    // measurements only weight it.
+    const bool fixed = !(p.pending.trace() > 0.0);
+    const int iterations = assoc > 0 ? (fixed ? 1 : std::max(params_.proposal_iterations, 1)) : 0;
+    for (int it = 0; it < iterations; ++it) {
+        // Gauss-Newton (an iterated EKF in information form) on the pose error: prior
+        // N(0, pending), each association a 2-D measurement with the landmark's covariance
+        // in S, Huber-weighted.
+        Pose at = start;
+        at.position_m += delta.head<3>();
+        at.orientation = (start.orientation * smallRotation(delta.tail<3>())).normalized();
+        const Eigen::Matrix3d r_wb = at.orientation.toRotationMatrix();
+        a = prior_inv;
+        Vec6 grad = -prior_inv * delta;
+        cost = 0.5 * delta.dot(prior_inv * delta);
+        log_det_s = 0.0;
+        for (int j = 0; j < assoc; ++j) {
+            const Landmark& lm = pool_[refs[assoc_lm_[j]].slot];
+            Eigen::Vector2d uv;
+            Eigen::Matrix<double, 2, 3> h;
+            Eigen::Matrix<double, 2, 6> hx;
+            if (!predictInverseDepthFromPose(cam, r_wb, at.position_m, lm.anchor_m, lm.y, uv, h,
+                                             hx))
+                continue;
+            Eigen::Matrix2d s = h * lm.covariance * h.transpose();
+            s(0, 0) += var_px;
+            s(1, 1) += var_px;
+            const double det = s.determinant();
+            if (!(det > 0.0)) continue;
+            const Eigen::Matrix2d s_inv = s.inverse();
+            const Eigen::Vector2d r = pixel(obs_[static_cast<size_t>(assoc_obs_[j])]) - uv;
+            const double d2 = r.dot(s_inv * r);
+            double wgt = 1.0;
+            if (d2 <= k_h * k_h) {
+                cost += 0.5 * d2;
+            } else {
+                const double d = std::sqrt(d2);
+                wgt = k_h / d;
+                cost += k_h * d - 0.5 * k_h * k_h;
+            }
+            const Eigen::Matrix<double, 6, 2> hts = hx.transpose() * s_inv;
+            a.noalias() += wgt * hts * hx;
+            grad.noalias() += wgt * hts * r;
+            log_det_s += log_2pi + 0.5 * std::log(det);
+        }
+        if (fixed) break;
+        const Vec6 step = a.ldlt().solve(grad);
+        if (!step.allFinite()) break;
+        delta += step;
+        // The quadratic model's value at the new point: the cost at the mode, without
+        // another projection pass.
+        cost -= 0.5 * grad.dot(step);
+    }
+    if (fixed) return -cost - log_det_s;
+    // Sample the pose from N(delta, A^-1): with A = L L^T, x = delta + L^-T xi.
+    const Eigen::LLT<Mat6> llt(a);
+    Vec6 xi;
+    for (int i = 0; i < 6; ++i) xi[i] = normal_(rng_);
+    Vec6 sample = delta;
+    double log_det_pa = 0.0;
+    if (llt.info() == Eigen::Success) {
+        sample += llt.matrixU().solve(xi);
+        // log det(P A) = log det P + log det A (Laplace approximation of the normaliser).
+        const Eigen::Matrix<double, 6, 1> d = prior_ldlt.vectorD();
+        for (int i = 0; i < 6; ++i) log_det_pa += std::log(std::max(d[i], 1e-300));
+        const Mat6 l = llt.matrixL();
+        for (int i = 0; i < 6; ++i) log_det_pa += 2.0 * std::log(l(i, i));
+    }
+    if (!sample.allFinite()) sample.setZero();
+    p.pose.position_m = start.position_m + sample.head<3>();
+    p.pose.orientation = (start.orientation * smallRotation(sample.tail<3>())).normalized();
+    p.pending.setZero();
+    // Marginal likelihood of the frame's associations (the proposal's normaliser): the cost
+    // at the mode (measurements + prior), the Gaussians' normalisers, the volume ratio.
+    return -cost - log_det_s - 0.5 * log_det_pa;
 }
 
 void FastSlam::finishUpdate(double max_log_weight_drop) {
@@ -445,6 +663,73 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
         return false;
     }
     const bool use_up = sigma.z() > 0.0;
+    if (mapOffsetOn()) {
+        // The fix measures pose + map offset. The pose's pending position noise (what no frame
+        // has resolved since) moves into the offset's covariance, then one Kalman update per
+        // axis of (offset, rate); the particle is weighted by the innovation's likelihood.
+        const Eigen::Vector3d r2(sigma.x() * sigma.x(), sigma.y() * sigma.y(), sigma.z() * sigma.z());
+        for (int n = 0; n < params_.particles; ++n) {
+            Particle& p = particles_[cur_][n];
+            double logl = 0.0;
+            for (int a = 0; a < 3; ++a) {
+                Eigen::Matrix2d& oc = p.offset_cov[a];
+                oc(0, 0) += p.pending(a, a);
+                if (a == 2 && !use_up) continue;
+                const double nu = z[a] - p.pose.position_m[a] - p.offset(a, 0);
+                const double s = oc(0, 0) + r2[a];
+                const Eigen::Vector2d k = oc.col(0) / s;
+                p.offset.row(a) += (k * nu).transpose();
+                oc -= k * k.transpose() * s;
+                oc = 0.5 * (oc + oc.transpose()).eval();
+                logl += -0.5 * nu * nu / s - 0.5 * std::log(s);
+            }
+            p.pending.topRows<3>().setZero();
+            p.pending.leftCols<3>().setZero();
+            increments_[n] = logl;
+        }
+        ++counters_.gps_updates;
+        finishUpdate(params_.max_log_weight_drop);
+        return true;
+    }
+    if (params_.optimal_proposal) {
+        // FastSLAM 2.0 with a linear measurement: the exact proposal. Each particle's pending
+        // motion covariance P and the fix give S = P_pp + R, the pose moves by K nu, is
+        // sampled from P - K S K^T and weighted by N(nu; 0, S) (eq. 48-49 with the pose
+        // uncertainty added). Without a height the vertical variance is so large that the
+        // fix says nothing about it; log det S then carries a constant every particle shares.
+        Eigen::Matrix3d r = Eigen::Vector3d(sigma.x() * sigma.x(), sigma.y() * sigma.y(),
+                                            use_up ? sigma.z() * sigma.z() : 1e12)
+                                .asDiagonal();
+        for (int n = 0; n < params_.particles; ++n) {
+            Particle& p = particles_[cur_][n];
+            const Eigen::Vector3d nu = z - p.pose.position_m;
+            const Eigen::Matrix3d s = p.pending.topLeftCorner<3, 3>() + r;
+            const Eigen::LDLT<Eigen::Matrix3d> s_ldlt(s);
+            const Eigen::Matrix<double, 6, 3> k =
+                s_ldlt.solve(p.pending.topRows<3>()).transpose();  // P H^T S^-1
+            Mat6 post = p.pending - k * s * k.transpose();
+            post = 0.5 * (post + post.transpose()).eval();
+            Vec6 d = k * nu;
+            const Eigen::LDLT<Mat6> post_ldlt(post);
+            Vec6 xi;
+            for (int i = 0; i < 6; ++i)
+                xi[i] = std::sqrt(std::max(post_ldlt.vectorD()[i], 0.0)) * normal_(rng_);
+            const Vec6 lxi = post_ldlt.matrixL() * xi;
+            const Vec6 pxi = post_ldlt.transpositionsP().transpose() * lxi;
+            d += pxi;
+            if (d.allFinite()) {
+                p.pose.position_m += d.head<3>();
+                p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            }
+            p.pending.setZero();
+            double log_det = 0.0;
+            for (int i = 0; i < 3; ++i) log_det += std::log(std::max(s_ldlt.vectorD()[i], 1e-300));
+            increments_[n] = -0.5 * nu.dot(s_ldlt.solve(nu)) - 0.5 * log_det;
+        }
+        ++counters_.gps_updates;
+        finishUpdate(params_.max_log_weight_drop);
+        return true;
+    }
     for (int n = 0; n < params_.particles; ++n) {
         // Eq. 48-49: Gaussian of the particle position against the fix; the normaliser is the
         // same for every particle and drops out.
@@ -470,6 +755,7 @@ Estimate FastSlam::estimate() const {
     Estimate e;
     const int best = bestParticle();
     e.best = particles_[cur_][best].pose;
+    e.best.position_m += particles_[cur_][best].offset.col(0);
     double top = log_w_[best], sum = 0.0;
     for (int n = 0; n < params_.particles; ++n) sum += std::exp(log_w_[n] - top);
     Eigen::Vector3d mean_p = Eigen::Vector3d::Zero();
@@ -478,7 +764,7 @@ Estimate FastSlam::estimate() const {
     for (int n = 0; n < params_.particles; ++n) {
         const double w = std::exp(log_w_[n] - top) / sum;
         const Pose& pose = particles_[cur_][n].pose;
-        mean_p += w * pose.position_m;
+        mean_p += w * (pose.position_m + particles_[cur_][n].offset.col(0));
         const Eigen::Vector4d q = pose.orientation.coeffs();
         mean_q += (q.dot(ref) < 0.0 ? -w : w) * q;
     }
@@ -489,9 +775,13 @@ Estimate FastSlam::estimate() const {
         const double w = std::exp(log_w_[n] - top) / sum;
         const Pose& pose = particles_[cur_][n].pose;
         Eigen::Matrix<double, 6, 1> d;
-        d.head<3>() = pose.position_m - mean_p;
+        const Particle& pp = particles_[cur_][n];
+        d.head<3>() = pose.position_m + pp.offset.col(0) - mean_p;
         d.tail<3>() = rotationVector(inv * pose.orientation);
-        e.covariance += w * d * d.transpose();
+        // The spread of the particles and, with the proposal, the motion noise each has
+        // accumulated since its last measurement (not yet drawn into the spread).
+        e.covariance += w * (d * d.transpose() + pp.pending);
+        for (int a = 0; a < 3; ++a) e.covariance(a, a) += w * pp.offset_cov[a](0, 0);
     }
     return e;
 }
@@ -526,7 +816,7 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
         const double largest = es.eigenvalues()[2];
         if (!(largest < limit2)) continue;
         ExportedLandmark& x = out[written++];
-        x.position_m = inverseDepthToPoint(lm.anchor_m, lm.y);
+        x.position_m = inverseDepthToPoint(lm.anchor_m, lm.y) + p.offset.col(0);
         x.sigma_m = std::sqrt(std::max(largest, 0.0));
         x.id = lm.id;
         x.descriptor = lm.descriptor;
@@ -536,6 +826,9 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
 
 void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
     particles_[cur_][n].pose = pose;
+    particles_[cur_][n].pending.setZero();
+    particles_[cur_][n].offset.setZero();
+    for (auto& oc : particles_[cur_][n].offset_cov) oc.setZero();
     log_w_[n] = log_weight;
     initialised_ = true;
 }

@@ -54,6 +54,34 @@ bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
     return true;
 }
 
+bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
+                                 const Eigen::Vector3d& position, const Eigen::Vector3d& anchor,
+                                 const Eigen::Vector3d& y, Eigen::Vector2d& uv,
+                                 Eigen::Matrix<double, 2, 3>& h,
+                                 Eigen::Matrix<double, 2, 6>& h_pose) {
+    const Eigen::Matrix3d r_cw = (r_wb * camera.r_body_cam).transpose();
+    const Eigen::Vector3d x_c = position + r_wb * camera.t_body_m;
+    const Eigen::Vector3d m = rayDirection(y[0], y[1]);
+    const Eigen::Vector3d baseline = anchor - x_c;
+    const Eigen::Vector3d hc = r_cw * (y[2] * baseline + m);
+    Eigen::Matrix<double, 2, 3> jp;
+    if (!camera.project(hc, uv, &jp)) return false;
+    Eigen::Matrix3d dhc;
+    dhc.col(0) = dDirectionDElevation(y[0], y[1]);
+    dhc.col(1) = dDirectionDAzimuth(y[0], y[1]);
+    dhc.col(2) = baseline;
+    const Eigen::Matrix<double, 2, 3> jr = jp * r_cw;
+    h = jr * dhc;
+    // h_c = R_bc^T (R_wb^T (rho (x_a - p) + m) - rho t_b): d/d(dp) = -rho R_cw, and with
+    // R_wb Exp(dtheta), R_wb^T w becomes Exp(-dtheta) b = b + [b]x dtheta for b = R_wb^T w.
+    const Eigen::Vector3d b = r_wb.transpose() * (y[2] * (anchor - position) + m);
+    Eigen::Matrix3d skew;
+    skew << 0.0, -b.z(), b.y(), b.z(), 0.0, -b.x(), -b.y(), b.x(), 0.0;
+    h_pose.leftCols<3>() = -y[2] * jr;
+    h_pose.rightCols<3>() = jp * camera.r_body_cam.transpose() * skew;
+    return true;
+}
+
 LandmarkInit initialiseInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_wc,
                                     const Eigen::Vector3d& x_c, const Eigen::Vector2d& uv,
                                     const Eigen::Vector3d& ground_point,

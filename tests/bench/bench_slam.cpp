@@ -6,9 +6,12 @@
 // against ground truth and against the GPS fixes alone (BENCH.md keys). --no-vision: motion +
 // GPS only; --oracle-pose: every particle set to the true pose before each frame (isolates
 // feature association from pose errors); --set section.key=value overrides config/sim.toml;
-// --frame-weight-cap X bounds one frame's log-weight spread (src/slam/README.md, diagnosis).
+// --frame-weight-cap X bounds one frame's log-weight spread (src/slam/README.md, diagnosis);
+// --legs N drives only to the first N of the 5 waypoints (a shorter run for tuning), --max-s S
+// stops after S simulated seconds (for callgrind).
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -42,7 +45,10 @@ int benchSlam(const Args& args) {
     double frames_hz = 2.0;
     bool vision = true, oracle = false;  // oracle: particles set to the frame's true pose
     std::string overrides;
+    std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
+    int legs = 5;            // waypoints driven to, of the 5 (fewer: a shorter run to iterate)
+    double max_s = 2000.0;   // simulated seconds at most (a short run for callgrind)
     for (size_t i = 0; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         if (args[i] == "--scenario" && has) scenario = args[++i];
@@ -53,6 +59,8 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--no-vision") vision = false;
         else if (args[i] == "--oracle-pose") oracle = true;
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
+        else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
+        else if (args[i] == "--max-s" && has) max_s = std::atof(args[++i].c_str());
         else if (args[i] == "--set" && has) {
             // section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
             const std::string& kv = args[++i];
@@ -61,7 +69,13 @@ int benchSlam(const Args& args) {
                 std::fprintf(stderr, "slam: --set wants section.key=value, got '%s'\n", kv.c_str());
                 return 2;
             }
-            overrides += "[" + kv.substr(0, dot) + "]\n" + kv.substr(dot + 1) + "\n";
+            // One table per section (TOML forbids a second [slam] header).
+            const std::string section = kv.substr(0, dot);
+            const std::string header = "[" + section + "]\n";
+            const size_t at = overrides.find(header);
+            if (at == std::string::npos) overrides += header + kv.substr(dot + 1) + "\n";
+            else overrides.insert(at + header.size(), kv.substr(dot + 1) + "\n");
+            override_keys.push_back(section + "." + kv.substr(dot + 1, eq - dot - 1));
         }
         else {
             std::fprintf(stderr, "slam: unknown option '%s'\n", args[i].c_str());
@@ -72,7 +86,7 @@ int benchSlam(const Args& args) {
         std::fprintf(stderr, "slam: unknown scenario '%s' (have: rolling-hills)\n", scenario.c_str());
         return 2;
     }
-    if (particles < 1 || particles > 2000 || !(frames_hz > 0.0) || width < 80 ||
+    if (particles < 1 || particles > 2000 || legs < 1 || legs > 5 || !(frames_hz > 0.0) || width < 80 ||
         (gps_model != "thesis" && gps_model != "realistic")) {
         std::fprintf(stderr, "slam: bad option value\n");
         return 2;
@@ -93,8 +107,9 @@ int benchSlam(const Args& args) {
             return 2;
         }
         for (const core::KeySpec& k : core::configSchema()) {
-            const std::string name = std::string("[") + k.section + "]\n" + k.key + "=";
-            if (overrides.find(name) == std::string::npos) continue;
+            const std::string name = std::string(k.section) + "." + k.key;
+            if (std::find(override_keys.begin(), override_keys.end(), name) == override_keys.end())
+                continue;
             void* to = k.field(cfg);
             void* from = k.field(over);
             switch (k.type) {
@@ -158,7 +173,9 @@ int benchSlam(const Args& args) {
     int max_active = 0;
     const double start_distance = world->rover().distanceM();
     int steps = 0;
-    while (wp < std::size(waypoints) && steps < 20000) {
+    const size_t wp_end = static_cast<size_t>(legs);
+    const int max_steps = static_cast<int>(std::min(max_s / 0.1, 20000.0));
+    while (wp < wp_end && steps < max_steps) {
         ++steps;
         const sim::Pose& t = world->pose();
         const Eigen::Vector2d d = waypoints[wp] - t.position_enu.head<2>();
@@ -261,7 +278,9 @@ int benchSlam(const Args& args) {
         .add("associations_per_frame", updates ? static_cast<double>(assoc_sum) / updates : 0.0)
         .add("max_active_landmarks", max_active)
         .add("resamples", static_cast<double>(h.resamples))
-        .add("reached", wp >= std::size(waypoints));
+        .add("legs", legs)
+        .add("optimal_proposal", slam_params.optimal_proposal)
+        .add("reached", wp >= wp_end);
     line.print();
     return 0;
 }

@@ -54,11 +54,34 @@ struct FastSlamParams {
     // associations are exact (fast_slam_test), so the default stays 40 until tempering is
     // done properly. Not a config key yet (snomote-bench slam --frame-weight-cap sets it).
     double max_frame_log_weight_drop = 40.0;
+    // FastSLAM 2.0 proposal (Montemerlo et al.): predict() moves particles by the commanded
+    // motion only and accumulates the motion noise as each particle's pose covariance; a frame
+    // or fix first updates the pose with its measurements (Gauss-Newton on the associated
+    // landmarks, prior = that covariance), samples the pose from the result and weights the
+    // particle by the measurements' marginal likelihood, then updates the landmarks. false:
+    // the thesis' FastSLAM 1.0 (pose sampled from the motion model, weighted by eq. 47).
+    bool optimal_proposal = true;
+    int proposal_iterations = 2;
+    // Mahalanobis radius beyond which an association's cost grows linearly (Huber), so a
+    // wrong match inside the gate pulls the pose and the weight less than a Gaussian would.
+    double huber_sigma = 2.0;
+    // Map-frame offset (with the proposal): vision fixes a particle's pose to its own map, so
+    // the cloud stays far tighter than that map's drift from the true frame and a fix could
+    // only select among particles that all drifted alike. Each particle therefore carries the
+    // offset of its map frame from ENU (and its rate, per axis) as a small Kalman filter the
+    // fixes update: position = pose + offset. Random walks of the offset and of its rate per
+    // square root of a second; both 0 = off (fixes then move and weight the pose directly).
+    double map_offset_sigma_m_per_sqrt_s = 0.0, map_offset_rate_sigma_mps_per_sqrt_s = 0.0;
     double p_new = 0.05, p_missing = 0.05;
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;
     int max_descriptor_distance = 80;
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
+    // Each particle's executed/commanded speed ratio (track slip, a slowly varying bias the
+    // per-step speed noise cannot represent): drawn around 1 at reset with the first sigma,
+    // random walk with the second (per square root of a second). GPS selects the right one;
+    // without it the cloud is far tighter than the drift of a wrong speed (0 = off).
+    double speed_scale_sigma = 0.0, speed_scale_sigma_per_sqrt_s = 0.0;
     double yaw_rate_sigma_rps = 0.035;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
     double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
@@ -118,8 +141,17 @@ public:
     const FastSlamParams& params() const { return params_; }
     int particleCount() const { return params_.particles; }
     const Pose& particlePose(int n) const { return particles_[cur_][n].pose; }
+    // Particle n's map-frame offset from ENU (zero unless map_offset_* are set): its position
+    // in ENU is particlePose(n).position_m + particleOffset(n).
+    Eigen::Vector3d particleOffset(int n) const { return particles_[cur_][n].offset.col(0); }
     double logWeight(int n) const { return log_w_[n]; }
+    // Sets particle n's pose (its pending motion covariance cleared) and log weight.
     void setParticle(int n, const Pose& pose, double log_weight);
+    // Motion covariance particle n accumulated since its last measurement update (zero with
+    // optimal_proposal off): (dp world, dtheta body), m^2 and rad^2.
+    const Eigen::Matrix<double, 6, 6>& pendingCovariance(int n) const {
+        return particles_[cur_][n].pending;
+    }
     // Size of particle n's active landmark set, and the pool slot of its i-th landmark.
     int landmarkCount(int n) const { return particles_[cur_][n].count; }
     uint32_t landmarkSlot(int n, int i) const { return slots(cur_, n)[i].slot; }
@@ -132,6 +164,13 @@ public:
 private:
     struct Particle {
         Pose pose;
+        // Motion noise since the last measurement (optimal_proposal): the proposal's prior.
+        Eigen::Matrix<double, 6, 6> pending = Eigen::Matrix<double, 6, 6>::Zero();
+        double speed_scale = 1.0;  // executed / commanded speed (speed_scale_sigma)
+        // Map-frame offset per axis (offset, rate) and its 2x2 covariance.
+        Eigen::Matrix<double, 3, 2> offset = Eigen::Matrix<double, 3, 2>::Zero();
+        Eigen::Matrix2d offset_cov[3] = {Eigen::Matrix2d::Zero(), Eigen::Matrix2d::Zero(),
+                                         Eigen::Matrix2d::Zero()};
         int count = 0;         // active landmarks
         int associations = 0;  // last frame
         int created = 0;       // last frame
@@ -148,8 +187,15 @@ private:
         return &slot_refs_[buffer][static_cast<size_t>(n) * params_.max_active_landmarks];
     }
     void observeParticle(int n, int count);
+    // FastSLAM 2.0 pose step of particle n over its `assoc` associations (assoc_lm_,
+    // assoc_obs_): moves and samples the pose, returns the log marginal likelihood.
+    double proposePose(int n, int assoc);
     void removeLandmark(int n, int index);
     void finishUpdate(double max_log_weight_drop);
+    bool mapOffsetOn() const {
+        return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
+                                            params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0);
+    }
     int bestParticle() const;
     void buildGrid(int count);
 
@@ -164,6 +210,9 @@ private:
     // Per-frame feature grid (counting sort of features into cells) and per-particle marks.
     std::vector<Observation> obs_;
     std::vector<uint32_t> cell_start_, cell_items_, taken_;
+    // Per-particle frame scratch: associated (landmark index, feature) pairs, removal marks.
+    std::vector<int> assoc_lm_, assoc_obs_;
+    std::vector<uint8_t> drop_;
     uint32_t taken_stamp_ = 0;
     int grid_cols_ = 0, grid_rows_ = 0;
     std::mt19937_64 rng_;

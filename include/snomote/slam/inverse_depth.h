@@ -27,6 +27,16 @@ bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
                          const Eigen::Vector3d& y, Eigen::Vector2d& uv,
                          Eigen::Matrix<double, 2, 3>& h);
 
+// The same prediction from the rover pose (orientation r_wb body -> world, body origin at
+// position_m, camera mounted as in `camera`), also giving h_pose = d(uv)/d(pose error) for the
+// error (dp world, dtheta body) of the pose (position + dp, r_wb * Exp(dtheta)): the pose
+// Jacobian of FastSLAM 2.0's proposal step.
+bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
+                                 const Eigen::Vector3d& position_m,
+                                 const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& y,
+                                 Eigen::Vector2d& uv, Eigen::Matrix<double, 2, 3>& h,
+                                 Eigen::Matrix<double, 2, 6>& h_pose);
+
 struct LandmarkInit {
     Eigen::Vector3d y = Eigen::Vector3d::Zero();
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();

@@ -269,6 +269,139 @@ TEST(FastSlam, CullsLandmarksBehindTheCameraAndLongMissed) {
     EXPECT_EQ(f.pool().used(), 0u);
 }
 
+// Exact ground landmarks (tiny covariance) 6-30 m ahead of a rover at the origin facing east,
+// in particle n's map, and their features seen from the true pose.
+void seedExactLandmarks(FastSlam& f, int n, std::vector<Observation>& obs) {
+    obs.clear();
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> ahead(6.0, 30.0), left(-6.0, 6.0);
+    int added = 0;
+    for (int i = 0; added < 40 && i < 400; ++i) {
+        Landmark lm = groundLandmark(f, ahead(rng), left(rng), 0);
+        for (size_t b = 0; b < lm.descriptor.size(); ++b)
+            lm.descriptor[b] = static_cast<uint8_t>(rng());
+        lm.covariance = Eigen::Matrix3d::Identity() * 1e-10;
+        const Observation o = featureOf(f, poseAt(0, 0), lm);
+        if (!f.params().camera.inImage(Eigen::Vector2d(o.u_px, o.v_px), 5.0)) continue;
+        ASSERT_TRUE(f.addLandmark(n, lm));
+        ++added;
+        obs.push_back(o);
+    }
+}
+
+FastSlamParams proposalParams(int particles, bool proposal) {
+    FastSlamParams p = smallParams(particles);
+    p.optimal_proposal = proposal;
+    // A wide motion prior: 0.5 m and 2 deg per second, as on the simulator.
+    p.position_sigma_m_per_sqrt_s = 0.5;
+    p.yaw_sigma_rad_per_sqrt_s = 2.0 * kPi / 180;
+    p.tilt_sigma_rad_per_sqrt_s = 0.5 * kPi / 180;
+    p.z_sigma_m_per_sqrt_s = 0.1;
+    return p;
+}
+
+// FastSLAM 2.0's proposal: particles a known pose error off the truth, whose (exact) maps see
+// the frame's features from the truth, are moved back to it, and their weights stay even.
+TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
+    const int kN = 20;
+    FastSlam f(proposalParams(kN, true));
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    std::vector<Observation> obs;
+    std::vector<Observation> unused;
+    for (int n = 0; n < kN; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
+    ASSERT_GE(obs.size(), 30u);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int n = 0; n < kN; ++n)
+        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+    // One second standing still: no mean motion, the motion noise becomes the prior.
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    EXPECT_NEAR(f.pendingCovariance(0)(0, 0), 0.25 + 1e-4, 1e-6);  // 0.5^2 m^2 + speed floor
+    double before = 0.0;
+    for (int n = 0; n < kN; ++n) before = std::max(before, f.particlePose(n).position_m.norm());
+    EXPECT_GT(before, 0.3);
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_GE(f.health().associations, static_cast<int>(obs.size()) - 2);
+    EXPECT_GT(f.health().ess, 0.5 * kN);  // maps agree with the frame once the pose is fixed
+    EXPECT_EQ(f.health().resamples, 0u);
+    // Moved from 0.3 m / 1 deg (1-sigma) errors to what the frame determines (a few cm along
+    // the track from ground points 6-30 m ahead), sampled around it.
+    double err = 0.0, yaw = 0.0;
+    for (int n = 0; n < kN; ++n) {
+        const Pose& q = f.particlePose(n);
+        err += q.position_m.head<2>().norm() / kN;
+        yaw += std::abs(rollPitchYaw(q.orientation)[2]) * 180 / kPi / kN;
+        EXPECT_LT(q.position_m.head<2>().norm(), 0.2) << n;
+        EXPECT_TRUE(f.pendingCovariance(n).isZero()) << n;
+    }
+    EXPECT_LT(err, 0.07);
+    EXPECT_LT(yaw, 0.1);
+}
+
+// The same particles without the proposal (FastSLAM 1.0, eq. 47 at the sampled pose): the
+// frame's 30-40 associations make the weights collapse onto one or two particles.
+TEST(FastSlam, WithoutProposalTheSameFrameCollapsesTheWeights) {
+    const int kN = 20;
+    FastSlam f(proposalParams(kN, false));
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    std::vector<Observation> obs;
+    std::vector<Observation> unused;
+    for (int n = 0; n < kN; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int n = 0; n < kN; ++n)
+        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_LT(f.health().ess, 3.0);
+}
+
+// GPS with the proposal: a particle's pending position variance (4 m^2) and a 1 m fix 3 m
+// away move it by K nu = 4 / 5 * 3 m, with the posterior spread sqrt(4 / 5) m.
+TEST(FastSlam, GpsProposalPullsParticlesTowardTheFix) {
+    const int kN = 400;
+    FastSlamParams p = proposalParams(kN, true);
+    p.position_sigma_m_per_sqrt_s = 2.0;
+    p.speed_sigma_min_mps = 0.0;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(3, 0, 0), Eigen::Vector3d(1, 1, 0)));
+    double mean = 0.0, var = 0.0;
+    for (int n = 0; n < kN; ++n) mean += f.particlePose(n).position_m.x() / kN;
+    for (int n = 0; n < kN; ++n) var += std::pow(f.particlePose(n).position_m.x() - mean, 2) / kN;
+    EXPECT_NEAR(mean, 2.4, 0.15);
+    EXPECT_NEAR(std::sqrt(var), std::sqrt(0.8), 0.1);
+    EXPECT_EQ(f.health().resamples, 0u);  // every particle equally likely: nothing to select
+    for (int n = 0; n < kN; ++n) EXPECT_TRUE(f.pendingCovariance(n).isZero());
+    const Estimate e = f.estimate();
+    EXPECT_NEAR(e.covariance(0, 0), 0.8, 0.15);
+}
+
+// With the map-frame offset on, a fix moves the particle's offset (a Kalman filter of its map
+// frame against ENU), not its pose, so the pose stays consistent with its map; the estimate
+// is pose + offset with the offset's variance.
+TEST(FastSlam, GpsWithMapOffsetMovesTheOffsetNotThePose) {
+    FastSlamParams p = proposalParams(4, true);
+    p.map_offset_sigma_m_per_sqrt_s = 0.1;
+    p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(3, 0, 0), Eigen::Vector3d(1, 1, 0)));
+    // Offset variance 0.1^2 plus the pose's pending 0.5^2 + 1e-4 moved into it: K = P / (P + 1).
+    const double pv = 0.01 + 0.25 + 1e-4, k = pv / (pv + 1.0);
+    for (int n = 0; n < 4; ++n) {
+        EXPECT_TRUE(f.particlePose(n).position_m.isZero()) << n;
+        EXPECT_NEAR(f.particleOffset(n).x(), 3.0 * k, 1e-9) << n;
+        EXPECT_NEAR(f.particleOffset(n).y(), 0.0, 1e-12) << n;
+        EXPECT_TRUE((f.pendingCovariance(n).topLeftCorner<3, 3>().isZero())) << n;
+    }
+    const Estimate e = f.estimate();
+    EXPECT_NEAR(e.mean.position_m.x(), 3.0 * k, 1e-9);
+    EXPECT_NEAR(e.covariance(0, 0), pv * (1.0 - k), 1e-9);
+    EXPECT_NEAR(e.best.position_m.x(), 3.0 * k, 1e-9);
+}
+
 // Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
 // in the executed motion, camera frames at 5 Hz and noisy GPS at 1 Hz.
 struct ClosedLoopResult {

@@ -153,5 +153,53 @@ TEST(InverseDepth, AboveTheHorizonInitialisesAtInfinity) {
     EXPECT_NEAR(1.0 / near.y[2], std::hypot(20.0, 1.0), 1e-9);
 }
 
+// The proposal's pose Jacobian: d(uv)/d(dp world, dtheta body) against finite differences of
+// the projection from the perturbed pose, for a finite and an infinite landmark.
+TEST(InverseDepth, PoseJacobianMatchesFiniteDifferences) {
+    const CameraModel cam = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0.2, 0.5, 0.15);
+    const Eigen::Matrix3d r_wb =
+        (Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(-0.03, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    const Eigen::Vector3d p(3.0, -2.0, 1.0);
+    const Eigen::Vector3d anchor(2.0, -3.0, 1.6);
+    for (const double rho : {0.08, 0.0}) {
+        // A landmark ahead of the rover (yaw 0.7 rad), slightly below the camera.
+        const Eigen::Vector3d target = p + r_wb * Eigen::Vector3d(12.0, 1.5, -0.3);
+        Eigen::Vector3d y;
+        y.head<2>() = rayAngles(target - anchor);
+        y[2] = rho;
+        Eigen::Vector2d uv0;
+        Eigen::Matrix<double, 2, 3> h, h_ref;
+        Eigen::Matrix<double, 2, 6> hp;
+        ASSERT_TRUE(predictInverseDepthFromPose(cam, r_wb, p, anchor, y, uv0, h, hp));
+        // Same pixel and landmark Jacobian as the camera-pose form.
+        const Eigen::Matrix3d r_cw = (r_wb * cam.r_body_cam).transpose();
+        Eigen::Vector2d uv_ref;
+        ASSERT_TRUE(predictInverseDepth(cam, r_cw, p + r_wb * cam.t_body_m, anchor, y, uv_ref, h_ref));
+        EXPECT_TRUE(uv0.isApprox(uv_ref, 1e-12));
+        EXPECT_TRUE(h.isApprox(h_ref, 1e-12));
+        const double eps = 1e-6;
+        for (int k = 0; k < 6; ++k) {
+            Eigen::Vector3d dp = Eigen::Vector3d::Zero(), dth = Eigen::Vector3d::Zero();
+            (k < 3 ? dp : dth)[k % 3] = eps;
+            const Eigen::Matrix3d r_pert =
+                r_wb * Eigen::AngleAxisd(dth.norm(), dth.norm() > 0 ? dth.normalized()
+                                                                     : Eigen::Vector3d::UnitX())
+                           .toRotationMatrix();
+            Eigen::Vector2d uv1;
+            Eigen::Matrix<double, 2, 3> h1;
+            Eigen::Matrix<double, 2, 6> hp1;
+            ASSERT_TRUE(predictInverseDepthFromPose(cam, r_pert, p + dp, anchor, y, uv1, h1, hp1));
+            const Eigen::Vector2d numeric = (uv1 - uv0) / eps;
+            EXPECT_NEAR(numeric.x(), hp(0, k), 1e-3 * (1.0 + std::abs(hp(0, k)))) << k << " rho " << rho;
+            EXPECT_NEAR(numeric.y(), hp(1, k), 1e-3 * (1.0 + std::abs(hp(1, k)))) << k << " rho " << rho;
+        }
+        if (rho == 0.0) {
+            EXPECT_TRUE(hp.leftCols<3>().isZero(1e-12));  // at infinity: no parallax
+        }
+    }
+}
+
 }  // namespace
 }  // namespace snomote::slam
