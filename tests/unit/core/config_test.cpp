@@ -157,7 +157,7 @@ TEST(ConfigTest, PrintedConfigHidesSecretsUnlessAskedFor) {
     EXPECT_EQ(again.web.token, "s3cret-token");
     EXPECT_EQ(again.camera.url, cfg.camera.url);
     // Unset, the secret is printed as its (empty) value like any other key.
-    EXPECT_NE(formatConfig(Config{}).find("token = \"\""), std::string::npos);
+    EXPECT_NE(formatConfig(Config{}).find("\ntoken = ''\n"), std::string::npos);
 }
 
 // The shipped files name every key of the schema, and nothing else (unknown keys fail to load).
