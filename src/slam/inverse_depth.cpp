@@ -37,21 +37,35 @@ Eigen::Matrix3d inverseDepthPointJacobian(const Eigen::Vector3d& y) {
     return j;
 }
 
-bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
+namespace {
+
+// Eq. 40-41 projected, for m = rayDirection(y): the pixel uv, jp = d(uv)/d(h_c),
+// jr = jp * R_cw and h = d(uv)/dy.
+bool projectInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
                          const Eigen::Vector3d& x_c, const Eigen::Vector3d& anchor,
-                         const Eigen::Vector3d& y, Eigen::Vector2d& uv,
+                         const Eigen::Vector3d& y, const Eigen::Vector3d& m, Eigen::Vector2d& uv,
+                         Eigen::Matrix<double, 2, 3>& jp, Eigen::Matrix<double, 2, 3>& jr,
                          Eigen::Matrix<double, 2, 3>& h) {
-    const Eigen::Vector3d m = rayDirection(y[0], y[1]);
     const Eigen::Vector3d baseline = anchor - x_c;
     const Eigen::Vector3d hc = r_cw * (y[2] * baseline + m);
-    Eigen::Matrix<double, 2, 3> jp;
     if (!camera.project(hc, uv, &jp)) return false;
     Eigen::Matrix3d dhc;
     dhc.col(0) = dDirectionDElevation(y[0], y[1]);
     dhc.col(1) = dDirectionDAzimuth(y[0], y[1]);
     dhc.col(2) = baseline;
-    h = jp * r_cw * dhc;
+    jr = jp * r_cw;
+    h = jr * dhc;
     return true;
+}
+
+}  // namespace
+
+bool predictInverseDepth(const CameraModel& camera, const Eigen::Matrix3d& r_cw,
+                         const Eigen::Vector3d& x_c, const Eigen::Vector3d& anchor,
+                         const Eigen::Vector3d& y, Eigen::Vector2d& uv,
+                         Eigen::Matrix<double, 2, 3>& h) {
+    Eigen::Matrix<double, 2, 3> jp, jr;
+    return projectInverseDepth(camera, r_cw, x_c, anchor, y, rayDirection(y[0], y[1]), uv, jp, jr, h);
 }
 
 bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
@@ -62,16 +76,8 @@ bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3
     const Eigen::Matrix3d r_cw = (r_wb * camera.r_body_cam).transpose();
     const Eigen::Vector3d x_c = position + r_wb * camera.t_body_m;
     const Eigen::Vector3d m = rayDirection(y[0], y[1]);
-    const Eigen::Vector3d baseline = anchor - x_c;
-    const Eigen::Vector3d hc = r_cw * (y[2] * baseline + m);
-    Eigen::Matrix<double, 2, 3> jp;
-    if (!camera.project(hc, uv, &jp)) return false;
-    Eigen::Matrix3d dhc;
-    dhc.col(0) = dDirectionDElevation(y[0], y[1]);
-    dhc.col(1) = dDirectionDAzimuth(y[0], y[1]);
-    dhc.col(2) = baseline;
-    const Eigen::Matrix<double, 2, 3> jr = jp * r_cw;
-    h = jr * dhc;
+    Eigen::Matrix<double, 2, 3> jp, jr;
+    if (!projectInverseDepth(camera, r_cw, x_c, anchor, y, m, uv, jp, jr, h)) return false;
     // h_c = R_bc^T (R_wb^T (rho (x_a - p) + m) - rho t_b): d/d(dp) = -rho R_cw, and with
     // R_wb Exp(dtheta), R_wb^T w becomes Exp(-dtheta) b = b + [b]x dtheta for b = R_wb^T w.
     const Eigen::Vector3d b = r_wb.transpose() * (y[2] * (anchor - position) + m);
