@@ -146,7 +146,7 @@ TEST(ConfigTest, PrintedConfigHidesSecretsUnlessAskedFor) {
     EXPECT_EQ(shown.find("hunter2"), std::string::npos) << shown;
     EXPECT_NE(shown.find("# token is set (not printed)"), std::string::npos) << shown;
     EXPECT_NE(shown.find("http://viewer:***@192.168.0.90/mjpg/video.mjpg"), std::string::npos) << shown;
-    // Read back, the redacted text leaves the token unset rather than set to a placeholder.
+    // Read back, the redacted text leaves the token empty (commands off), never a made-up value.
     Config back;
     ASSERT_TRUE(parseConfig(shown, "printed", back, err)) << err.message;
     EXPECT_EQ(back.web.token, "");

@@ -300,20 +300,26 @@ FastSlamParams proposalParams(int particles, bool proposal) {
     return p;
 }
 
+// Every particle's map exact (the frame obs seen from the truth at the origin), every pose
+// 0.3 m / 1 deg (1-sigma) off the truth.
+void offsetParticlesWithExactMaps(FastSlam& f, int particles, std::vector<Observation>& obs) {
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    std::vector<Observation> unused;
+    for (int n = 0; n < particles; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int n = 0; n < particles; ++n)
+        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+}
+
 // FastSLAM 2.0's proposal: particles a known pose error off the truth, whose (exact) maps see
 // the frame's features from the truth, are moved back to it, and their weights stay even.
 TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
     const int kN = 20;
     FastSlam f(proposalParams(kN, true));
-    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
     std::vector<Observation> obs;
-    std::vector<Observation> unused;
-    for (int n = 0; n < kN; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
+    offsetParticlesWithExactMaps(f, kN, obs);
     ASSERT_GE(obs.size(), 30u);
-    std::mt19937_64 rng(3);
-    std::normal_distribution<double> n01(0.0, 1.0);
-    for (int n = 0; n < kN; ++n)
-        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
     // One second standing still: no mean motion, the motion noise becomes the prior.
     ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
     EXPECT_NEAR(f.pendingCovariance(0)(0, 0), 0.25 + 1e-4, 1e-6);  // 0.5^2 m^2 + speed floor
@@ -343,14 +349,8 @@ TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
 TEST(FastSlam, WithoutProposalTheSameFrameCollapsesTheWeights) {
     const int kN = 20;
     FastSlam f(proposalParams(kN, false));
-    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
     std::vector<Observation> obs;
-    std::vector<Observation> unused;
-    for (int n = 0; n < kN; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
-    std::mt19937_64 rng(3);
-    std::normal_distribution<double> n01(0.0, 1.0);
-    for (int n = 0; n < kN; ++n)
-        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+    offsetParticlesWithExactMaps(f, kN, obs);
     ASSERT_TRUE(f.observe(obs));
     EXPECT_LT(f.health().ess, 3.0);
 }
