@@ -8,7 +8,7 @@ snomote_add_module(daemon
   PUBLIC_DEPS snomote::core snomote::failsafe snomote::can Eigen3::Eigen snomote::opencv
   PRIVATE_DEPS PkgConfig::LIBSYSTEMD snomote::gpio snomote::sim snomote::gps snomote::adc
                snomote::slam snomote::mission snomote::control snomote::record
-               snomote::capture snomote::v4l2 snomote::vision snomote::slope
+               snomote::capture snomote::v4l2 snomote::vision snomote::slope snomote::features
                snomote::geographiclib snomote::web)
 target_include_directories(snomote_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                                  ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -7,6 +7,7 @@
 
 #include "snomote/core/log.h"
 #include "snomote/core/realtime.h"
+#include "snomote/slam/types.h"
 #include "pipeline.h"
 #include "sources.h"
 #include "snomote/sim/world.h"
@@ -33,6 +34,8 @@ const char* Daemon::stateName() const { return pipeline_ ? pipeline_->stateName(
 bool Daemon::estimatedPositionEnu(Eigen::Vector3d& out) const {
     return pipeline_ && pipeline_->positionEnu(out);
 }
+
+void Daemon::localizerHealth(slam::Health& out) const { pipeline_->localizerHealth(out); }
 
 int Daemon::webPort() const { return web_ ? web_->server().port() : 0; }
 
@@ -103,8 +106,10 @@ std::vector<core::StageSpec> Daemon::buildStages() {
     stages.push_back({"enhance", 1, 10000, [this](const core::TickInfo&) { pipeline_->enhance(); }});
     stages.push_back({"horizon", 1, 20000, [this](const core::TickInfo&) { pipeline_->horizon(); }});
     stages.push_back({"slope", 1, 20000, [this](const core::TickInfo&) { pipeline_->slope(); }});
+    stages.push_back({"features", 1, 20000, [this](const core::TickInfo&) { pipeline_->features(); }});
+    // A frame's landmark update of every particle (src/slam/README.md has its instructions).
     stages.push_back(
-        {"localize", 1, 20000, [this](const core::TickInfo& t) { pipeline_->localize(t.start_ns); }});
+        {"localize", 1, 60000, [this](const core::TickInfo& t) { pipeline_->localize(t.start_ns); }});
     stages.push_back({"mission", 1, 500,
                       [this](const core::TickInfo& t) { pipeline_->updateMission(t.start_ns); }});
     stages.push_back({"control", 1, 5000, [this](const core::TickInfo&) { pipeline_->control(command_); }});
@@ -246,6 +251,13 @@ int Daemon::finish() {
                      src.replay_camera ? src.replay_camera->framesCorrupt() : 0,
                      src.dataset->stats().skipped());
     }
+    slam::Health health;
+    pipeline_->localizerHealth(health);
+    SNOMOTE_INFO(kLog,
+                 "localizer: %" PRIu64 " GPS updates, %" PRIu64 " frames, last frame %d corners, "
+                 "%d associated, %d new, %d active landmarks, %" PRIu64 " resamples",
+                 health.gps_updates, health.frames, health.observations, health.associations,
+                 health.new_landmarks, health.active_landmarks, health.resamples);
     SNOMOTE_INFO(kLog, "stopping after %" PRIu64 " ticks%s", scheduler_->totals().ticks_run,
                  mission_done_  ? " (mission complete)"
                  : replay_done_ ? " (replay finished)"

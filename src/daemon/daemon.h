@@ -17,6 +17,9 @@
 #include "snomote/core/scheduler.h"
 #include "snomote/msg/command.h"
 
+namespace snomote::slam {
+struct Health;
+}
 namespace snomote::sim {
 class World;
 }
@@ -51,6 +54,8 @@ public:
     const char* stateName() const;
     // The localizer's position estimate (ENU, m); false before the first fix.
     bool estimatedPositionEnu(Eigen::Vector3d& out) const;
+    // The localizer's health figures (slam::Health), valid after start().
+    void localizerHealth(slam::Health& out) const;
     // The operator's view's port ([web]), or 0 when it is not serving.
     int webPort() const;
 

@@ -164,6 +164,7 @@ void Pipeline::capture(int64_t now_ns) { vision_->capture(now_ns, roll_rad_, pit
 void Pipeline::enhance() { vision_->enhance(); }
 void Pipeline::horizon() { vision_->horizon(); }
 void Pipeline::slope() { vision_->slope(); }
+void Pipeline::features() { vision_->features(); }
 
 void Pipeline::localize(int64_t now_ns) {
     const double dt_s = static_cast<double>(period_ns_) * 1e-9;
@@ -192,6 +193,9 @@ void Pipeline::localize(int64_t now_ns) {
     u.speed_mps = moved.speed_mps;
     u.yaw_rate_rps = moved.yaw_rate_rps;
     slam_->predict(u, dt_s);
+    // The frame was taken at the start of this tick, where predict has just moved the particles.
+    const std::span<const slam::Observation> corners = vision_->newObservations();
+    if (!corners.empty()) slam_->observe(corners);
     if (fix_new_) slam_->observeGps(gps_->latestFix());
 }
 
@@ -307,6 +311,8 @@ bool Pipeline::estimate(slam::Estimate& out) const {
     out = slam_->estimate();
     return true;
 }
+
+void Pipeline::localizerHealth(slam::Health& out) const { out = slam_->health(); }
 
 const char* Pipeline::stateName() const { return mission::stateName(mission_->state()); }
 

@@ -3,16 +3,18 @@
 // runs them between the simulator (or nothing, on the rover) and the actuate stage:
 //
 //   sense     GPS bytes -> fix (drivers/gps), ADC -> weather sample (drivers/adc)
-//   capture, enhance, horizon, slope   camera frame -> slope grid (vision_stage.h)
-//   localize  FastSLAM motion model from the last command, weighted by each new GPS fix
+//   capture, enhance, horizon, slope, features   camera frame -> slope grid and ground
+//             corners (vision_stage.h)
+//   localize  FastSLAM: motion model from the last command, then the frame's corners
+//             (features.enabled) and each new GPS fix
 //   mission   base camp -> waypoints -> goal state machine (src/mission)
 //   control   DAMN goal pursuit toward the mission's target and slope avoidance on the
 //             camera's slope grid -> DriveCommand (src/control)
 //   record    science log, GPX/GeoJSON track (src/record)
 //
 // Without a camera (camera.source = none) or a fresh slope grid, control runs the thesis'
-// goal-pursuit-only ("direct") mode. The feature tracker is not in the loop: the localizer
-// fuses GPS with the motion model (src/slam/README.md).
+// goal-pursuit-only ("direct") mode; without corners the localizer fuses GPS with the motion
+// model alone (src/slam/README.md).
 //
 // Everything is built at start-up; the stage functions are the hot path and allocate nothing.
 
@@ -43,6 +45,7 @@ class WeatherSensors;
 namespace snomote::slam {
 class FastSlam;
 struct Estimate;
+struct Health;
 }
 namespace snomote::mission {
 class Mission;
@@ -77,6 +80,7 @@ public:
     void enhance();
     void horizon();
     void slope();
+    void features();
     void localize(int64_t now_ns);
     void updateMission(int64_t now_ns);
     // Writes the command the actuate stage applies (neutral unless the mission is driving).
@@ -99,6 +103,8 @@ public:
     // Read-only views for the operator's view (web_link.cpp), valid after create(). gps() and
     // weather() are null when there is no such sensor.
     bool estimate(slam::Estimate& out) const;  // false before the localizer's first fix
+    // Effective sample size, landmarks, associations of the last frame, counters.
+    void localizerHealth(slam::Health& out) const;
     const gps::GpsReceiver* gps() const { return gps_.get(); }
     const drivers::WeatherSensors* weather() const { return weather_.get(); }
     const msg::WeatherSample& latestSample() const { return sample_; }

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "snomote/core/log.h"
+#include "snomote/features/corner_extractor.h"
 #include "snomote/hal/camera.h"
 #include "snomote/vision/enhance.h"
 
@@ -51,6 +52,11 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
         return nullptr;
     }
     v->grid_.allocate(w, h, dp.spacing_px);
+    if (cfg.features.enabled) {
+        const features::CornerParams cp = features::cornerParamsFromConfig(cfg);
+        v->corners_ = std::make_unique<features::CornerExtractor>(cp, size);
+        v->observations_.resize(static_cast<size_t>(cp.capacity));
+    }
     return v;
 }
 
@@ -97,6 +103,22 @@ void VisionStage::slope() {
     // Slopes from the enhanced texture, on the ground only (thesis 3.2.3).
     grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, grid_) &&
                   grid_.validCount() > 0;
+}
+
+void VisionStage::features() {
+    if (!new_frame_) return;
+    corner_count_ = 0;
+    if (!corners_) return;
+    // On the enhanced frame (thesis 4.2.1: the raw snow gives few corners), below the horizon:
+    // clouds and distant mountains would give landmarks the ground-plane initialisation
+    // places wrongly.
+    corner_count_ = corners_->extract(enhancer_->output(), horizon_->result().ground_mask,
+                                      observations_);
+}
+
+std::span<const slam::Observation> VisionStage::newObservations() const {
+    if (!new_frame_) return {};
+    return std::span<const slam::Observation>(observations_.data(), corner_count_);
 }
 
 void VisionStage::applyReload(const core::Config& cfg) {

@@ -6,6 +6,8 @@
 //   enhance  CLAHE (thesis 3.2.1), shared by the slope map and the feature tracker
 //   horizon  horizon line and ground mask (thesis 3.1.4), the prediction from the attitude
 //   slope    dense visual slope grid over the ground (thesis 3.2.3) for slope avoidance
+//   features Harris corners with BRIEF descriptors on the enhanced ground (thesis 4.2), the
+//            localizer's camera measurements (features.enabled)
 //
 // The attitude (roll, pitch of the chassis) comes from the accelerometer of the sensor package:
 // it places the predicted horizon and turns the camera-relative slopes into terrain slopes.
@@ -14,11 +16,14 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
 #include "snomote/core/config.h"
+#include "snomote/slam/types.h"
 #include "snomote/slope/slope_map.h"
 #include "snomote/vision/horizon.h"
 
@@ -27,6 +32,9 @@ class Camera;
 }
 namespace snomote::vision {
 class Enhancer;
+}
+namespace snomote::features {
+class CornerExtractor;
 }
 
 namespace snomote::daemon {
@@ -55,7 +63,12 @@ public:
     // The horizon predicted over flat ground from the attitude and the mount's tilt, then found.
     void horizon();
     void slope();
+    void features();
     void applyReload(const core::Config& cfg);
+
+    // The corners of this tick's frame for the localizer; empty on ticks without a new frame,
+    // with features.enabled = false, or when the frame gave none.
+    std::span<const slam::Observation> newObservations() const;
 
     // The slope grid of the last frame if it was processed at most camera.max_age_s before
     // now_ns and holds estimates, else nullptr (control then pursues the goal alone).
@@ -74,6 +87,8 @@ public:
     int64_t frameProcessedNs() const { return processed_ns_; }
     uint64_t frames() const { return frames_; }
     uint64_t horizonFallbacks() const { return fallbacks_; }
+    // Corners of the last frame (0 with features.enabled = false).
+    size_t lastCorners() const { return corner_count_; }
     uint64_t framesDropped() const;
 
 private:
@@ -89,6 +104,9 @@ private:
     slope::DenseSlopeEstimator dense_;
     slope::SlopeGrid grid_;
     bool grid_valid_ = false;
+    std::unique_ptr<features::CornerExtractor> corners_;  // null: features.enabled = false
+    std::vector<slam::Observation> observations_;
+    size_t corner_count_ = 0;
     bool new_frame_ = false;
     double pitch_rad_ = 0.0;
     double roll_deg_ = 0.0;

@@ -1,3 +1,3 @@
 snomote_add_module(features
-  SOURCES extractor.cpp matching.cpp
-  PUBLIC_DEPS snomote::opencv snomote::slam)
+  SOURCES extractor.cpp corner_extractor.cpp matching.cpp
+  PUBLIC_DEPS snomote::opencv snomote::slam snomote::core)

@@ -1,5 +1,7 @@
 #include "snomote/features/extractor.h"
 
+#include "bucketing.h"
+
 #include <algorithm>
 #include <array>
 #include <cstring>
@@ -13,12 +15,13 @@ struct DetectorName {
     Detector detector;
     std::string_view name;
 };
-constexpr std::array<DetectorName, 6> kNames = {{{Detector::Orb, "orb"},
+constexpr std::array<DetectorName, 7> kNames = {{{Detector::Orb, "orb"},
                                                  {Detector::Gftt, "gftt"},
                                                  {Detector::Harris, "harris"},
                                                  {Detector::Sift, "sift"},
                                                  {Detector::Akaze, "akaze"},
-                                                 {Detector::Mser, "mser"}}};
+                                                 {Detector::Mser, "mser"},
+                                                 {Detector::HarrisBrief, "harris-brief"}}};
 
 // ORB's border: its detector ignores this margin, and its descriptor drops keypoints inside it.
 constexpr int kOrbEdgePx = 31;
@@ -65,6 +68,8 @@ FeatureExtractor::FeatureExtractor(const ExtractorParams& params) : p_(params) {
         case Detector::Mser:
             detector_ = cv::MSER::create();
             break;
+        case Detector::HarrisBrief:
+            break;  // CornerExtractor, made for the first frame's size
     }
     if (p_.detector == Detector::Gftt || p_.detector == Detector::Harris ||
         p_.detector == Detector::Mser) {
@@ -92,31 +97,9 @@ void FeatureExtractor::bucket(const cv::Size& size, size_t cap) {
                candidates_[static_cast<size_t>(b)].response;
     });
     taken_.assign(candidates_.size(), 0);
-    const int cells = p_.grid_cols * p_.grid_rows;
-    const int per_cell = std::max(1, static_cast<int>(cap) / cells);
-    std::fill(per_cell_.begin(), per_cell_.end(), 0);
-    kept_idx_.clear();
-    // First pass: the strongest few per cell, so texture-poor parts of the image still give
-    // measurements; second pass: the strongest of the rest.
-    for (int pass = 0; pass < 2 && kept_idx_.size() < cap; ++pass) {
-        for (int i : order_) {
-            if (kept_idx_.size() >= cap) break;
-            const size_t ui = static_cast<size_t>(i);
-            if (taken_[ui]) continue;
-            const cv::KeyPoint& k = candidates_[ui];
-            const int cx = std::clamp(static_cast<int>(k.pt.x * static_cast<float>(p_.grid_cols) /
-                                                       static_cast<float>(size.width)),
-                                      0, p_.grid_cols - 1);
-            const int cy = std::clamp(static_cast<int>(k.pt.y * static_cast<float>(p_.grid_rows) /
-                                                       static_cast<float>(size.height)),
-                                      0, p_.grid_rows - 1);
-            int& n = per_cell_[static_cast<size_t>(cy * p_.grid_cols + cx)];
-            if (pass == 0 && n >= per_cell) continue;
-            ++n;
-            kept_idx_.push_back(i);
-            taken_[ui] = 1;
-        }
-    }
+    detail::bucketStrongest(
+        order_, [this](int i) { return candidates_[static_cast<size_t>(i)].pt; }, size,
+        p_.grid_cols, p_.grid_rows, cap, per_cell_, taken_, kept_idx_);
 }
 
 size_t FeatureExtractor::detectAndDescribe(const cv::Mat& image, const cv::Mat& mask,
@@ -130,6 +113,16 @@ size_t FeatureExtractor::run(const cv::Mat& image, const cv::Mat& mask, size_t c
     keypoints.clear();
     candidates_.clear();
     if (image.empty() || cap == 0) return 0;
+    if (p_.detector == Detector::HarrisBrief) {
+        const size_t n = runCorners(image, mask, cap);
+        descriptors.create(static_cast<int>(n), static_cast<int>(slam::Descriptor{}.size()), CV_8U);
+        for (size_t i = 0; i < n; ++i) {
+            const slam::Observation& o = corner_out_[i];
+            keypoints.emplace_back(cv::Point2f(o.u_px, o.v_px), 31.0f, 0.0f);
+            std::memcpy(descriptors.ptr(static_cast<int>(i)), o.descriptor.data(), o.descriptor.size());
+        }
+        return n;
+    }
     if (describer_) {
         detector_->detect(image, candidates_, mask);
         // Upright descriptors; drop what the descriptor would drop, so bucketing counts only
@@ -160,10 +153,30 @@ size_t FeatureExtractor::run(const cv::Mat& image, const cv::Mat& mask, size_t c
     return std::min(keypoints.size(), static_cast<size_t>(descriptors.rows));
 }
 
+size_t FeatureExtractor::runCorners(const cv::Mat& image, const cv::Mat& mask, size_t cap) {
+    if (!corners_ || corners_->frameSize() != image.size()) {
+        CornerParams cp;
+        cp.capacity = p_.capacity;
+        cp.grid_cols = p_.grid_cols;
+        cp.grid_rows = p_.grid_rows;
+        cp.oversample = p_.oversample;
+        cp.quality = p_.gftt_quality;
+        cp.min_distance_px = p_.gftt_min_distance_px;
+        corners_ = std::make_unique<CornerExtractor>(cp, image.size());
+        corner_out_.resize(static_cast<size_t>(std::max(0, p_.capacity)));
+    }
+    return corners_->extract(image, mask, std::span<slam::Observation>(corner_out_.data(), cap));
+}
+
 size_t FeatureExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
                                  std::span<slam::Observation> out) {
     if (!binaryDescriptor(p_.detector)) return 0;
     const size_t cap = std::min(static_cast<size_t>(std::max(0, p_.capacity)), out.size());
+    if (p_.detector == Detector::HarrisBrief) {
+        const size_t n = image.empty() || cap == 0 ? 0 : runCorners(image, mask, cap);
+        std::copy_n(corner_out_.begin(), n, out.begin());
+        return n;
+    }
     const size_t found = run(image, mask, cap, kept_, descriptors_);
     if (found == 0 || descriptors_.type() != CV_8U ||
         static_cast<size_t>(descriptors_.cols) != slam::Descriptor{}.size())

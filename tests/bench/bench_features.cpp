@@ -208,6 +208,7 @@ void printTally(const std::string& scenario, features::Detector det, bool enhanc
         .add("descriptor", det == features::Detector::Sift    ? "sift128f"
                            : det == features::Detector::Akaze ? "mldb256"
                            : det == features::Detector::Orb   ? "orb256"
+                           : det == features::Detector::HarrisBrief ? "brief256-upright"
                                                               : "orb256-upright")
         .add("enhanced", enhanced)
         .add("frames", static_cast<int64_t>(t.frames))
@@ -239,7 +240,7 @@ bool parseDetectors(const std::string& list, std::vector<features::Detector>& ou
         const size_t comma = std::min(list.find(',', start), list.size());
         features::Detector d;
         if (!features::detectorFromName(list.substr(start, comma - start), d)) {
-            std::fprintf(stderr, "features: unknown detector '%s' (orb, gftt, harris, sift, akaze, mser)\n",
+            std::fprintf(stderr, "features: unknown detector '%s' (orb, gftt, harris, sift, akaze, mser, harris-brief)\n",
                          list.substr(start, comma - start).c_str());
             return false;
         }
@@ -255,7 +256,7 @@ int benchFeatures(const Args& args) {
     std::string scenario, detectors;
     double frames = 20, width = 0, frames_hz = 0, capacity = 0, threads = 1;
     if (!optionString(args, "--scenario", "", scenario) ||
-        !optionString(args, "--detectors", "orb,gftt,harris,sift,akaze,mser", detectors) ||
+        !optionString(args, "--detectors", "orb,gftt,harris,sift,akaze,mser,harris-brief", detectors) ||
         !optionDouble(args, "--frames", 20, frames) || !optionDouble(args, "--width", 0, width) ||
         !optionDouble(args, "--frames-hz", 0, frames_hz) ||
         !optionDouble(args, "--capacity", 0, capacity) ||

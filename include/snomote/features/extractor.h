@@ -9,6 +9,7 @@
 // OpenCV's detectors allocate internally on every call; the extractor's own buffers are
 // reused, so its steady-state allocations are OpenCV's alone.
 
+#include <memory>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -17,6 +18,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "snomote/features/corner_extractor.h"
 #include "snomote/slam/types.h"
 
 namespace snomote::features {
@@ -29,9 +31,11 @@ enum class Detector {
     Sift,    // SIFT keypoints and 128-float SIFT descriptors (L2; not usable by slam::Observation)
     Akaze,   // AKAZE keypoints (nonlinear scale space), MLDB descriptor truncated to 256 bit
     Mser,    // MSER region centres, upright ORB descriptor
+    HarrisBrief,  // the loop's own Harris corners + upright BRIEF, allocation-free
+                  // (CornerExtractor, corner_extractor.h); compared here with OpenCV's
 };
 
-// "orb", "gftt", "harris", "sift", "akaze", "mser".
+// "orb", "gftt", "harris", "sift", "akaze", "mser", "harris-brief".
 std::string_view detectorName(Detector d);
 // Parses a name of detectorName(); false when unknown.
 bool detectorFromName(std::string_view name, Detector& out);
@@ -77,6 +81,8 @@ private:
     // detectAndDescribe with at most `cap` kept.
     size_t run(const cv::Mat& image, const cv::Mat& mask, size_t cap,
                std::vector<cv::KeyPoint>& keypoints, cv::Mat& descriptors);
+    // Detector::HarrisBrief: the CornerExtractor into corner_out_.
+    size_t runCorners(const cv::Mat& image, const cv::Mat& mask, size_t cap);
     // Keeps indices of candidates_ (sorted strongest first) per the bucketing rule.
     void bucket(const cv::Size& size, size_t cap);
 
@@ -90,6 +96,9 @@ private:
     cv::Mat all_descriptors_;
     std::vector<cv::KeyPoint> kept_;
     cv::Mat descriptors_;
+    // Detector::HarrisBrief: sized on the first frame (and again if the frame size changes).
+    std::unique_ptr<CornerExtractor> corners_;
+    std::vector<slam::Observation> corner_out_;
 };
 
 }  // namespace snomote::features

@@ -12,6 +12,7 @@
 
 #include "daemon.h"
 #include "snomote/sim/world.h"
+#include "snomote/slam/types.h"
 #include "support/alloc_counter.h"
 
 using namespace snomote;
@@ -67,6 +68,7 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     cfg.slam.camera_cx_px = 159.5;
     cfg.slam.camera_cy_px = 119.5;
     cfg.sim.camera_cx_px = cfg.sim.camera_cy_px = -1.0;
+    cfg.features.enabled = true;  // the corners and the localizer's landmark updates as well
     daemon::SignalFlags flags;
     daemon::Daemon d(cfg, daemon::Options{}, flags);
     ASSERT_EQ(d.start(), daemon::kExitOk);
@@ -98,6 +100,12 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     constexpr double kClaheScratchBlocks = 3.0;
     EXPECT_LE(per_frame[0], kClaheScratchBlocks);
     EXPECT_LE(per_frame[1], kClaheScratchBlocks);
+    // The frames went through the localizer: it holds landmarks from the corners.
+    slam::Health health;
+    d.localizerHealth(health);
+    EXPECT_GT(health.frames, 20u);
+    EXPECT_GT(health.observations, 20);
+    EXPECT_GT(health.active_landmarks, 20);
     d.finish();
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "snomote/core/config.h"
 #include "snomote/hal/camera.h"
@@ -141,6 +142,58 @@ TEST(VisionStage, FindsTheHorizonAndTheRippleOrientationAndAgesTheSlopeMap) {
     cam.frames_.push_back(cv::Mat(100, 100, CV_8UC1, cv::Scalar(128)));
     EXPECT_FALSE(v->capture(t0 + 3'000'000'000, 0.0, 0.0));
     EXPECT_EQ(v->frames(), 1u);
+}
+
+// Sky (210) above row `horizon_row`, below it random blobs with corners (sastrugi after CLAHE).
+cv::Mat blobScene(cv::Size size, int horizon_row) {
+    cv::Mat noise(size.height / 8, size.width / 8, CV_8U);
+    cv::RNG rng(5);
+    rng.fill(noise, cv::RNG::UNIFORM, 60, 200);
+    cv::Mat img;
+    cv::resize(noise, img, size, 0, 0, cv::INTER_LINEAR);
+    img.rowRange(0, horizon_row + 1).setTo(210);
+    return img;
+}
+
+TEST(VisionStage, GivesTheLocalizerCornersOnTheGroundOfEachNewFrameOnly) {
+    core::Config cfg = smallCameraConfig();
+    cfg.features.enabled = true;
+    cfg.features.capacity = 150;
+    ScriptedCamera cam;
+    std::string error;
+    auto v = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(v) << error;
+    const int horizon_row = 80;
+    cam.frames_.push_back(blobScene(cv::Size(320, 240), horizon_row));
+    ASSERT_TRUE(v->capture(0, 0.0, 0.0));
+    v->enhance();
+    v->horizon();
+    v->slope();
+    v->features();
+    const std::span<const slam::Observation> corners = v->newObservations();
+    EXPECT_GT(corners.size(), 60u);
+    EXPECT_LE(corners.size(), 150u);
+    EXPECT_EQ(v->lastCorners(), corners.size());
+    const cv::Mat& ground = v->horizonResult().ground_mask;
+    for (const slam::Observation& o : corners) {
+        EXPECT_GT(o.v_px, horizon_row);
+        EXPECT_EQ(ground.at<uint8_t>(static_cast<int>(o.v_px), static_cast<int>(o.u_px)), 255);
+    }
+    // The next tick has no new frame: nothing for the localizer to observe twice.
+    EXPECT_FALSE(v->capture(100'000'000, 0.0, 0.0));
+    v->features();
+    EXPECT_TRUE(v->newObservations().empty());
+
+    // features.enabled = false: the stage runs, the localizer gets nothing.
+    cfg.features.enabled = false;
+    auto off = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(off) << error;
+    cam.frames_.push_back(blobScene(cv::Size(320, 240), horizon_row));
+    ASSERT_TRUE(off->capture(0, 0.0, 0.0));
+    off->enhance();
+    off->horizon();
+    off->features();
+    EXPECT_TRUE(off->newObservations().empty());
 }
 
 TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {

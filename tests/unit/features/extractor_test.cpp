@@ -4,24 +4,18 @@
 
 #include <gtest/gtest.h>
 
+#include "test_images.h"
+
 namespace snomote::features {
 namespace {
 
-// Random texture (like sastrugi after CLAHE) with a flat sky band over the top third.
-cv::Mat texture(int w, int h) {
-    cv::Mat noise(h / 8, w / 8, CV_8U);
-    cv::RNG rng(7);
-    rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
-    cv::Mat img;
-    cv::resize(noise, img, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
-    return img;
-}
+using test::blobTexture;
 
 TEST(FeatureExtractor, KeepsCapacityMaskAndSpread) {
     ExtractorParams p;
     p.capacity = 120;
     FeatureExtractor fx(p);
-    const cv::Mat img = texture(640, 480);
+    const cv::Mat img = blobTexture(640, 480);
     cv::Mat mask(480, 640, CV_8U, cv::Scalar(0));
     mask.rowRange(160, 480).setTo(255);  // ground below row 160
     cv::Mat enhanced;
@@ -31,14 +25,7 @@ TEST(FeatureExtractor, KeepsCapacityMaskAndSpread) {
     const size_t n = fx.extract(enhanced, mask, out);
     EXPECT_GT(n, 60u);
     EXPECT_LE(n, 120u);
-    int left = 0, right = 0;
-    for (size_t i = 0; i < n; ++i) {
-        EXPECT_GE(out[i].v_px, 160.0f - 1.0f);
-        (out[i].u_px < 320 ? left : right)++;
-    }
-    // Bucketing spreads them over the image.
-    EXPECT_GT(left, static_cast<int>(n) / 4);
-    EXPECT_GT(right, static_cast<int>(n) / 4);
+    test::expectBelowAndSpread(std::span<const slam::Observation>(out.data(), n), 159.0f, 640);
     // A smaller output span bounds the count, and descriptors are not all zero.
     std::vector<slam::Observation> small(10);
     EXPECT_EQ(fx.extract(enhanced, mask, small), 10u);

@@ -1,0 +1,89 @@
+#pragma once
+// Harris corners with upright BRIEF descriptors for the loop's localizer (thesis 4.2), written
+// by hand because the loop allocates nothing after start-up (DESIGN.md "Memory and time") and
+// OpenCV's detectors and descriptors allocate on every call (FeatureExtractor, which the
+// benchmark uses to compare OpenCV's detectors).
+//
+// The recipe is FeatureExtractor's default (Detector::Harris, src/features/README.md): 3x3
+// Sobel gradients, their products summed over a 3x3 block, Harris response det - k trace^2,
+// 3x3 local maxima above `quality` times the frame's best response inside the mask, a minimum
+// distance between corners (strongest first), the strongest per cell of a grid first so that
+// texture-poor parts of the image still give measurements, then the strongest of the rest.
+// Each kept corner gets 256 intensity comparisons on a binomially smoothed 31x31 patch
+// (BRIEF; upright, the rover stays nearly level), packed into slam::Descriptor for the
+// filter's Hamming association.
+// `snomote-bench features --detectors harris,corner` compares the two on the same frames.
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "snomote/core/config.h"
+#include "snomote/slam/types.h"
+
+namespace snomote::features {
+
+struct CornerParams {
+    int capacity = 300;            // corners per frame, at most
+    int grid_cols = 8;             // bucketing grid
+    int grid_rows = 6;
+    int oversample = 4;            // candidates considered for bucketing: capacity * oversample
+    double quality = 0.001;        // response threshold relative to the frame's best
+    double min_distance_px = 5.0;  // between kept corners
+    double harris_k = 0.04;
+};
+
+// [features] keys.
+CornerParams cornerParamsFromConfig(const core::Config& cfg);
+
+class CornerExtractor {
+public:
+    // Corners no closer to the image edge than this: the descriptor's patch fits inside.
+    static constexpr int kBorderPx = 16;
+
+    // Allocates every buffer for frames of `frame_size`.
+    CornerExtractor(const CornerParams& params, cv::Size frame_size);
+
+    // Hot path: corners of `image` (CV_8UC1 of the constructor's size) where `mask` is
+    // non-zero (an empty mask = everywhere), written to `out` (at most min(capacity,
+    // out.size())), strongest first within the bucketing passes. Returns how many; 0 on a
+    // frame of the wrong size or type, or one without any corner. No heap allocation.
+    size_t extract(const cv::Mat& image, const cv::Mat& mask, std::span<slam::Observation> out);
+
+    const CornerParams& params() const { return p_; }
+    cv::Size frameSize() const { return size_; }
+    // Corners that passed the threshold and the minimum distance on the last frame (before
+    // bucketing), and whether the candidate table overflowed (its weakest were not seen).
+    size_t lastCandidates() const { return accepted_.size(); }
+    bool lastOverflowed() const { return overflowed_; }
+
+private:
+    struct Candidate {
+        float response;
+        int x, y;
+    };
+    void responses(const cv::Mat& image, const cv::Mat& mask);
+    void smooth(const cv::Mat& image);
+    void describe(int x, int y, slam::Descriptor& d) const;
+
+    CornerParams p_;
+    cv::Size size_;
+    std::vector<float> response_;          // W x H
+    std::vector<float> products_;          // 3 products x W: gx^2, gy^2, gx gy of one row
+    std::vector<float> ring_;              // 3 rows x 3 products x W: horizontal block sums
+    std::vector<uint16_t> smooth_row_;     // W x H horizontal binomial pass
+    std::vector<uint8_t> smoothed_;        // W x H, the descriptor's image
+    std::vector<uint8_t> blocked_;         // W x H, inside min_distance of a kept corner
+    std::vector<Candidate> candidates_;    // local maxima above the threshold
+    std::vector<Candidate> accepted_;      // after the minimum distance, strongest first
+    std::vector<int> order_, kept_, per_cell_;
+    std::vector<uint8_t> taken_;
+    std::vector<int8_t> pattern_;          // 256 tests x (ax, ay, bx, by)
+    float max_response_ = 0.0f;
+    bool overflowed_ = false;
+};
+
+}  // namespace snomote::features

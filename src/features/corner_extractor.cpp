@@ -1,0 +1,260 @@
+#include "snomote/features/corner_extractor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+
+#include "bucketing.h"
+
+namespace snomote::features {
+
+namespace {
+
+constexpr int kTests = 256;  // descriptor bits: slam::Descriptor is 32 bytes
+constexpr int kPatchRadius = CornerExtractor::kBorderPx - 1;
+static_assert(kTests == 8 * std::tuple_size_v<slam::Descriptor>);
+
+// Binomial kernel of 9 taps (sigma ~1.4 px): the smoothing BRIEF needs so that single-pixel
+// noise does not flip its comparisons; weights sum to 256.
+constexpr int kSmoothTaps[9] = {1, 8, 28, 56, 70, 56, 28, 8, 1};
+
+// The comparison pairs: an isotropic Gaussian around the corner (sigma = patch / 5, the
+// BRIEF paper's best sampling, G II), clipped to the patch. Drawn once from a fixed 64-bit LCG
+// (Knuth's MMIX constants) with integer arithmetic only, so every build and platform gets the
+// same pattern and descriptors stay comparable across recorded runs.
+std::vector<int8_t> makePattern() {
+    uint64_t state = 0x5eed5eed12345678ull;
+    auto uniform = [&state]() {  // [0, 1)
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+    };
+    // Irwin-Hall: the sum of four uniforms, centred and scaled to unit variance.
+    auto gaussian = [&uniform]() {
+        return (uniform() + uniform() + uniform() + uniform() - 2.0) * std::sqrt(3.0);
+    };
+    const double sigma = (2.0 * kPatchRadius + 1.0) / 5.0;
+    auto coordinate = [&]() {
+        const long c = std::lround(gaussian() * sigma);
+        return static_cast<int8_t>(std::clamp<long>(c, -kPatchRadius, kPatchRadius));
+    };
+    std::vector<int8_t> pattern;
+    pattern.reserve(4 * kTests);
+    while (pattern.size() < 4 * static_cast<size_t>(kTests)) {
+        const int8_t ax = coordinate(), ay = coordinate(), bx = coordinate(), by = coordinate();
+        if (ax == bx && ay == by) continue;  // a pixel compared with itself says nothing
+        pattern.insert(pattern.end(), {ax, ay, bx, by});
+    }
+    return pattern;
+}
+
+}  // namespace
+
+CornerParams cornerParamsFromConfig(const core::Config& cfg) {
+    CornerParams p;
+    p.capacity = static_cast<int>(std::min(cfg.features.capacity, cfg.slam.max_observations));
+    p.grid_cols = static_cast<int>(cfg.features.grid_cols);
+    p.grid_rows = static_cast<int>(cfg.features.grid_rows);
+    p.quality = cfg.features.quality;
+    p.min_distance_px = cfg.features.min_distance_px;
+    return p;
+}
+
+CornerExtractor::CornerExtractor(const CornerParams& params, cv::Size frame_size)
+    : p_(params), size_(frame_size) {
+    p_.capacity = std::max(0, p_.capacity);
+    p_.grid_cols = std::max(1, p_.grid_cols);
+    p_.grid_rows = std::max(1, p_.grid_rows);
+    p_.oversample = std::max(1, p_.oversample);
+    const size_t w = static_cast<size_t>(std::max(0, size_.width));
+    const size_t h = static_cast<size_t>(std::max(0, size_.height));
+    response_.assign(w * h, 0.0f);
+    products_.assign(3 * w, 0.0f);
+    ring_.assign(9 * w, 0.0f);
+    smooth_row_.assign(w * h, 0);
+    smoothed_.assign(w * h, 0);
+    blocked_.assign(w * h, 0);
+    // 3x3 local maxima are at least two pixels apart along each axis.
+    candidates_.reserve((w / 2 + 1) * (h / 2 + 1));
+    const size_t accepted = static_cast<size_t>(p_.capacity) * static_cast<size_t>(p_.oversample);
+    accepted_.reserve(accepted);
+    order_.resize(accepted);
+    std::iota(order_.begin(), order_.end(), 0);
+    taken_.assign(accepted, 0);
+    kept_.reserve(static_cast<size_t>(p_.capacity));
+    per_cell_.assign(static_cast<size_t>(p_.grid_cols * p_.grid_rows), 0);
+    pattern_ = makePattern();
+}
+
+void CornerExtractor::responses(const cv::Mat& image, const cv::Mat& mask) {
+    const int w = size_.width, h = size_.height;
+    const float k = static_cast<float>(p_.harris_k);
+    float* gxx = products_.data();
+    float* gyy = gxx + w;
+    float* gxy = gyy + w;
+    for (int y = 1; y + 1 < h; ++y) {
+        const uint8_t* up = image.ptr<uint8_t>(y - 1);
+        const uint8_t* mid = image.ptr<uint8_t>(y);
+        const uint8_t* down = image.ptr<uint8_t>(y + 1);
+        // 3x3 Sobel, then the structure tensor's products.
+        for (int x = 1; x + 1 < w; ++x) {
+            const int gx = (up[x + 1] + 2 * mid[x + 1] + down[x + 1]) - (up[x - 1] + 2 * mid[x - 1] + down[x - 1]);
+            const int gy = (down[x - 1] + 2 * down[x] + down[x + 1]) - (up[x - 1] + 2 * up[x] + up[x + 1]);
+            gxx[x] = static_cast<float>(gx * gx);
+            gyy[x] = static_cast<float>(gy * gy);
+            gxy[x] = static_cast<float>(gx * gy);
+        }
+        // Horizontal block sums of this row into its ring slot.
+        float* slot = ring_.data() + static_cast<size_t>(y % 3) * 3 * static_cast<size_t>(w);
+        for (int c = 0; c < 3; ++c) {
+            const float* src = products_.data() + static_cast<size_t>(c) * static_cast<size_t>(w);
+            float* dst = slot + static_cast<size_t>(c) * static_cast<size_t>(w);
+            for (int x = 2; x + 2 < w; ++x) dst[x] = src[x - 1] + src[x] + src[x + 1];
+        }
+        // Row y - 1 has its three block rows now: its Harris response.
+        const int yc = y - 1;
+        if (yc < 2) continue;
+        const float* r0 = ring_.data() + static_cast<size_t>((yc - 1) % 3) * 3 * static_cast<size_t>(w);
+        const float* r1 = ring_.data() + static_cast<size_t>(yc % 3) * 3 * static_cast<size_t>(w);
+        const float* r2 = ring_.data() + static_cast<size_t>((yc + 1) % 3) * 3 * static_cast<size_t>(w);
+        float* out = response_.data() + static_cast<size_t>(yc) * static_cast<size_t>(w);
+        const size_t yy = static_cast<size_t>(w), xy = 2 * static_cast<size_t>(w);
+        for (int x = 2; x + 2 < w; ++x) {
+            const float a = r0[x] + r1[x] + r2[x];
+            const float b = r0[yy + x] + r1[yy + x] + r2[yy + x];
+            const float c = r0[xy + x] + r1[xy + x] + r2[xy + x];
+            out[x] = a * b - c * c - k * (a + b) * (a + b);
+        }
+    }
+    // The best response where corners may be kept (the threshold is relative to it).
+    max_response_ = 0.0f;
+    for (int y = kBorderPx; y < h - kBorderPx; ++y) {
+        const float* r = response_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
+        const uint8_t* m = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
+        for (int x = kBorderPx; x < w - kBorderPx; ++x)
+            if ((!m || m[x]) && r[x] > max_response_) max_response_ = r[x];
+    }
+}
+
+void CornerExtractor::smooth(const cv::Mat& image) {
+    const int w = size_.width, h = size_.height;
+    for (int y = 0; y < h; ++y) {
+        const uint8_t* src = image.ptr<uint8_t>(y);
+        uint16_t* dst = smooth_row_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
+        for (int x = 0; x < w; ++x) {
+            int sum = 0;
+            if (x >= 4 && x + 4 < w) {
+                for (int t = 0; t < 9; ++t) sum += kSmoothTaps[t] * src[x + t - 4];
+            } else {
+                for (int t = 0; t < 9; ++t) sum += kSmoothTaps[t] * src[std::clamp(x + t - 4, 0, w - 1)];
+            }
+            dst[x] = static_cast<uint16_t>(sum);
+        }
+    }
+    for (int y = 0; y < h; ++y) {
+        const uint16_t* rows[9];
+        for (int t = 0; t < 9; ++t)
+            rows[t] = smooth_row_.data() +
+                      static_cast<size_t>(std::clamp(y + t - 4, 0, h - 1)) * static_cast<size_t>(w);
+        uint8_t* dst = smoothed_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
+        for (int x = 0; x < w; ++x) {
+            uint32_t sum = 0;
+            for (int t = 0; t < 9; ++t) sum += static_cast<uint32_t>(kSmoothTaps[t]) * rows[t][x];
+            dst[x] = static_cast<uint8_t>((sum + 32768u) >> 16);
+        }
+    }
+}
+
+void CornerExtractor::describe(int x, int y, slam::Descriptor& d) const {
+    const int w = size_.width;
+    const uint8_t* centre = smoothed_.data() + static_cast<size_t>(y) * static_cast<size_t>(w) + x;
+    d.fill(0);
+    for (int i = 0; i < kTests; ++i) {
+        const int8_t* t = pattern_.data() + 4 * i;
+        const uint8_t a = centre[t[1] * w + t[0]];
+        const uint8_t b = centre[t[3] * w + t[2]];
+        if (a < b) d[static_cast<size_t>(i / 8)] |= static_cast<uint8_t>(1u << (i % 8));
+    }
+}
+
+size_t CornerExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
+                                std::span<slam::Observation> out) {
+    candidates_.clear();
+    accepted_.clear();
+    kept_.clear();
+    overflowed_ = false;
+    const int w = size_.width, h = size_.height;
+    if (image.type() != CV_8UC1 || image.size() != size_ || w <= 2 * kBorderPx ||
+        h <= 2 * kBorderPx)
+        return 0;
+    if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != size_)) return 0;
+    const size_t cap = std::min(static_cast<size_t>(p_.capacity), out.size());
+    if (cap == 0) return 0;
+
+    responses(image, mask);
+    if (!(max_response_ > 0.0f)) return 0;
+    const float threshold = static_cast<float>(p_.quality) * max_response_;
+    // 3x3 local maxima above the threshold (ties kept, as OpenCV's dilate-and-compare does).
+    for (int y = kBorderPx; y < h - kBorderPx; ++y) {
+        const float* r0 = response_.data() + static_cast<size_t>(y - 1) * static_cast<size_t>(w);
+        const float* r1 = r0 + w;
+        const float* r2 = r1 + w;
+        const uint8_t* m = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
+        for (int x = kBorderPx; x < w - kBorderPx; ++x) {
+            const float v = r1[x];
+            if (v <= threshold || (m && !m[x])) continue;
+            if (v < r0[x - 1] || v < r0[x] || v < r0[x + 1] || v < r1[x - 1] || v < r1[x + 1] ||
+                v < r2[x - 1] || v < r2[x] || v < r2[x + 1])
+                continue;
+            if (candidates_.size() == candidates_.capacity()) {
+                overflowed_ = true;
+                continue;
+            }
+            candidates_.push_back({v, x, y});
+        }
+    }
+    std::sort(candidates_.begin(), candidates_.end(), [](const Candidate& a, const Candidate& b) {
+        if (a.response != b.response) return a.response > b.response;
+        return a.y != b.y ? a.y < b.y : a.x < b.x;
+    });
+    // Minimum distance, strongest first: a kept corner blocks the disc around it.
+    std::fill(blocked_.begin(), blocked_.end(), 0);
+    const double md = p_.min_distance_px;
+    const int reach = md > 0.0 ? static_cast<int>(std::ceil(md)) : 0;
+    const double md2 = md * md;
+    for (const Candidate& c : candidates_) {
+        if (accepted_.size() == accepted_.capacity()) break;
+        uint8_t& here = blocked_[static_cast<size_t>(c.y) * static_cast<size_t>(w) + static_cast<size_t>(c.x)];
+        if (here) continue;
+        accepted_.push_back(c);
+        for (int dy = -reach; dy <= reach; ++dy) {
+            const int yy = c.y + dy;
+            if (yy < 0 || yy >= h) continue;
+            for (int dx = -reach; dx <= reach; ++dx) {
+                const int xx = c.x + dx;
+                if (xx < 0 || xx >= w || dx * dx + dy * dy >= md2) continue;
+                blocked_[static_cast<size_t>(yy) * static_cast<size_t>(w) + static_cast<size_t>(xx)] = 1;
+            }
+        }
+        here = 1;
+    }
+    detail::bucketStrongest(
+        std::span<const int>(order_.data(), accepted_.size()),
+        [this](int i) {
+            const Candidate& c = accepted_[static_cast<size_t>(i)];
+            return cv::Point2f(static_cast<float>(c.x), static_cast<float>(c.y));
+        },
+        size_, p_.grid_cols, p_.grid_rows, cap, per_cell_, taken_, kept_);
+    if (kept_.empty()) return 0;
+
+    smooth(image);
+    for (size_t i = 0; i < kept_.size(); ++i) {
+        const Candidate& c = accepted_[static_cast<size_t>(kept_[i])];
+        out[i].u_px = static_cast<float>(c.x);
+        out[i].v_px = static_cast<float>(c.y);
+        describe(c.x, c.y, out[i].descriptor);
+    }
+    return kept_.size();
+}
+
+}  // namespace snomote::features

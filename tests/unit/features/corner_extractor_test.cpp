@@ -1,0 +1,172 @@
+#include "snomote/features/corner_extractor.h"
+
+#include <bit>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "support/alloc_counter.h"
+#include "test_images.h"
+
+namespace snomote::features {
+namespace {
+
+using test::blobTexture;
+using test::expectBelowAndSpread;
+
+int hamming(const slam::Descriptor& a, const slam::Descriptor& b) {
+    int d = 0;
+    for (size_t i = 0; i < a.size(); ++i) d += std::popcount(static_cast<unsigned>(a[i] ^ b[i]));
+    return d;
+}
+
+TEST(CornerExtractor, FindsTheCornersOfSquares) {
+    cv::Mat img(240, 320, CV_8U, cv::Scalar(40));
+    // Two bright squares; their eight corners are the only corners of the image.
+    cv::rectangle(img, cv::Rect(60, 60, 50, 40), cv::Scalar(220), cv::FILLED);
+    cv::rectangle(img, cv::Rect(190, 120, 60, 60), cv::Scalar(200), cv::FILLED);
+    const std::vector<cv::Point2f> truth = {{60, 60},   {109, 60},  {60, 99},   {109, 99},
+                                            {190, 120}, {249, 120}, {190, 179}, {249, 179}};
+    CornerParams p;
+    p.quality = 0.1;
+    CornerExtractor cx(p, img.size());
+    std::vector<slam::Observation> out(50);
+    const size_t n = cx.extract(img, cv::Mat(), out);
+    ASSERT_EQ(n, truth.size());
+    for (const cv::Point2f& t : truth) {
+        double best = 1e9;
+        for (size_t i = 0; i < n; ++i)
+            best = std::min(best, static_cast<double>(std::hypot(out[i].u_px - t.x, out[i].v_px - t.y)));
+        EXPECT_LE(best, 1.5) << "no corner near (" << t.x << ", " << t.y << ")";
+    }
+}
+
+TEST(CornerExtractor, AgreesWithOpenCvsHarrisCorners) {
+    // Same recipe as cv::goodFeaturesToTrack with the Harris measure (3x3 block and Sobel,
+    // k = 0.04, relative quality, minimum distance): nearly every corner coincides.
+    const cv::Mat img = blobTexture(320, 240);
+    CornerParams p;
+    p.capacity = 400;
+    p.oversample = 1;
+    p.grid_cols = p.grid_rows = 1;  // no bucketing: the strongest, as OpenCV returns them
+    CornerExtractor cx(p, img.size());
+    std::vector<slam::Observation> out(400);
+    const size_t n = cx.extract(img, cv::Mat(), out);
+    ASSERT_GT(n, 200u);
+    cv::Mat interior(img.size(), CV_8U, cv::Scalar(0));
+    const int b = CornerExtractor::kBorderPx;
+    interior(cv::Rect(b, b, img.cols - 2 * b, img.rows - 2 * b)).setTo(255);
+    std::vector<cv::Point2f> cv_corners;
+    cv::goodFeaturesToTrack(img, cv_corners, static_cast<int>(n), p.quality, p.min_distance_px,
+                            interior, 3, 3, true, p.harris_k);
+    int close = 0;
+    for (size_t i = 0; i < n; ++i) {
+        for (const cv::Point2f& c : cv_corners) {
+            if (std::hypot(out[i].u_px - c.x, out[i].v_px - c.y) <= 1.0f) {
+                ++close;
+                break;
+            }
+        }
+    }
+    EXPECT_GE(close, static_cast<int>(0.9 * static_cast<double>(n))) << close << " of " << n;
+}
+
+TEST(CornerExtractor, KeepsCapacityMaskAndSpread) {
+    CornerParams p;
+    p.capacity = 120;
+    const cv::Mat img = blobTexture(640, 480);
+    CornerExtractor cx(p, img.size());
+    cv::Mat mask(480, 640, CV_8U, cv::Scalar(0));
+    mask.rowRange(160, 480).setTo(255);  // ground below row 160
+    std::vector<slam::Observation> out(500);
+    const size_t n = cx.extract(img, mask, out);
+    EXPECT_GT(n, 100u);
+    EXPECT_LE(n, 120u);
+    expectBelowAndSpread(std::span<const slam::Observation>(out.data(), n), 160.0f, 640);
+    // A smaller output span caps the count too.
+    EXPECT_EQ(cx.extract(img, mask, std::span<slam::Observation>(out.data(), 10)), 10u);
+}
+
+TEST(CornerExtractor, DescriptorsFollowTheTextureAndTellPatchesApart) {
+    const cv::Mat img = blobTexture(320, 240, 11);
+    // The same scene moved by (7, 5) pixels.
+    const int dx = 7, dy = 5;
+    cv::Mat moved(img.size(), CV_8U, cv::Scalar(0));
+    img(cv::Rect(0, 0, img.cols - dx, img.rows - dy)).copyTo(moved(cv::Rect(dx, dy, img.cols - dx, img.rows - dy)));
+    CornerParams p;
+    p.capacity = 200;
+    CornerExtractor cx(p, img.size());
+    std::vector<slam::Observation> a(200), b(200);
+    const size_t na = cx.extract(img, cv::Mat(), a);
+    const size_t nb = cx.extract(moved, cv::Mat(), b);
+    ASSERT_GT(na, 100u);
+    ASSERT_GT(nb, 100u);
+    int same = 0, compared = 0, nearest_right = 0, unrelated = 0, unrelated_pairs = 0;
+    for (size_t i = 0; i < na; ++i) {
+        // Away from the edges, where the shift brings in or drops pixels.
+        if (a[i].u_px < 30 || a[i].v_px < 30 || a[i].u_px > img.cols - 40 || a[i].v_px > img.rows - 40)
+            continue;
+        int best = 1000;
+        size_t best_j = nb;
+        for (size_t j = 0; j < nb; ++j) {
+            const int d = hamming(a[i].descriptor, b[j].descriptor);
+            if (d < best) {
+                best = d;
+                best_j = j;
+            }
+            const bool partner = std::abs(b[j].u_px - a[i].u_px - dx) < 0.5f &&
+                                 std::abs(b[j].v_px - a[i].v_px - dy) < 0.5f;
+            if (partner) {
+                ++compared;
+                if (d == 0) ++same;
+            } else if (std::hypot(b[j].u_px - a[i].u_px, b[j].v_px - a[i].v_px) > 40.0f) {
+                unrelated += d;
+                ++unrelated_pairs;
+            }
+        }
+        if (best_j < nb && std::abs(b[best_j].u_px - a[i].u_px - dx) < 0.5f &&
+            std::abs(b[best_j].v_px - a[i].v_px - dy) < 0.5f)
+            ++nearest_right;
+    }
+    ASSERT_GT(compared, 40);
+    // A moved patch gives the same bits; the nearest descriptor is the moved corner's.
+    EXPECT_EQ(same, compared);
+    EXPECT_GE(nearest_right, compared * 9 / 10);
+    // Unrelated patches differ in about half their bits.
+    ASSERT_GT(unrelated_pairs, 1000);
+    const double mean_unrelated = static_cast<double>(unrelated) / unrelated_pairs;
+    EXPECT_GT(mean_unrelated, 90.0);
+    EXPECT_LT(mean_unrelated, 160.0);
+}
+
+TEST(CornerExtractor, RejectsWrongFramesAndFlatOnes) {
+    CornerExtractor cx(CornerParams{}, cv::Size(320, 240));
+    std::vector<slam::Observation> out(100);
+    EXPECT_EQ(cx.extract(blobTexture(640, 480), cv::Mat(), out), 0u);                   // wrong size
+    EXPECT_EQ(cx.extract(cv::Mat(240, 320, CV_16U, cv::Scalar(3)), cv::Mat(), out), 0u);  // type
+    EXPECT_EQ(cx.extract(blobTexture(320, 240), cv::Mat(10, 10, CV_8U), out), 0u);      // mask size
+    EXPECT_EQ(cx.extract(cv::Mat(240, 320, CV_8U, cv::Scalar(128)), cv::Mat(), out), 0u);  // flat
+    EXPECT_EQ(cx.extract(blobTexture(320, 240), cv::Mat(240, 320, CV_8U, cv::Scalar(0)), out), 0u);
+    EXPECT_GT(cx.extract(blobTexture(320, 240), cv::Mat(), out), 50u);
+}
+
+TEST(CornerExtractor, DoesNotAllocate) {
+    const cv::Mat img = blobTexture(640, 480);
+    CornerExtractor cx(CornerParams{}, img.size());
+    std::vector<slam::Observation> out(300);
+    ASSERT_GT(cx.extract(img, cv::Mat(), out), 200u);
+    uint64_t allocations = 0;
+    size_t n = 0;
+    {
+        snomote::test::AllocCounter counter;
+        n = cx.extract(img, cv::Mat(), out);
+        allocations = counter.count();
+    }
+    EXPECT_GT(n, 200u);
+    EXPECT_EQ(allocations, 0u);
+}
+
+}  // namespace
+}  // namespace snomote::features
