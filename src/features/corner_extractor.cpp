@@ -12,15 +12,15 @@ namespace snomote::features {
 namespace {
 
 constexpr int kTests = 256;  // descriptor bits: slam::Descriptor is 32 bytes
-constexpr int kPatchRadius = CornerExtractor::kBorderPx - 1;
+constexpr int kPatchRadius = 15;  // test points within a 31x31 patch, as ORB's
+constexpr int kWindowRadius = 2;  // each test compares the sums of two 5x5 windows
+static_assert(CornerExtractor::kBorderPx > kPatchRadius + kWindowRadius);
 static_assert(kTests == 8 * std::tuple_size_v<slam::Descriptor>);
 
-// Binomial kernel of 9 taps (sigma ~1.4 px): the smoothing BRIEF needs so that single-pixel
-// noise does not flip its comparisons; weights sum to 256.
-constexpr int kSmoothTaps[9] = {1, 8, 28, 56, 70, 56, 28, 8, 1};
-
 // The comparison pairs: an isotropic Gaussian around the corner (sigma = patch / 5, the
-// BRIEF paper's best sampling, G II), clipped to the patch. Drawn once from a fixed 64-bit LCG
+// BRIEF paper's best sampling, G II), clipped to the patch. Each test compares the sums of the
+// 5x5 windows around its two points (as ORB's tests do), so single-pixel noise does not flip
+// it; the sums come from an integral image at four lookups each. Drawn once from a fixed 64-bit LCG
 // (Knuth's MMIX constants) with integer arithmetic only, so every build and platform gets the
 // same pattern and descriptors stay comparable across recorded runs.
 std::vector<int8_t> makePattern() {
@@ -71,8 +71,7 @@ CornerExtractor::CornerExtractor(const CornerParams& params, cv::Size frame_size
     response_.assign(w * h, 0.0f);
     products_.assign(3 * w, 0.0f);
     ring_.assign(9 * w, 0.0f);
-    smooth_row_.assign(w * h, 0);
-    smoothed_.assign(w * h, 0);
+    integral_.assign((w + 1) * (h + 1), 0);
     blocked_.assign(w * h, 0);
     // 3x3 local maxima are at least two pixels apart along each axis.
     candidates_.reserve((w / 2 + 1) * (h / 2 + 1));
@@ -136,44 +135,38 @@ void CornerExtractor::responses(const cv::Mat& image, const cv::Mat& mask) {
     }
 }
 
-void CornerExtractor::smooth(const cv::Mat& image) {
-    const int w = size_.width, h = size_.height;
-    for (int y = 0; y < h; ++y) {
-        const uint8_t* src = image.ptr<uint8_t>(y);
-        uint16_t* dst = smooth_row_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
-        for (int x = 0; x < w; ++x) {
-            int sum = 0;
-            if (x >= 4 && x + 4 < w) {
-                for (int t = 0; t < 9; ++t) sum += kSmoothTaps[t] * src[x + t - 4];
-            } else {
-                for (int t = 0; t < 9; ++t) sum += kSmoothTaps[t] * src[std::clamp(x + t - 4, 0, w - 1)];
-            }
-            dst[x] = static_cast<uint16_t>(sum);
-        }
-    }
-    for (int y = 0; y < h; ++y) {
-        const uint16_t* rows[9];
-        for (int t = 0; t < 9; ++t)
-            rows[t] = smooth_row_.data() +
-                      static_cast<size_t>(std::clamp(y + t - 4, 0, h - 1)) * static_cast<size_t>(w);
-        uint8_t* dst = smoothed_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
-        for (int x = 0; x < w; ++x) {
-            uint32_t sum = 0;
-            for (int t = 0; t < 9; ++t) sum += static_cast<uint32_t>(kSmoothTaps[t]) * rows[t][x];
-            dst[x] = static_cast<uint8_t>((sum + 32768u) >> 16);
+void CornerExtractor::integrate(const cv::Mat& image) {
+    const size_t w = static_cast<size_t>(size_.width), h = static_cast<size_t>(size_.height);
+    const size_t stride = w + 1;
+    // Row 0 and column 0 stay zero (set by the constructor).
+    for (size_t y = 0; y < h; ++y) {
+        const uint8_t* src = image.ptr<uint8_t>(static_cast<int>(y));
+        const uint32_t* above = integral_.data() + y * stride;
+        uint32_t* row = integral_.data() + (y + 1) * stride;
+        uint32_t run = 0;
+        for (size_t x = 0; x < w; ++x) {
+            run += src[x];
+            row[x + 1] = above[x + 1] + run;
         }
     }
 }
 
 void CornerExtractor::describe(int x, int y, slam::Descriptor& d) const {
-    const int w = size_.width;
-    const uint8_t* centre = smoothed_.data() + static_cast<size_t>(y) * static_cast<size_t>(w) + x;
+    const int stride = size_.width + 1;
+    // Sum of the 5x5 window centred (dx, dy) from the corner.
+    const uint32_t* origin = integral_.data() + static_cast<ptrdiff_t>(y) * stride + x;
+    const int top = -kWindowRadius * stride - kWindowRadius;
+    const int bottom = (kWindowRadius + 1) * stride - kWindowRadius;
+    const int span = 2 * kWindowRadius + 1;
+    auto window = [&](int dx, int dy) {
+        const uint32_t* c = origin + dy * stride + dx;
+        return c[bottom + span] - c[bottom] - c[top + span] + c[top];
+    };
     d.fill(0);
     for (int i = 0; i < kTests; ++i) {
         const int8_t* t = pattern_.data() + 4 * i;
-        const uint8_t a = centre[t[1] * w + t[0]];
-        const uint8_t b = centre[t[3] * w + t[2]];
-        if (a < b) d[static_cast<size_t>(i / 8)] |= static_cast<uint8_t>(1u << (i % 8));
+        if (window(t[0], t[1]) < window(t[2], t[3]))
+            d[static_cast<size_t>(i / 8)] |= static_cast<uint8_t>(1u << (i % 8));
     }
 }
 
@@ -247,7 +240,7 @@ size_t CornerExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
         size_, p_.grid_cols, p_.grid_rows, cap, per_cell_, taken_, kept_);
     if (kept_.empty()) return 0;
 
-    smooth(image);
+    integrate(image);
     for (size_t i = 0; i < kept_.size(); ++i) {
         const Candidate& c = accepted_[static_cast<size_t>(kept_[i])];
         out[i].u_px = static_cast<float>(c.x);

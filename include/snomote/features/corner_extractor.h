@@ -9,9 +9,9 @@
 // 3x3 local maxima above `quality` times the frame's best response inside the mask, a minimum
 // distance between corners (strongest first), the strongest per cell of a grid first so that
 // texture-poor parts of the image still give measurements, then the strongest of the rest.
-// Each kept corner gets 256 intensity comparisons on a binomially smoothed 31x31 patch
-// (BRIEF; upright, the rover stays nearly level), packed into slam::Descriptor for the
-// filter's Hamming association.
+// Each kept corner gets 256 intensity comparisons of 5x5 window sums inside a 31x31 patch
+// (BRIEF with ORB's test windows; upright, the rover stays nearly level), packed into
+// slam::Descriptor for the filter's Hamming association.
 // `snomote-bench features --detectors harris,corner` compares the two on the same frames.
 
 #include <cstddef>
@@ -42,7 +42,7 @@ CornerParams cornerParamsFromConfig(const core::Config& cfg);
 class CornerExtractor {
 public:
     // Corners no closer to the image edge than this: the descriptor's patch fits inside.
-    static constexpr int kBorderPx = 16;
+    static constexpr int kBorderPx = 18;
 
     // Allocates every buffer for frames of `frame_size`.
     CornerExtractor(const CornerParams& params, cv::Size frame_size);
@@ -66,7 +66,7 @@ private:
         int x, y;
     };
     void responses(const cv::Mat& image, const cv::Mat& mask);
-    void smooth(const cv::Mat& image);
+    void integrate(const cv::Mat& image);
     void describe(int x, int y, slam::Descriptor& d) const;
 
     CornerParams p_;
@@ -74,8 +74,7 @@ private:
     std::vector<float> response_;          // W x H
     std::vector<float> products_;          // 3 products x W: gx^2, gy^2, gx gy of one row
     std::vector<float> ring_;              // 3 rows x 3 products x W: horizontal block sums
-    std::vector<uint16_t> smooth_row_;     // W x H horizontal binomial pass
-    std::vector<uint8_t> smoothed_;        // W x H, the descriptor's image
+    std::vector<uint32_t> integral_;       // (W + 1) x (H + 1) integral image for the tests
     std::vector<uint8_t> blocked_;         // W x H, inside min_distance of a kept corner
     std::vector<Candidate> candidates_;    // local maxima above the threshold
     std::vector<Candidate> accepted_;      // after the minimum distance, strongest first
