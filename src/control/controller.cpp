@@ -23,6 +23,9 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.goal_radius_m = c.goal_radius_m;
     p.goal.gain_per_s = c.goal_gain_per_s;
     p.goal.vote_variance = c.goal_vote_variance;
+    p.slope.model = c.slope_model == "plane" ? SlopeModel::Plane : SlopeModel::ArcPixels;
+    p.slope.plane_range_m = c.plane_range_m;
+    p.slope.heading_horizon_s = c.heading_horizon_s;
     p.slope.speed_mps = c.cruise_speed_mps;
     p.slope.arc_time_min_s = c.arc_time_min_s;
     p.slope.arc_time_max_s = c.arc_time_max_s;

@@ -41,7 +41,11 @@ bool SlopeAvoidance::init(const CameraGeometry& cam, const Arbiter& arbiter,
         cam.fy <= 0.0)
         return false;
     params_ = p;
+    camera_ = cam;
     const int n = arbiter.candidates();
+    yawRates_.resize(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) yawRates_[static_cast<size_t>(i)] = arbiter.yawRate(i);
+    cellRows_ = cellCols_ = cellSpacing_ = -1;
     const double v = p.speed_mps;
     const double dt = p.sample_step_m / v;
 
@@ -101,6 +105,9 @@ bool SlopeAvoidance::init(const CameraGeometry& cam, const Arbiter& arbiter,
 }
 
 void SlopeAvoidance::setTuning(const SlopeAvoidanceParams& p) {
+    params_.model = p.model;
+    params_.plane_range_m = p.plane_range_m;
+    params_.heading_horizon_s = p.heading_horizon_s;
     params_.roll_max_deg = p.roll_max_deg;
     params_.roll_free_deg = p.roll_free_deg;
     params_.veto_roll_deg = p.veto_roll_deg;
@@ -110,6 +117,123 @@ void SlopeAvoidance::setTuning(const SlopeAvoidanceParams& p) {
 }
 
 void SlopeAvoidance::vote(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out) {
+    if (params_.model == SlopeModel::Plane) {
+        votePlane(grid, slope_offset_deg, out);
+    } else {
+        voteArcPixels(grid, slope_offset_deg, out);
+    }
+}
+
+void SlopeAvoidance::cacheCells(const slope::SlopeGrid& grid) {
+    if (grid.rows == cellRows_ && grid.cols == cellCols_ && grid.spacing_px == cellSpacing_) return;
+    cellRows_ = grid.rows;
+    cellCols_ = grid.cols;
+    cellSpacing_ = grid.spacing_px;
+    const auto cells = static_cast<size_t>(std::max(0, grid.rows * grid.cols));
+    cellSin_.assign(cells, 0.0f);
+    cellCos_.assign(cells, 1.0f);
+    cellRange_.assign(cells, -1.0f);
+    // The grid may be for another resolution than the camera geometry: scale the pixel.
+    const double su = grid.image_width > 0 ? static_cast<double>(camera_.width) / grid.image_width : 1.0;
+    const double sv = grid.image_height > 0 ? static_cast<double>(camera_.height) / grid.image_height : 1.0;
+    for (int r = 0; r < grid.rows; ++r) {
+        for (int c = 0; c < grid.cols; ++c) {
+            const Eigen::Vector3d d = camera_.ray((grid.centerX(c) + 0.5) * su, (grid.centerY(r) + 0.5) * sv);
+            const double h = std::hypot(d.x(), d.y());
+            const auto k = static_cast<size_t>(r * grid.cols + c);
+            if (d.z() > -1e-3 || h < 1e-9) continue;
+            cellSin_[k] = static_cast<float>(d.y() / h);
+            cellCos_[k] = static_cast<float>(d.x() / h);
+            cellRange_[k] = static_cast<float>(camera_.height_m / -d.z() * h);
+        }
+    }
+}
+
+void SlopeAvoidance::votePlane(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out) {
+    const int n = static_cast<int>(yawRates_.size());
+    cacheCells(grid);
+    // Normal equations of tan(alpha) = a gx + b gy, a = -sin(gamma), b = cos(gamma).
+    double saa = 0.0, sab = 0.0, sbb = 0.0, sat = 0.0, sbt = 0.0, sw = 0.0;
+    int used = 0;
+    const float range = static_cast<float>(params_.plane_range_m);
+    const float minConf = static_cast<float>(params_.min_confidence);
+    const bool haveVar = !grid.variance_deg2.empty();
+    for (int r = 0; r < grid.rows; ++r) {
+        const auto* valid = grid.valid.ptr<uint8_t>(r);
+        const auto* slope = grid.slope_deg.ptr<float>(r);
+        const auto* conf = grid.confidence.ptr<float>(r);
+        const float* var = haveVar ? grid.variance_deg2.ptr<float>(r) : nullptr;
+        for (int c = 0; c < grid.cols; ++c) {
+            const auto k = static_cast<size_t>(r * grid.cols + c);
+            if (!valid[c] || conf[c] < minConf) continue;
+            const float rg = cellRange_[k];
+            if (rg < 0.0f || rg > range) continue;
+            const double w = static_cast<double>(conf[c]) / (1.0 + (var ? static_cast<double>(std::max(0.0f, var[c])) / 4.0 : 0.0));
+            const double t = std::tan((static_cast<double>(slope[c]) + slope_offset_deg) * kDegToRad);
+            const double a = -cellSin_[k], b = cellCos_[k];
+            saa += w * a * a;
+            sab += w * a * b;
+            sbb += w * b * b;
+            sat += w * a * t;
+            sbt += w * b * t;
+            sw += w;
+            ++used;
+        }
+    }
+    plane_cells_ = used;
+    // A light ridge keeps gx (seen only through the azimuth spread) finite on narrow views.
+    saa += 1e-3 * sw;
+    sbb += 1e-3 * sw;
+    const double det = saa * sbb - sab * sab;
+    if (used < 8 || !(det > 1e-12)) {
+        plane_gx_ = plane_gy_ = 0.0;
+        for (int i = 0; i < n; ++i) {
+            const auto si = static_cast<size_t>(i);
+            out.value[si] = 1.0f;
+            out.veto[si] = 0;
+            avgRoll_[si] = -1.0f;
+            maxRoll_[si] = 0.0f;
+            coverage_[si] = 0.0f;
+        }
+        return;
+    }
+    const double gx = (sbb * sat - sab * sbt) / det;
+    const double gy = (saa * sbt - sab * sat) / det;
+    plane_gx_ = gx;
+    plane_gy_ = gy;
+
+    const double freeDeg = std::max(0.0, params_.roll_free_deg);
+    const double span = std::max(1e-6, params_.roll_max_deg - freeDeg);
+    const double vetoRoll = params_.veto_roll_deg;
+    const double vetoPitch = params_.veto_pitch_deg;
+    constexpr int kSteps = 12;
+    const double horizon = std::max(0.0, params_.heading_horizon_s);
+    for (int i = 0; i < n; ++i) {
+        const auto si = static_cast<size_t>(i);
+        const double w = yawRates_[si];
+        double sum = 0.0, rollMax = 0.0;
+        bool veto = false;
+        for (int m = 0; m < kSteps; ++m) {
+            const double psi = w * horizon * (m + 0.5) / kSteps;
+            const double sp = std::sin(psi), cp = std::cos(psi);
+            const double cl = -gx * sp + gy * cp;
+            const double bl = gx * cp + gy * sp;
+            const double roll = std::atan(std::abs(cl) / std::sqrt(1.0 + bl * bl)) * kRadToDeg;
+            const double pitch = std::atan(std::abs(bl)) * kRadToDeg;
+            sum += roll;
+            rollMax = std::max(rollMax, roll);
+            veto = veto || roll > vetoRoll || pitch > vetoPitch;
+        }
+        const double avg = sum / kSteps;
+        avgRoll_[si] = static_cast<float>(avg);
+        maxRoll_[si] = static_cast<float>(rollMax);
+        coverage_[si] = 1.0f;
+        out.veto[si] = veto ? 1 : 0;
+        out.value[si] = static_cast<float>(std::clamp(1.0 - std::max(0.0, avg - freeDeg) / span, 0.0, 1.0));
+    }
+}
+
+void SlopeAvoidance::voteArcPixels(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out) {
     const int n = arcs();
     const double freeDeg = std::max(0.0, params_.roll_free_deg);
     const double span = std::max(1e-6, params_.roll_max_deg - freeDeg);

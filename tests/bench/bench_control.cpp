@@ -223,10 +223,17 @@ void plotCurve(const std::string& path, const std::vector<double>& knob,
 
 int benchControl(const Args& args) {
     double trialsArg = 0.0;
-    double slopeWeight = 0.0;
-    std::string configPath, curve, modes, knobList;
+    double goalVar = -1.0;
+    double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
+    std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
-        !optionDouble(args, "--slope-weight", 3.0, slopeWeight) ||
+        !optionDouble(args, "--slope-weight", -1.0, slopeWeight) ||
+        !optionDouble(args, "--horizon-s", -1.0, horizon) ||
+        !optionDouble(args, "--range-m", -1.0, range) ||
+        !optionDouble(args, "--knob", -1.0, knobArg) ||
+        !optionDouble(args, "--goal-variance", -1.0, goalVar) ||
+        !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
+        !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
         !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
         !optionString(args, "--config", SNOMOTE_SOURCE_DIR "/config/sim.toml", configPath) ||
@@ -243,16 +250,24 @@ int benchControl(const Args& args) {
         std::fprintf(stderr, "control: %s\n", cerr.message.c_str());
         return 2;
     }
-    // The shipped configs switch slope avoidance off (control.slope_weight = 0) until the visual
-    // slope meets its bar; this benchmark measures it, so it sets its own weight.
-    cfg.control.slope_weight = slopeWeight;
+    // Overrides of the config's [control] keys for exploring; the figures of record use none.
+    if (slopeWeight >= 0.0) cfg.control.slope_weight = slopeWeight;
+    if (horizon >= 0.0) cfg.control.heading_horizon_s = horizon;
+    if (range >= 0.0) cfg.control.plane_range_m = range;
+    if (knobArg >= 0.0) cfg.control.roll_free_deg = knobArg;
+    if (goalVar > 0.0) cfg.control.goal_vote_variance = goalVar;
+    if (!model.empty()) cfg.control.slope_model = model;
+    if (cfg.control.slope_weight <= 0.0) {
+        std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
+                     configPath.c_str());
+    }
     Experiment ex;
     std::string err;
     if (!ex.init(cfg, err)) {
         std::fprintf(stderr, "control: %s\n", err.c_str());
         return 1;
     }
-    const std::vector<Trial> list = makeTrials(ex.terrain(), trials, static_cast<uint64_t>(cfg.sim.seed) + 101u);
+    const std::vector<Trial> list = makeTrials(ex.terrain(), trials, static_cast<uint64_t>(cfg.sim.seed) + 101u + static_cast<uint64_t>(seedOffset));
     double sumDirect = 0.0, sumTrue = 0.0, sumVisual = 0.0, pathDirect = 0.0, pathVisual = 0.0;
     bool allReached = true;
     const double knobDefault = cfg.control.roll_free_deg;

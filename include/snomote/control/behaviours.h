@@ -46,7 +46,16 @@ private:
     double desired_rps_ = 0.0;
 };
 
+// How slope avoidance predicts each candidate's roll from the slope map.
+//   ArcPixels: the thesis' per-pixel prediction along the projected arcs (3.3.2, figure 37).
+//   Plane: one local plane fitted to the slope map (see SlopeAvoidance), each candidate's roll
+//          predicted along its heading over heading_horizon_s.
+enum class SlopeModel { ArcPixels, Plane };
+
 struct SlopeAvoidanceParams {
+    SlopeModel model = SlopeModel::ArcPixels;
+    double plane_range_m = 10.0;      // Plane: grid cells farther than this on flat ground are ignored
+    double heading_horizon_s = 6.0;   // Plane: time each candidate's yaw rate is held
     double speed_mps = 1.0;         // speed the candidate arcs are simulated at
     double arc_time_min_s = 2.0;    // bounds on the common simulation time
     double arc_time_max_s = 12.0;
@@ -76,6 +85,23 @@ struct SlopeAvoidanceParams {
 // clamped to [0, 1] (roll_free = 0 is the thesis). roll_free is the knob that trades roll
 // for path length: the rover accepts that much average roll before it turns off its course.
 // Arcs without any usable estimate abstain (they get the mean vote of the others).
+//
+// The Plane model (beyond the thesis). One image's slope is the inclination across each line
+// of sight only; the pixel model above assumes no slope along the ray, so a candidate that
+// turns the rover towards the fall line is predicted at best half the benefit, and the short
+// arcs that stay in view (the extreme ones leave the image within about two seconds) barely
+// differ: the votes hardly discriminate. But rays at different azimuths gamma see the same
+// local plane z = gx x + gy y (rover frame, x ahead, y left) as
+//     tan(alpha(gamma)) = -gx sin(gamma) + gy cos(gamma),
+// so a weighted least-squares fit over the grid cells within plane_range_m (on flat ground)
+// recovers the whole gradient, the slope along the line of sight included. Each candidate
+// holds its yaw rate w for heading_horizon_s; along that heading psi(t) = w t the chassis sees
+//     c = -gx sin(psi) + gy cos(psi),  b = gx cos(psi) + gy sin(psi),
+//     roll = atan(c / sqrt(1 + b^2)),  pitch = atan(b)
+// and the time-averaged |roll| enters eq. 27 as above; a candidate whose roll or pitch exceeds
+// the platform limit within the horizon is vetoed. Cells weigh by confidence / (1 + variance /
+// 4 deg^2), so the noisy visual estimates count less than true slopes. Fewer than 8 usable
+// cells: every candidate abstains (vote 1).
 class SlopeAvoidance {
 public:
     struct ArcPixel {
@@ -106,9 +132,25 @@ public:
     float maxRollDeg(int i) const { return maxRoll_[static_cast<size_t>(i)]; }
     float coverage(int i) const { return coverage_[static_cast<size_t>(i)]; }  // usable length fraction
     const SlopeAvoidanceParams& params() const { return params_; }
+    // Plane model: the gradient of the last fit (rover frame) and the cells it used.
+    double planeGradX() const { return plane_gx_; }
+    double planeGradY() const { return plane_gy_; }
+    int planeCells() const { return plane_cells_; }
 
 private:
+    void voteArcPixels(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out);
+    void votePlane(const slope::SlopeGrid& grid, double slope_offset_deg, Votes& out);
+    // Per grid cell: sin and cos of the ray's azimuth and the flat-ground range (< 0: sky).
+    // Sized on the first grid of a new geometry (warm-up), reused afterwards.
+    void cacheCells(const slope::SlopeGrid& grid);
+
     SlopeAvoidanceParams params_;
+    CameraGeometry camera_;
+    std::vector<double> yawRates_;
+    int cellRows_ = -1, cellCols_ = -1, cellSpacing_ = -1;
+    std::vector<float> cellSin_, cellCos_, cellRange_;
+    double plane_gx_ = 0.0, plane_gy_ = 0.0;
+    int plane_cells_ = 0;
     double arc_time_s_ = 0.0;
     std::vector<ArcPixel> pixels_;
     std::vector<int> arcBegin_;  // arc i is pixels_[arcBegin_[i], arcBegin_[i + 1])

@@ -248,5 +248,84 @@ TEST(GoalPursuit, GaussianVoteAroundTheDesiredRate) {
     EXPECT_FLOAT_EQ(v.value[20], 1.0f);
 }
 
+// The cross-ray slope a plane z = gx x + gy y (rover frame) shows at every pixel of `cam`.
+slope::SlopeGrid planeGrid(const CameraGeometry& cam, double gx, double gy) {
+    return gridOf(8, [&](int u, int v) {
+        const Eigen::Vector3d d = cam.ray(u + 0.5, v + 0.5);
+        const double h = std::hypot(d.x(), d.y());
+        return std::atan(-gx * d.y() / h + gy * d.x() / h) / kDeg;
+    });
+}
+
+TEST(SlopeAvoidance, PlaneModelRecoversTheGradientAndTurnsTowardsTheFallLine) {
+    const CameraGeometry cam = testCamera();
+    Arbiter arb;
+    ASSERT_TRUE(arb.init(21, 0.25));
+    SlopeAvoidanceParams p;
+    p.model = SlopeModel::Plane;
+    p.plane_range_m = 12.0;
+    p.heading_horizon_s = 6.0;
+    p.roll_max_deg = 20.0;
+    p.roll_free_deg = 0.0;
+    SlopeAvoidance sa;
+    ASSERT_TRUE(sa.init(cam, arb, p));
+    // 10 deg of slope rising towards 45 deg left of ahead: straight on rolls the rover by
+    // about 7 deg, a turn of 45 deg to the left would put it on the fall line.
+    const double g = std::tan(10.0 * kDeg);
+    const double gx = g * std::cos(45.0 * kDeg), gy = g * std::sin(45.0 * kDeg);
+    const slope::SlopeGrid grid = planeGrid(cam, gx, gy);
+    Votes v;
+    v.value.assign(21, 0.0f);
+    v.veto.assign(21, 0);
+    sa.vote(grid, 0.0, v);
+    EXPECT_GT(sa.planeCells(), 100);
+    // The slope along the line of sight comes only from the azimuth spread: recovered to the
+    // 1% the fit's ridge takes off.
+    EXPECT_NEAR(sa.planeGradX(), gx, 2e-3);
+    EXPECT_NEAR(sa.planeGradY(), gy, 5e-4);
+    // Holding straight on, the roll is the plane's cross slope.
+    EXPECT_NEAR(static_cast<double>(sa.avgRollDeg(10)), std::atan(gy / std::sqrt(1.0 + gx * gx)) / kDeg, 0.05);
+    // Left turns (positive yaw rates) reduce the roll, right turns increase it; the best is
+    // a left turn, and equation 27 orders the votes the same way.
+    EXPECT_LT(sa.avgRollDeg(20), sa.avgRollDeg(10));
+    EXPECT_GT(sa.avgRollDeg(0), sa.avgRollDeg(10));
+    int best = 0;
+    for (int i = 1; i < 21; ++i) best = v.value[static_cast<size_t>(i)] > v.value[static_cast<size_t>(best)] ? i : best;
+    EXPECT_GT(best, 10);
+    EXPECT_NEAR(v.value[10], 1.0 - static_cast<double>(sa.avgRollDeg(10)) / 20.0, 1e-5);
+    for (int i = 0; i < 21; ++i) EXPECT_EQ(v.veto[static_cast<size_t>(i)], 0);
+}
+
+TEST(SlopeAvoidance, PlaneModelVetoesSteepHeadingsAndAbstainsWithoutCells) {
+    const CameraGeometry cam = testCamera();
+    Arbiter arb;
+    ASSERT_TRUE(arb.init(21, 0.25));
+    SlopeAvoidanceParams p;
+    p.model = SlopeModel::Plane;
+    p.heading_horizon_s = 6.0;
+    p.veto_roll_deg = 25.0;
+    p.veto_pitch_deg = 25.0;
+    SlopeAvoidance sa;
+    ASSERT_TRUE(sa.init(cam, arb, p));
+    // 30 deg rising to the left: every candidate starts on today's heading (roll 30), so all
+    // are vetoed (the controller then creeps along the least bad one).
+    Votes v;
+    v.value.assign(21, 0.0f);
+    v.veto.assign(21, 0);
+    sa.vote(planeGrid(cam, 0.0, std::tan(30.0 * kDeg)), 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_EQ(v.veto[static_cast<size_t>(i)], 1) << i;
+    EXPECT_NEAR(static_cast<double>(sa.maxRollDeg(10)), 30.0, 0.1);
+    // 20 deg: within the roll limit everywhere; uphill at the end of the hardest turns
+    // (1.5 rad) the pitch reaches 19.9 deg, below the pitch limit.
+    sa.vote(planeGrid(cam, 0.0, std::tan(20.0 * kDeg)), 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_EQ(v.veto[static_cast<size_t>(i)], 0) << i;
+    // Nothing within range (every cell beyond plane_range_m, or invalid): every candidate 1.
+    slope::SlopeGrid far = planeGrid(cam, 0.0, std::tan(20.0 * kDeg));
+    far.valid.setTo(0);
+    sa.vote(far, 0.0, v);
+    EXPECT_EQ(sa.planeCells(), 0);
+    for (int i = 0; i < 21; ++i) EXPECT_FLOAT_EQ(v.value[static_cast<size_t>(i)], 1.0f);
+}
+
 }  // namespace
 }  // namespace snomote::control
