@@ -26,6 +26,7 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.slope.model = c.slope_model == "plane" ? SlopeModel::Plane : SlopeModel::ArcPixels;
     p.slope.plane_range_m = c.plane_range_m;
     p.slope.heading_horizon_s = c.heading_horizon_s;
+    p.slope.pitch_weight = c.pitch_weight;
     p.slope.speed_mps = c.cruise_speed_mps;
     p.slope.arc_time_min_s = c.arc_time_min_s;
     p.slope.arc_time_max_s = c.arc_time_max_s;

@@ -108,6 +108,7 @@ void SlopeAvoidance::setTuning(const SlopeAvoidanceParams& p) {
     params_.model = p.model;
     params_.plane_range_m = p.plane_range_m;
     params_.heading_horizon_s = p.heading_horizon_s;
+    params_.pitch_weight = p.pitch_weight;
     params_.roll_max_deg = p.roll_max_deg;
     params_.roll_free_deg = p.roll_free_deg;
     params_.veto_roll_deg = p.veto_roll_deg;
@@ -184,6 +185,12 @@ void SlopeAvoidance::votePlane(const slope::SlopeGrid& grid, double slope_offset
     // A light ridge keeps gx (seen only through the azimuth spread) finite on narrow views.
     saa += 1e-3 * sw;
     sbb += 1e-3 * sw;
+    if (pitch_valid_ && params_.pitch_weight > 0.0 && used > 0) {
+        // gx = -tan(pitch): nose down is the terrain falling ahead.
+        const double wp = params_.pitch_weight * sw;
+        saa += wp;
+        sat += wp * -std::tan(pitch_deg_ * kDegToRad);
+    }
     const double det = saa * sbb - sab * sab;
     if (used < 8 || !(det > 1e-12)) {
         plane_gx_ = plane_gy_ = 0.0;

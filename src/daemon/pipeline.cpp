@@ -232,9 +232,11 @@ void Pipeline::control(msg::DriveCommand& out) {
         pose.yaw_rad = yawOf(est.mean.orientation);
         const Eigen::Vector3d& target = mission_->target();
         // control.slope_weight = 0 keeps slope avoidance (votes and vetoes) out of the
-        // decision: the shipped configs do so until the visual slope meets its accuracy bar.
+        // decision (the shipped configs use 3, src/control/README.md).
         const slope::SlopeGrid* grid =
             cfg_.control.slope_weight > 0.0 ? vision_->freshSlopes(now_ns_) : nullptr;
+        // The plane slope model takes the slope along the heading from the inclinometer.
+        controller_->setChassisPitch(pitch_rad_ * 180.0 / 3.14159265358979323846, weather_ != nullptr);
         controller_->step(pose, target.x(), target.y(), grid, vision_->slopeOffsetDeg(), out);
     } else {
         out.brake = mission_->state() == mission::State::Arrived;

@@ -104,12 +104,15 @@ public:
             const sim::Pose& pose = rover.pose();
             if (mode != Mode::Direct && ticks % kSlopeEvery == 0) {
                 haveGrid = mode == Mode::True ? trueSlopes(pose) : visualSlopes(pose, ticks);
+                if (diag_ && mode == Mode::Visual && haveGrid) diagnose(pose, p);
             }
             const control::Pose2D p2{pose.position_enu.x(), pose.position_enu.y(), pose.yaw_rad};
             const slope::SlopeGrid* grid =
                 mode == Mode::Direct || !haveGrid ? nullptr : (mode == Mode::True ? &truthGrid_ : &visualGrid_);
             // Visual slopes are relative to the camera: add its roll (an accelerometer on the rover).
             const double offset = mode == Mode::Visual ? pose.roll_rad * kRadToDeg : 0.0;
+            // The rover's inclinometer (the same that gives the roll offset above).
+            ctl.setChassisPitch(pose.pitch_rad * kRadToDeg, true);
             const bool driving = ctl.step(p2, t.e1, t.n1, grid, offset, cmd);
             if (ctl.reached()) {
                 run.reached = true;
@@ -128,7 +131,33 @@ public:
         return run;
     }
 
+    bool diag_ = false;
+
 private:
+    // --diag: the plane fitted to the visual and to the true slopes of the same frame.
+    void diagnose(const sim::Pose& pose, const control::ControllerParams& p) {
+        if (!diagInit_) {
+            control::Arbiter arb;
+            arb.init(p.candidates, p.max_yaw_rate_rps);
+            control::SlopeAvoidanceParams sp = p.slope;
+            sp.model = control::SlopeModel::Plane;
+            diagSa_.init(cam_, arb, sp);
+            diagVotes_.value.assign(static_cast<size_t>(p.candidates), 0.0f);
+            diagVotes_.veto.assign(static_cast<size_t>(p.candidates), 0);
+            diagInit_ = true;
+        }
+        diagSa_.vote(visualGrid_, pose.roll_rad * kRadToDeg, diagVotes_);
+        const double vx = diagSa_.planeGradX(), vy = diagSa_.planeGradY();
+        const int vc = diagSa_.planeCells();
+        trueSlopes(pose);
+        diagSa_.vote(truthGrid_, 0.0, diagVotes_);
+        std::fprintf(stderr, "diag gx %.4f %.4f gy %.4f %.4f cells %d %d\n", vx, diagSa_.planeGradX(), vy,
+                     diagSa_.planeGradY(), vc, diagSa_.planeCells());
+    }
+    bool diagInit_ = false;
+    control::SlopeAvoidance diagSa_;
+    control::Votes diagVotes_;
+
     // True slope at every grid point by casting its ray (what the renderer's truth holds there).
     bool trueSlopes(const sim::Pose& pose) {
         const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
@@ -223,7 +252,7 @@ void plotCurve(const std::string& path, const std::vector<double>& knob,
 
 int benchControl(const Args& args) {
     double trialsArg = 0.0;
-    double goalVar = -1.0;
+    double goalVar = -1.0, pitchW = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
@@ -232,6 +261,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--range-m", -1.0, range) ||
         !optionDouble(args, "--knob", -1.0, knobArg) ||
         !optionDouble(args, "--goal-variance", -1.0, goalVar) ||
+        !optionDouble(args, "--pitch-weight", -1.0, pitchW) ||
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
         !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
@@ -256,12 +286,14 @@ int benchControl(const Args& args) {
     if (range >= 0.0) cfg.control.plane_range_m = range;
     if (knobArg >= 0.0) cfg.control.roll_free_deg = knobArg;
     if (goalVar > 0.0) cfg.control.goal_vote_variance = goalVar;
+    if (pitchW >= 0.0) cfg.control.pitch_weight = pitchW;
     if (!model.empty()) cfg.control.slope_model = model;
     if (cfg.control.slope_weight <= 0.0) {
         std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
                      configPath.c_str());
     }
     Experiment ex;
+    ex.diag_ = hasFlag(args, "--diag");
     std::string err;
     if (!ex.init(cfg, err)) {
         std::fprintf(stderr, "control: %s\n", err.c_str());

@@ -56,6 +56,9 @@ struct SlopeAvoidanceParams {
     SlopeModel model = SlopeModel::ArcPixels;
     double plane_range_m = 10.0;      // Plane: grid cells farther than this on flat ground are ignored
     double heading_horizon_s = 6.0;   // Plane: time each candidate's yaw rate is held
+    // Plane: weight of the chassis' measured pitch as a measurement of the slope along the
+    // heading (gx), relative to the sum of the cell weights; 0 = the map alone.
+    double pitch_weight = 0.0;
     double speed_mps = 1.0;         // speed the candidate arcs are simulated at
     double arc_time_min_s = 2.0;    // bounds on the common simulation time
     double arc_time_max_s = 12.0;
@@ -132,6 +135,13 @@ public:
     float maxRollDeg(int i) const { return maxRoll_[static_cast<size_t>(i)]; }
     float coverage(int i) const { return coverage_[static_cast<size_t>(i)]; }  // usable length fraction
     const SlopeAvoidanceParams& params() const { return params_; }
+    // Plane model: the chassis pitch (nose down positive, from an inclinometer), used as a
+    // measurement of gx with weight pitch_weight; valid = false drops it. The visual map sees
+    // gx only through the azimuth spread of its estimates, which its errors swamp.
+    void setChassisPitch(double pitch_deg, bool valid) {
+        pitch_deg_ = pitch_deg;
+        pitch_valid_ = valid;
+    }
     // Plane model: the gradient of the last fit (rover frame) and the cells it used.
     double planeGradX() const { return plane_gx_; }
     double planeGradY() const { return plane_gy_; }
@@ -150,6 +160,8 @@ private:
     int cellRows_ = -1, cellCols_ = -1, cellSpacing_ = -1;
     std::vector<float> cellSin_, cellCos_, cellRange_;
     double plane_gx_ = 0.0, plane_gy_ = 0.0;
+    double pitch_deg_ = 0.0;
+    bool pitch_valid_ = false;
     int plane_cells_ = 0;
     double arc_time_s_ = 0.0;
     std::vector<ArcPixel> pixels_;

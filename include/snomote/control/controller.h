@@ -46,6 +46,9 @@ public:
     bool step(const Pose2D& pose, double goal_east_m, double goal_north_m,
               const slope::SlopeGrid* grid, double slope_offset_deg, msg::DriveCommand& out);
 
+    // The chassis pitch from an inclinometer (nose down positive) for the plane slope model
+    // (SlopeAvoidance::setChassisPitch); without a call the model uses the slope map alone.
+    void setChassisPitch(double pitch_deg, bool valid) { slope_.setChassisPitch(pitch_deg, valid); }
     const Decision& decision() const { return decision_; }
     bool reached() const { return reached_; }
     // Predicted maximum |roll| on the chosen candidate (0 without slope information).

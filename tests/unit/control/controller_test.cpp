@@ -121,6 +121,23 @@ TEST(Controller, NoHeapAllocationPerTick) {
     EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
+TEST(Controller, NoHeapAllocationPerTickPlaneModel) {
+    Controller c;
+    ControllerParams p = defaults();
+    p.slope.model = SlopeModel::Plane;
+    ASSERT_TRUE(c.init(CameraGeometry{}, p));
+    const slope::SlopeGrid g = uniformGrid(5.0);
+    msg::DriveCommand cmd;
+    c.step({0.0, 0.0, 0.0}, 100.0, 20.0, &g, 0.0, cmd);  // warm-up: sizes the cell cache
+    EXPECT_GT(c.slopeAvoidance().planeCells(), 0);
+    const long before = g_allocations.load();
+    for (int i = 0; i < 50; ++i) {
+        c.step({0.1 * i, 0.0, 0.01 * i}, 100.0, 20.0, &g, 0.5, cmd);
+        c.step({0.1 * i, 0.0, 0.01 * i}, 100.0, 20.0, nullptr, 0.0, cmd);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
 TEST(DenseSlope, NoHeapAllocationPerFrame) {
     slope::DenseSlopeEstimator est;
     ASSERT_TRUE(est.init(640, 480, slope::DenseParams{}));
