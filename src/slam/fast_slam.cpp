@@ -87,6 +87,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.proposal_iterations = static_cast<int>(s.proposal_iterations);
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
+    p.attitude_sigma_rad = s.accel_attitude_sigma_deg * kDegToRad;
     p.p_new = s.p_new;
     p.p_missing = s.p_missing;
     p.pixel_sigma_px = s.pixel_sigma_px;
@@ -740,6 +741,55 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
         increments_[n] = -0.5 * q;
     }
     ++counters_.gps_updates;
+    finishUpdate(params_.max_log_weight_drop);
+    return true;
+}
+
+bool FastSlam::observeAttitude(double roll, double pitch, double sigma) {
+    if (!initialised_ || !std::isfinite(roll) || !std::isfinite(pitch) || !(sigma > 0.0) ||
+        !std::isfinite(sigma))
+        return false;
+    const double var = sigma * sigma;
+    for (int n = 0; n < params_.particles; ++n) {
+        Particle& p = particles_[cur_][n];
+        const Eigen::Vector3d rpy = rollPitchYaw(p.pose.orientation);
+        const Eigen::Vector2d nu(std::remainder(roll - rpy[0], 2.0 * std::numbers::pi),
+                                 std::remainder(pitch - rpy[1], 2.0 * std::numbers::pi));
+        // ZYX Euler rates from body angular rates: d(roll, pitch) = E dtheta_body, its rows
+        // for roll and pitch (yaw, a rotation about the vertical, is the null space).
+        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]);
+        const double tp = std::tan(std::clamp(rpy[1], -1.5, 1.5));
+        Eigen::Matrix<double, 2, 3> e;
+        e << 1.0, sr * tp, cr * tp, 0.0, cr, -sr;
+        if (!params_.optimal_proposal) {
+            // The pose was sampled by the motion model: weight only (eq. 48-49's analogue).
+            increments_[n] = -0.5 * nu.squaredNorm() / var;
+            continue;
+        }
+        const Mat6& pc = p.pending;
+        Eigen::Matrix2d s = e * pc.bottomRightCorner<3, 3>() * e.transpose();
+        s(0, 0) += var;
+        s(1, 1) += var;
+        const Eigen::Matrix2d s_inv = s.inverse();
+        const Eigen::Matrix<double, 6, 2> pht = pc.rightCols<3>() * e.transpose();  // P H^T
+        Eigen::Matrix<double, 6, 2> k = pht * s_inv;
+        // Gravity says nothing about the heading: the rotation part of the correction is
+        // projected off the vertical (u, in body axes), else the motion model's large body-z
+        // (yaw-rate) variance would let the accelerometer's noise turn the heading whenever
+        // the rover is tilted. Posterior for this gain in the Joseph form.
+        const Eigen::Vector3d up = p.pose.orientation.conjugate() * Eigen::Vector3d::UnitZ();
+        k.bottomRows<3>() -= up * (up.transpose() * k.bottomRows<3>());
+        const Vec6 d = k * nu;
+        if (d.allFinite()) {
+            p.pose.position_m += d.head<3>();
+            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            const Mat6 khp = k * pht.transpose();
+            Mat6 post = pc - khp - khp.transpose() + k * s * k.transpose();
+            p.pending = 0.5 * (post + post.transpose());
+        }
+        increments_[n] = -0.5 * nu.dot(s_inv * nu) - 0.5 * std::log(s.determinant());
+    }
+    ++counters_.attitude_updates;
     finishUpdate(params_.max_log_weight_drop);
     return true;
 }

@@ -8,7 +8,11 @@
 // feature association from pose errors); --set section.key=value overrides config/sim.toml;
 // --frame-weight-cap X bounds one frame's log-weight spread (src/slam/README.md, diagnosis);
 // --legs N drives only to the first N of the 5 waypoints (a shorter run for tuning), --max-s S
-// stops after S simulated seconds (for callgrind).
+// stops after S simulated seconds (for callgrind); --seed N sets slam.seed (the filter's draws;
+// the terrain and the GPS errors are the scenario's, fixed by sim.seed). The accelerometer's
+// roll/pitch (as the daemon computes it from the ADC volts, quantised and noisy, driving
+// accelerations included) goes to FastSlam::observeAttitude at adc.rate_hz when
+// slam.accel_attitude_sigma_deg > 0.
 #include <time.h>
 
 #include <algorithm>
@@ -28,6 +32,8 @@
 #include "snomote/msg/gps_fix.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
+#include "snomote/weather/transfer.h"
+#include "vision_stage.h"  // attitudeFromAccel: the daemon's own conversion
 
 namespace snomote::bench {
 
@@ -49,6 +55,7 @@ int benchSlam(const Args& args) {
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
     int legs = 5;            // waypoints driven to, of the 5 (fewer: a shorter run to iterate)
     double max_s = 2000.0;   // simulated seconds at most (a short run for callgrind)
+    long seed = -1;          // slam.seed; -1 = the config's
     for (size_t i = 0; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         if (args[i] == "--scenario" && has) scenario = args[++i];
@@ -61,6 +68,7 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
         else if (args[i] == "--max-s" && has) max_s = std::atof(args[++i].c_str());
+        else if (args[i] == "--seed" && has) seed = std::atol(args[++i].c_str());
         else if (args[i] == "--set" && has) {
             // section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
             const std::string& kv = args[++i];
@@ -123,6 +131,7 @@ int benchSlam(const Args& args) {
             std::fprintf(stderr, "slam: --set %s.%s\n", k.section, k.key);
         }
     }
+    if (seed >= 0) cfg.slam.seed = seed;
     const double scale = width / 640.0;
     cfg.sim.enabled = true;
     cfg.sim.gps_model = gps_model;
@@ -148,6 +157,10 @@ int benchSlam(const Args& args) {
     slam::FastSlam filter(slam_params);
     features::FeatureExtractor extractor(features::ExtractorParams{});
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
+    const weather::TransferParams transfer = weather::transferParamsFromConfig(cfg);
+    const double accel_period_s = 1.0 / cfg.adc.rate_hz;
+    double next_accel_s = 0.0;
+    long accel_updates = 0;
 
     // The rover starts at base camp with a known pose (thesis: known start).
     {
@@ -194,6 +207,21 @@ int benchSlam(const Args& args) {
         const slam::Control u{v_cmd, v_cmd * std::tan(steer_deg * kPi / 180.0) / wheelbase};
         auto t0 = std::chrono::steady_clock::now();
         filter.predict(u, dt);
+        const double now_s = steps * dt;
+        if (slam_params.attitude_sigma_rad > 0.0 && now_s >= next_accel_s) {
+            // The daemon's sense(): ADC volts -> g -> roll/pitch (driving accelerations and
+            // all), skipped like the daemon skips implausible readings.
+            next_accel_s += accel_period_s;
+            const double a[3] = {
+                weather::accelG(world->adc(sim::AdcSignal::AccelX).volts(), transfer),
+                weather::accelG(world->adc(sim::AdcSignal::AccelY).volts(), transfer),
+                weather::accelG(world->adc(sim::AdcSignal::AccelZ).volts(), transfer)};
+            double roll = 0.0, pitch = 0.0;
+            if (daemon::attitudeFromAccel(a, roll, pitch)) {
+                filter.observeAttitude(roll, pitch, slam_params.attitude_sigma_rad);
+                ++accel_updates;
+            }
+        }
         slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (world->framesDue() != frames_seen) {
             frames_seen = world->framesDue();
@@ -278,6 +306,8 @@ int benchSlam(const Args& args) {
         .add("associations_per_frame", updates ? static_cast<double>(assoc_sum) / updates : 0.0)
         .add("max_active_landmarks", max_active)
         .add("resamples", static_cast<double>(h.resamples))
+        .add("attitude_updates", static_cast<double>(accel_updates))
+        .add("seed", static_cast<double>(cfg.slam.seed))
         .add("legs", legs)
         .add("optimal_proposal", slam_params.optimal_proposal)
         .add("reached", wp >= wp_end);

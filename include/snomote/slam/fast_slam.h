@@ -72,6 +72,11 @@ struct FastSlamParams {
     // fixes update: position = pose + offset. Random walks of the offset and of its rate per
     // square root of a second; both 0 = off (fixes then move and weight the pose directly).
     double map_offset_sigma_m_per_sqrt_s = 0.0, map_offset_rate_sigma_mps_per_sqrt_s = 0.0;
+    // Roll/pitch measured from the accelerometer's gravity direction (observeAttitude): the
+    // 1-sigma error per angle the caller passes, from [slam] accel_attitude_sigma_deg (0 = off,
+    // the caller then does not call it). Driving accelerations (turns: v omega / g, up to
+    // 1.5 deg here) and the ADC's quantisation (10 bits: ~0.9 deg steps) are inside it.
+    double attitude_sigma_rad = 0.0;
     double p_new = 0.05, p_missing = 0.05;
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;
@@ -127,6 +132,14 @@ public:
     // Same with a position already in local ENU and its 1-sigma errors (up <= 0: horizontal
     // only).
     bool observeGpsEnu(const Eigen::Vector3d& enu_m, const Eigen::Vector3d& sigma_m);
+    // Roll and pitch of the body (ZYX convention, as rollPitchYaw) from the gravity direction
+    // the accelerometer measures, each with 1-sigma error sigma_rad. A Kalman-type proposal
+    // on each particle's pending pose covariance (like a fix's): the pose moves by K nu, its
+    // pending covariance becomes the posterior (yaw about the vertical is not observed and
+    // moves only through correlations) and the particle is weighted by N(nu; 0, S). Without
+    // the proposal (FastSLAM 1.0) it only weights. Returns false when not initialised or the
+    // inputs are not finite / sigma_rad is not positive.
+    bool observeAttitude(double roll_rad, double pitch_rad, double sigma_rad);
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);

@@ -56,6 +56,7 @@ struct Health {
     uint64_t frames = 0;
     uint64_t gps_updates = 0;
     uint64_t gps_rejected = 0;        // fixes without a usable position
+    uint64_t attitude_updates = 0;    // accelerometer roll/pitch measurements
     uint64_t resamples = 0;
     uint64_t guarded_updates = 0;     // updates whose likelihood would have annihilated particles
     uint64_t pool_exhausted = 0;      // new landmarks not created for lack of slots

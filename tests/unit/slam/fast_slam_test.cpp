@@ -402,6 +402,61 @@ TEST(FastSlam, GpsWithMapOffsetMovesTheOffsetNotThePose) {
     EXPECT_NEAR(e.best.position_m.x(), 3.0 * k, 1e-9);
 }
 
+// The accelerometer's roll/pitch (observeAttitude): particles tilted up to 6 degrees either
+// way converge on the measured roll and pitch within a few updates; their headings (a rotation
+// about the vertical, which gravity does not see) stay where they were; the first update
+// weights the particle closest to the measurement highest.
+TEST(FastSlam, AttitudeMeasurementPullsRollPitchAndLeavesYaw) {
+    const int kN = 25;
+    FastSlamParams p = proposalParams(kN, true);
+    p.tilt_sigma_rad_per_sqrt_s = 1.0 * kPi / 180;
+    p.yaw_sigma_rad_per_sqrt_s = 3.0 * kPi / 180;  // heading far less certain than tilt
+    p.resample_ess_frac = 0.0;                     // keep particle n = particle n
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    const double deg = kPi / 180, roll_z = 2.0 * deg, pitch_z = -3.0 * deg, sigma = 0.5 * deg;
+    std::vector<double> yaw0(kN);
+    int closest = -1;
+    double closest_d = 1e9;
+    for (int n = 0; n < kN; ++n) {
+        const double roll = (-6.0 + 12.0 * (n % 5) / 4.0) * deg;
+        const double pitch = (-6.0 + 12.0 * (n / 5) / 4.0) * deg;
+        yaw0[n] = (30.0 + 2.0 * (n % 3)) * deg;
+        Pose pose = poseAt(1.0, 2.0);
+        pose.orientation = Eigen::AngleAxisd(yaw0[n], Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+        f.setParticle(n, pose, 0.0);
+        const double d = std::hypot(roll - roll_z, pitch - pitch_z);
+        if (d < closest_d) closest_d = d, closest = n;
+    }
+    EXPECT_FALSE(f.observeAttitude(roll_z, pitch_z, 0.0));  // sigma 0: not a measurement
+    for (int it = 0; it < 30; ++it) {
+        ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 0.5));
+        ASSERT_TRUE(f.observeAttitude(roll_z, pitch_z, sigma));
+        if (it == 0) {
+            for (int n = 0; n < kN; ++n) EXPECT_LE(f.logWeight(n), f.logWeight(closest)) << n;
+            EXPECT_LT(f.logWeight(0), f.logWeight(closest) - 10.0);  // 8.5 deg off
+        }
+    }
+    for (int n = 0; n < kN; ++n) {
+        const Eigen::Vector3d rpy = rollPitchYaw(f.particlePose(n).orientation);
+        EXPECT_NEAR(rpy[0], roll_z, 0.3 * deg) << n;
+        EXPECT_NEAR(rpy[1], pitch_z, 0.3 * deg) << n;
+        // Heading untouched to first order (second order in an 8-degree tilt change: 0.6).
+        EXPECT_NEAR(rpy[2], yaw0[n], 1.0 * deg) << n;
+        EXPECT_NEAR(f.particlePose(n).orientation.norm(), 1.0, 1e-12);
+        // The pending covariance is the posterior: roll and pitch tighter than one reading.
+        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]), tp = std::tan(rpy[1]);
+        Eigen::Matrix<double, 2, 3> e;
+        e << 1.0, sr * tp, cr * tp, 0.0, cr, -sr;
+        const Eigen::Matrix2d rp = e * f.pendingCovariance(n).bottomRightCorner<3, 3>() * e.transpose();
+        EXPECT_LT(rp(0, 0), std::pow(sigma, 2)) << n;
+        EXPECT_LT(rp(1, 1), std::pow(sigma, 2)) << n;
+    }
+    EXPECT_EQ(f.health().attitude_updates, 30u);
+}
+
 // Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
 // in the executed motion, camera frames at 5 Hz and noisy GPS at 1 Hz.
 struct ClosedLoopResult {
