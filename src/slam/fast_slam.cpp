@@ -99,6 +99,8 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.map_offset_sigma_m_per_sqrt_s = s.map_offset_sigma_m_per_sqrt_s;
     p.map_offset_rate_sigma_mps_per_sqrt_s = s.map_offset_rate_sigma_mps_per_sqrt_s;
     p.speed_scale_sigma_per_sqrt_s = s.speed_scale_sigma_per_sqrt_s;
+    p.map_scale_sigma_per_sqrt_s = s.map_scale_sigma_per_sqrt_s;
+    p.map_yaw_sigma_rad_per_sqrt_s = s.map_yaw_sigma_deg_per_sqrt_s * kDegToRad;
     p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
     p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;
     p.z_sigma_m_per_sqrt_s = s.z_sigma_m_per_sqrt_s;
@@ -179,8 +181,10 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         if (n == 0) rv.setZero();
         p.pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
         p.pending.setZero();
-        p.offset.setZero();
-        for (auto& oc : p.offset_cov) oc.setZero();
+        p.frame.setZero();
+        p.frame_cov.setZero();
+        p.z_offset.setZero();
+        p.z_offset_cov.setZero();
         p.speed_scale = n == 0 ? 1.0 : 1.0 + params_.speed_scale_sigma * normal_(rng_);
         log_w_[n] = 0.0;
     }
@@ -207,6 +211,12 @@ bool FastSlam::predict(const Control& u, double dt) {
         const double q_tilt = params_.tilt_sigma_rad_per_sqrt_s * params_.tilt_sigma_rad_per_sqrt_s * dt;
         const double q_yaw = params_.yaw_sigma_rad_per_sqrt_s * params_.yaw_sigma_rad_per_sqrt_s * dt +
                              params_.yaw_rate_sigma_rps * params_.yaw_rate_sigma_rps * dt * dt;
+        const double qo = params_.map_offset_sigma_m_per_sqrt_s * params_.map_offset_sigma_m_per_sqrt_s * dt;
+        const double qr = params_.map_offset_rate_sigma_mps_per_sqrt_s *
+                          params_.map_offset_rate_sigma_mps_per_sqrt_s * dt;
+        const double qs = params_.map_scale_sigma_per_sqrt_s * params_.map_scale_sigma_per_sqrt_s * dt;
+        const double qw = params_.map_yaw_sigma_rad_per_sqrt_s * params_.map_yaw_sigma_rad_per_sqrt_s * dt;
+        const Vec6 frame_q = (Vec6() << qo, qo, qr, qr, qs, qw).finished();
         for (int n = 0; n < params_.particles; ++n) {
             Particle& p = particles_[cur_][n];
             const Eigen::Matrix3d r = p.pose.orientation.toRotationMatrix();
@@ -232,17 +242,25 @@ bool FastSlam::predict(const Control& u, double dt) {
             pn(5, 5) += q_yaw;
             p.pending = 0.5 * (pn + pn.transpose());
             if (mapOffsetOn()) {
-                const double qo = params_.map_offset_sigma_m_per_sqrt_s * params_.map_offset_sigma_m_per_sqrt_s * dt;
-                const double qr = params_.map_offset_rate_sigma_mps_per_sqrt_s *
-                                  params_.map_offset_rate_sigma_mps_per_sqrt_s * dt;
-                for (int a = 0; a < 3; ++a) {
-                    p.offset(a, 0) += p.offset(a, 1) * dt;
-                    Eigen::Matrix2d& oc = p.offset_cov[a];
-                    // F = [1 dt; 0 1]
-                    const double p00 = oc(0, 0) + dt * (oc(0, 1) + oc(1, 0)) + dt * dt * oc(1, 1);
-                    const double p01 = oc(0, 1) + dt * oc(1, 1);
-                    oc << p00 + qo, p01, p01, oc(1, 1) + qr;
-                }
+                // Horizontal frame (offset, rate, scale, yaw): the offset grows by the rate and
+                // by the frame's scale and rotation of this step's map displacement d.
+                const Eigen::Vector2d d = fwd.head<2>() * (v * dt);
+                Eigen::Matrix<double, 6, 6> ff = Eigen::Matrix<double, 6, 6>::Identity();
+                ff(0, 2) = ff(1, 3) = dt;
+                ff(0, 4) = d.x();
+                ff(1, 4) = d.y();
+                ff(0, 5) = -d.y();
+                ff(1, 5) = d.x();
+                p.frame = ff * p.frame;
+                Eigen::Matrix<double, 6, 6> fc = ff * p.frame_cov * ff.transpose();
+                fc.diagonal() += frame_q;
+                p.frame_cov = 0.5 * (fc + fc.transpose());
+                p.z_offset[0] += p.z_offset[1] * dt;
+                Eigen::Matrix2d& oc = p.z_offset_cov;
+                // F = [1 dt; 0 1]
+                const double p00 = oc(0, 0) + dt * (oc(0, 1) + oc(1, 0)) + dt * dt * oc(1, 1);
+                const double p01 = oc(0, 1) + dt * oc(1, 1);
+                oc << p00 + frame_q[0], p01, p01, oc(1, 1) + frame_q[2];
             }
         }
         return true;
@@ -332,6 +350,7 @@ void FastSlam::observeParticle(int n, int count) {
     Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
     const Eigen::Vector3d view = r_wc.col(2);
     const Eigen::Vector3d cull_point = x_c - params_.cull_behind_m * view;  // algorithm 2
+    PoseView pv = poseView(cam, r_wb, p.pose.position_m);
 
     if (++taken_stamp_ == 0) {  // wrapped: clear the marks once every 2^32 particle updates
         std::fill(taken_.begin(), taken_.end(), 0u);
@@ -355,7 +374,7 @@ void FastSlam::observeParticle(int n, int count) {
         const Landmark& lm = pool_[refs[i].slot];
         // Algorithm 2: a plane cull_behind_m behind the camera; points at infinity by their
         // direction alone.
-        const Eigen::Vector3d m = rayDirection(lm.y[0], lm.y[1]);
+        const Eigen::Vector3d m = lm.ray.col(2);
         const double ahead = lm.y[2] > 1e-9
                                  ? (lm.anchor_m + m / lm.y[2] - cull_point).dot(view)
                                  : m.dot(view);
@@ -366,8 +385,7 @@ void FastSlam::observeParticle(int n, int count) {
         Eigen::Vector2d uv;
         Eigen::Matrix<double, 2, 3> h;
         Eigen::Matrix<double, 2, 6> hx;
-        if (!predictInverseDepthFromPose(cam, r_wb, p.pose.position_m, lm.anchor_m, lm.y, uv, h,
-                                         hx) ||
+        if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx) ||
             !cam.inImage(uv))
             continue;  // not expected in this frame: neither observed nor missed
         // Innovation covariance: landmark + pixel, and the pose's pending uncertainty when the
@@ -424,6 +442,7 @@ void FastSlam::observeParticle(int n, int count) {
         r_wb = p.pose.orientation.toRotationMatrix();
         r_wc = r_wb * cam.r_body_cam;
         x_c = p.pose.position_m + r_wb * cam.t_body_m;
+        pv = poseView(cam, r_wb, p.pose.position_m);
     }
 
     // Landmark EKF updates (algorithm 1) at the particle's (sampled) pose.
@@ -433,8 +452,7 @@ void FastSlam::observeParticle(int n, int count) {
         Eigen::Vector2d uv;
         Eigen::Matrix<double, 2, 3> h;
         Eigen::Matrix<double, 2, 6> hx;
-        if (!predictInverseDepthFromPose(cam, r_wb, p.pose.position_m, lm.anchor_m, lm.y, uv, h,
-                                         hx))
+        if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx))
             continue;
         Eigen::Matrix2d s = h * lm.covariance * h.transpose();
         s(0, 0) += var_px;
@@ -456,6 +474,7 @@ void FastSlam::observeParticle(int n, int count) {
         const Eigen::Matrix<double, 3, 2> k = w.covariance * h.transpose() * s_inv;
         w.y += k * nu;
         if (w.y[2] < 0.0) w.y[2] = 0.0;  // a negative inverse depth is behind the anchor
+        w.ray = rayBasis(w.y[0], w.y[1]);
         w.covariance -= k * s * k.transpose();
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
     }
@@ -487,6 +506,7 @@ void FastSlam::observeParticle(int n, int count) {
         Landmark& lm = pool_[slot];
         lm.anchor_m = x_c;
         lm.y = init.y;
+        lm.ray = rayBasis(lm.y[0], lm.y[1]);
         lm.covariance = init.covariance;
         lm.descriptor = obs_[k].descriptor;
         lm.id = next_id_++;
@@ -526,7 +546,7 @@ double FastSlam::proposePose(int n, int assoc) {
         Pose at = start;
         at.position_m += delta.head<3>();
         at.orientation = (start.orientation * smallRotation(delta.tail<3>())).normalized();
-        const Eigen::Matrix3d r_wb = at.orientation.toRotationMatrix();
+        const PoseView pv = poseView(cam, at.orientation.toRotationMatrix(), at.position_m);
         a = prior_inv;
         Vec6 grad = -prior_inv * delta;
         cost = 0.5 * delta.dot(prior_inv * delta);
@@ -536,8 +556,7 @@ double FastSlam::proposePose(int n, int assoc) {
             Eigen::Vector2d uv;
             Eigen::Matrix<double, 2, 3> h;
             Eigen::Matrix<double, 2, 6> hx;
-            if (!predictInverseDepthFromPose(cam, r_wb, at.position_m, lm.anchor_m, lm.y, uv, h,
-                                             hx))
+            if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx))
                 continue;
             Eigen::Matrix2d s = h * lm.covariance * h.transpose();
             s(0, 0) += var_px;
@@ -672,17 +691,30 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
         for (int n = 0; n < params_.particles; ++n) {
             Particle& p = particles_[cur_][n];
             double logl = 0.0;
-            for (int a = 0; a < 3; ++a) {
-                Eigen::Matrix2d& oc = p.offset_cov[a];
-                oc(0, 0) += p.pending(a, a);
-                if (a == 2 && !use_up) continue;
-                const double nu = z[a] - p.pose.position_m[a] - p.offset(a, 0);
-                const double s = oc(0, 0) + r2[a];
-                const Eigen::Vector2d k = oc.col(0) / s;
-                p.offset.row(a) += (k * nu).transpose();
-                oc -= k * k.transpose() * s;
+            // Horizontal: a 2-D measurement of the frame's offset (the scale and yaw follow
+            // through their covariance with it, built up by the displacements).
+            Eigen::Matrix<double, 6, 6>& c = p.frame_cov;
+            c.topLeftCorner<2, 2>() += p.pending.topLeftCorner<2, 2>();
+            const Eigen::Vector2d nu = z.head<2>() - p.pose.position_m.head<2>() - p.frame.head<2>();
+            Eigen::Matrix2d s = c.topLeftCorner<2, 2>();
+            s(0, 0) += r2.x();
+            s(1, 1) += r2.y();
+            const Eigen::Matrix2d s_inv = s.inverse();
+            const Eigen::Matrix<double, 6, 2> k = c.leftCols<2>() * s_inv;
+            p.frame += k * nu;
+            Eigen::Matrix<double, 6, 6> post = c - k * c.topRows<2>();
+            c = 0.5 * (post + post.transpose());
+            logl += -0.5 * nu.dot(s_inv * nu) - 0.5 * std::log(s.determinant());
+            Eigen::Matrix2d& oc = p.z_offset_cov;
+            oc(0, 0) += p.pending(2, 2);
+            if (use_up) {
+                const double nz = z.z() - p.pose.position_m.z() - p.z_offset[0];
+                const double sz = oc(0, 0) + r2.z();
+                const Eigen::Vector2d kz = oc.col(0) / sz;
+                p.z_offset += kz * nz;
+                oc -= kz * kz.transpose() * sz;
                 oc = 0.5 * (oc + oc.transpose()).eval();
-                logl += -0.5 * nu * nu / s - 0.5 * std::log(s);
+                logl += -0.5 * nz * nz / sz - 0.5 * std::log(sz);
             }
             p.pending.topRows<3>().setZero();
             p.pending.leftCols<3>().setZero();
@@ -801,11 +833,22 @@ int FastSlam::bestParticle() const {
     return best;
 }
 
+Pose FastSlam::enuPose(const Particle& p) {
+    Pose e;
+    e.position_m = p.pose.position_m + enuOffset(p);
+    e.orientation = p.pose.orientation;
+    const double yaw = frameYaw(p);
+    if (yaw != 0.0)
+        e.orientation = (Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) *
+                         p.pose.orientation)
+                            .normalized();
+    return e;
+}
+
 Estimate FastSlam::estimate() const {
     Estimate e;
     const int best = bestParticle();
-    e.best = particles_[cur_][best].pose;
-    e.best.position_m += particles_[cur_][best].offset.col(0);
+    e.best = enuPose(particles_[cur_][best]);
     double top = log_w_[best], sum = 0.0;
     for (int n = 0; n < params_.particles; ++n) sum += std::exp(log_w_[n] - top);
     Eigen::Vector3d mean_p = Eigen::Vector3d::Zero();
@@ -813,8 +856,8 @@ Estimate FastSlam::estimate() const {
     const Eigen::Vector4d ref = e.best.orientation.coeffs();
     for (int n = 0; n < params_.particles; ++n) {
         const double w = std::exp(log_w_[n] - top) / sum;
-        const Pose& pose = particles_[cur_][n].pose;
-        mean_p += w * (pose.position_m + particles_[cur_][n].offset.col(0));
+        const Pose pose = enuPose(particles_[cur_][n]);
+        mean_p += w * pose.position_m;
         const Eigen::Vector4d q = pose.orientation.coeffs();
         mean_q += (q.dot(ref) < 0.0 ? -w : w) * q;
     }
@@ -823,15 +866,18 @@ Estimate FastSlam::estimate() const {
     const Eigen::Quaterniond inv = e.mean.orientation.conjugate();
     for (int n = 0; n < params_.particles; ++n) {
         const double w = std::exp(log_w_[n] - top) / sum;
-        const Pose& pose = particles_[cur_][n].pose;
-        Eigen::Matrix<double, 6, 1> d;
         const Particle& pp = particles_[cur_][n];
-        d.head<3>() = pose.position_m + pp.offset.col(0) - mean_p;
+        const Pose pose = enuPose(pp);
+        Eigen::Matrix<double, 6, 1> d;
+        d.head<3>() = pose.position_m - mean_p;
         d.tail<3>() = rotationVector(inv * pose.orientation);
         // The spread of the particles and, with the proposal, the motion noise each has
-        // accumulated since its last measurement (not yet drawn into the spread).
+        // accumulated since its last measurement (not yet drawn into the spread), and the
+        // map frame's own uncertainty (its yaw about the vertical: about body z on a rover).
         e.covariance += w * (d * d.transpose() + pp.pending);
-        for (int a = 0; a < 3; ++a) e.covariance(a, a) += w * pp.offset_cov[a](0, 0);
+        e.covariance.topLeftCorner<2, 2>() += w * pp.frame_cov.topLeftCorner<2, 2>();
+        e.covariance(2, 2) += w * pp.z_offset_cov(0, 0);
+        e.covariance(5, 5) += w * pp.frame_cov(5, 5);
     }
     return e;
 }
@@ -866,7 +912,12 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
         const double largest = es.eigenvalues()[2];
         if (!(largest < limit2)) continue;
         ExportedLandmark& x = out[written++];
-        x.position_m = inverseDepthToPoint(lm.anchor_m, lm.y) + p.offset.col(0);
+        // Through the map frame: the offset holds at the rover, the frame's scale and yaw
+        // act on the landmark's distance from it.
+        const Eigen::Vector3d rel = inverseDepthToPoint(lm.anchor_m, lm.y) - p.pose.position_m;
+        x.position_m = p.pose.position_m + enuOffset(p) + rel;
+        x.position_m.x() += p.frame[4] * rel.x() - p.frame[5] * rel.y();
+        x.position_m.y() += p.frame[4] * rel.y() + p.frame[5] * rel.x();
         x.sigma_m = std::sqrt(std::max(largest, 0.0));
         x.id = lm.id;
         x.descriptor = lm.descriptor;
@@ -877,8 +928,10 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
 void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
     particles_[cur_][n].pose = pose;
     particles_[cur_][n].pending.setZero();
-    particles_[cur_][n].offset.setZero();
-    for (auto& oc : particles_[cur_][n].offset_cov) oc.setZero();
+    particles_[cur_][n].frame.setZero();
+    particles_[cur_][n].frame_cov.setZero();
+    particles_[cur_][n].z_offset.setZero();
+    particles_[cur_][n].z_offset_cov.setZero();
     log_w_[n] = log_weight;
     initialised_ = true;
 }
@@ -889,6 +942,7 @@ bool FastSlam::addLandmark(int n, const Landmark& landmark) {
     const uint32_t slot = pool_.allocate();
     if (slot == LandmarkPool::kNone) return false;
     pool_[slot] = landmark;
+    pool_[slot].ray = rayBasis(landmark.y[0], landmark.y[1]);
     pool_[slot].refs = 1;
     if (pool_[slot].id == 0) pool_[slot].id = next_id_++;
     SlotRef* refs = slots(cur_, n);

@@ -21,6 +21,15 @@ Eigen::Vector3d rayDirection(double th, double ph) {
                            std::sin(th));
 }
 
+Eigen::Matrix3d rayBasis(double th, double ph) {
+    const double st = std::sin(th), ct = std::cos(th), sp = std::sin(ph), cp = std::cos(ph);
+    Eigen::Matrix3d b;
+    b << -st * cp, -ct * sp, ct * cp,  //
+        -st * sp, ct * cp, ct * sp,    //
+        ct, 0.0, st;
+    return b;
+}
+
 Eigen::Vector2d rayAngles(const Eigen::Vector3d& d) {
     return Eigen::Vector2d(std::atan2(d.z(), std::hypot(d.x(), d.y())), std::atan2(d.y(), d.x()));
 }
@@ -85,6 +94,38 @@ bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3
     skew << 0.0, -b.z(), b.y(), b.z(), 0.0, -b.x(), -b.y(), b.x(), 0.0;
     h_pose.leftCols<3>() = -y[2] * jr;
     h_pose.rightCols<3>() = jp * camera.r_body_cam.transpose() * skew;
+    return true;
+}
+
+PoseView poseView(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
+                  const Eigen::Vector3d& position) {
+    PoseView v;
+    v.r_bw = r_wb.transpose();
+    v.r_cb = camera.r_body_cam.transpose();
+    v.r_cw = v.r_cb * v.r_bw;
+    v.position_m = position;
+    v.x_c = position + r_wb * camera.t_body_m;
+    return v;
+}
+
+bool predictInverseDepthFromView(const CameraModel& camera, const PoseView& v,
+                                 const Eigen::Vector3d& anchor, const Eigen::Vector3d& y,
+                                 const Eigen::Matrix3d& ray, Eigen::Vector2d& uv,
+                                 Eigen::Matrix<double, 2, 3>& h,
+                                 Eigen::Matrix<double, 2, 6>& h_pose) {
+    // As predictInverseDepthFromPose: b = R_wb^T (rho (x_a - p) + m) in body axes, the
+    // camera sees h_c = R_cb (b - rho t_b).
+    const Eigen::Vector3d b = v.r_bw * (y[2] * (anchor - v.position_m) + ray.col(2));
+    const Eigen::Vector3d hc = v.r_cb * (b - y[2] * camera.t_body_m);
+    Eigen::Matrix<double, 2, 3> jp;
+    if (!camera.project(hc, uv, &jp)) return false;
+    const Eigen::Matrix<double, 2, 3> jr = jp * v.r_cw;
+    h.leftCols<2>() = jr * ray.leftCols<2>();
+    h.col(2) = jr * (anchor - v.x_c);
+    Eigen::Matrix3d skew;
+    skew << 0.0, -b.z(), b.y(), b.z(), 0.0, -b.x(), -b.y(), b.x(), 0.0;
+    h_pose.leftCols<3>() = -y[2] * jr;
+    h_pose.rightCols<3>() = (jp * v.r_cb) * skew;
     return true;
 }
 

@@ -13,6 +13,7 @@
 // are allocated by the constructor; predict/observe/observeGps/estimate/health perform no heap
 // allocation (they are on the hot path). Not thread-safe: one loop thread calls it.
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -72,6 +73,15 @@ struct FastSlamParams {
     // fixes update: position = pose + offset. Random walks of the offset and of its rate per
     // square root of a second; both 0 = off (fixes then move and weight the pose directly).
     double map_offset_sigma_m_per_sqrt_s = 0.0, map_offset_rate_sigma_mps_per_sqrt_s = 0.0;
+    // The same map frame's scale error and rotation about the vertical against ENU (random
+    // walks per square root of a second; 0 = not estimated). Vision's translation scale and
+    // heading drift together with the map, so the pose's yaw in its own map cannot be
+    // corrected by a translation; a yaw of the map makes the map's displacements and the
+    // fixes' disagree across track, a scale error along track: the horizontal frame filter
+    // (offset, rate, scale, yaw) learns both from the GPS track, weighted by the fixes'
+    // sigmas over the whole baseline, and the particle's ENU heading is its map yaw plus the
+    // frame's.
+    double map_scale_sigma_per_sqrt_s = 0.0, map_yaw_sigma_rad_per_sqrt_s = 0.0;
     // Roll/pitch measured from the accelerometer's gravity direction (observeAttitude): the
     // 1-sigma error per angle the caller passes, from [slam] accel_attitude_sigma_deg (0 = off,
     // the caller then does not call it). Driving accelerations (turns: v omega / g, up to
@@ -156,7 +166,14 @@ public:
     const Pose& particlePose(int n) const { return particles_[cur_][n].pose; }
     // Particle n's map-frame offset from ENU (zero unless map_offset_* are set): its position
     // in ENU is particlePose(n).position_m + particleOffset(n).
-    Eigen::Vector3d particleOffset(int n) const { return particles_[cur_][n].offset.col(0); }
+    Eigen::Vector3d particleOffset(int n) const { return enuOffset(particles_[cur_][n]); }
+    // Particle n's map frame against ENU: scale error (ENU / map distance - 1) and rotation
+    // about the vertical (rad), zero unless map_scale_* / map_yaw_* are set. Its ENU heading
+    // is its map heading plus this yaw.
+    double particleMapScale(int n) const {
+        return std::hypot(1.0 + particles_[cur_][n].frame[4], particles_[cur_][n].frame[5]) - 1.0;
+    }
+    double particleMapYaw(int n) const { return frameYaw(particles_[cur_][n]); }
     double logWeight(int n) const { return log_w_[n]; }
     // Sets particle n's pose (its pending motion covariance cleared) and log weight.
     void setParticle(int n, const Pose& pose, double log_weight);
@@ -180,10 +197,13 @@ private:
         // Motion noise since the last measurement (optimal_proposal): the proposal's prior.
         Eigen::Matrix<double, 6, 6> pending = Eigen::Matrix<double, 6, 6>::Zero();
         double speed_scale = 1.0;  // executed / commanded speed (speed_scale_sigma)
-        // Map-frame offset per axis (offset, rate) and its 2x2 covariance.
-        Eigen::Matrix<double, 3, 2> offset = Eigen::Matrix<double, 3, 2>::Zero();
-        Eigen::Matrix2d offset_cov[3] = {Eigen::Matrix2d::Zero(), Eigen::Matrix2d::Zero(),
-                                         Eigen::Matrix2d::Zero()};
+        // Horizontal map frame against ENU (east, north offset, their rates, scale error s,
+        // rotation psi: ENU displacement = ((1 + s) R(psi)) map displacement, linearised as
+        // (I + s I + psi J)) and its covariance; the vertical offset and rate in z_offset.
+        Eigen::Matrix<double, 6, 1> frame = Eigen::Matrix<double, 6, 1>::Zero();
+        Eigen::Matrix<double, 6, 6> frame_cov = Eigen::Matrix<double, 6, 6>::Zero();
+        Eigen::Vector2d z_offset = Eigen::Vector2d::Zero();
+        Eigen::Matrix2d z_offset_cov = Eigen::Matrix2d::Zero();
         int count = 0;         // active landmarks
         int associations = 0;  // last frame
         int created = 0;       // last frame
@@ -207,8 +227,16 @@ private:
     void finishUpdate(double max_log_weight_drop);
     bool mapOffsetOn() const {
         return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
-                                            params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0);
+                                            params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0 ||
+                                            params_.map_scale_sigma_per_sqrt_s > 0.0 ||
+                                            params_.map_yaw_sigma_rad_per_sqrt_s > 0.0);
     }
+    static Eigen::Vector3d enuOffset(const Particle& p) {
+        return Eigen::Vector3d(p.frame[0], p.frame[1], p.z_offset[0]);
+    }
+    static double frameYaw(const Particle& p) { return std::atan2(p.frame[5], 1.0 + p.frame[4]); }
+    // Particle p's pose in ENU: map pose through its map frame.
+    static Pose enuPose(const Particle& p);
     int bestParticle() const;
     void buildGrid(int count);
 

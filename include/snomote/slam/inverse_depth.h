@@ -12,6 +12,8 @@ namespace snomote::slam {
 
 // Unit direction m(theta, phi) = (cos theta cos phi, cos theta sin phi, sin theta) (eq. 41).
 Eigen::Vector3d rayDirection(double elevation_rad, double azimuth_rad);
+// Columns dm/dtheta, dm/dphi and m(theta, phi): what a projection needs of the angles.
+Eigen::Matrix3d rayBasis(double elevation_rad, double azimuth_rad);
 // Elevation and azimuth of a (not necessarily unit) direction (eq. 43).
 Eigen::Vector2d rayAngles(const Eigen::Vector3d& direction);
 // World position x_a + m / rho (eq. 41). Requires rho > 0.
@@ -35,6 +37,24 @@ bool predictInverseDepthFromPose(const CameraModel& camera, const Eigen::Matrix3
                                  const Eigen::Vector3d& position_m,
                                  const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& y,
                                  Eigen::Vector2d& uv, Eigen::Matrix<double, 2, 3>& h,
+                                 Eigen::Matrix<double, 2, 6>& h_pose);
+
+// A rover pose prepared once for projecting many landmarks (predictInverseDepthFromPose's
+// per-pose part).
+struct PoseView {
+    Eigen::Matrix3d r_bw;   // world -> body
+    Eigen::Matrix3d r_cw;   // world -> camera
+    Eigen::Matrix3d r_cb;   // body -> camera
+    Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+    Eigen::Vector3d x_c = Eigen::Vector3d::Zero();  // camera centre in the world
+};
+PoseView poseView(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
+                  const Eigen::Vector3d& position_m);
+// predictInverseDepthFromPose with the pose prepared and the landmark's rayBasis given.
+bool predictInverseDepthFromView(const CameraModel& camera, const PoseView& view,
+                                 const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& y,
+                                 const Eigen::Matrix3d& ray, Eigen::Vector2d& uv,
+                                 Eigen::Matrix<double, 2, 3>& h,
                                  Eigen::Matrix<double, 2, 6>& h_pose);
 
 struct LandmarkInit {

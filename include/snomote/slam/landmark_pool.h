@@ -18,6 +18,9 @@ struct Landmark {
     Eigen::Vector3d anchor_m = Eigen::Vector3d::Zero();  // x_a, camera position at first sight
     Eigen::Vector3d y = Eigen::Vector3d::Zero();         // (theta, phi, rho), eq. 40
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    // rayBasis(y): dm/dtheta, dm/dphi, m, refreshed whenever y changes, so the projection
+    // passes (association, every proposal iteration, the EKF update) need no sin/cos.
+    Eigen::Matrix3d ray = Eigen::Matrix3d::Zero();
     Descriptor descriptor{};
     uint32_t id = 0;    // same for all copies of one landmark
     uint32_t refs = 0;  // particles holding this slot; 0 = free

@@ -457,6 +457,53 @@ TEST(FastSlam, AttitudeMeasurementPullsRollPitchAndLeavesYaw) {
     EXPECT_EQ(f.health().attitude_updates, 30u);
 }
 
+// The map frame's scale and yaw (map_scale_* / map_yaw_*): the particles' own map says the
+// rover drove east at the commanded 1 m/s; the fixes (1 m sigma) show it 4 % faster on a
+// heading 6 degrees left of that, then 90 degrees later (so offset rate, scale and yaw are
+// told apart). The frame filter learns the scale and the yaw from the track, the estimate's
+// heading and position follow, the poses stay in their map.
+TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
+    const int kN = 8;
+    FastSlamParams p = proposalParams(kN, true);
+    p.position_sigma_m_per_sqrt_s = 0.01;
+    p.z_sigma_m_per_sqrt_s = 0.01;
+    p.yaw_sigma_rad_per_sqrt_s = 0.0;
+    p.yaw_rate_sigma_rps = 0.0;
+    p.tilt_sigma_rad_per_sqrt_s = 0.0;
+    p.speed_sigma_frac = 0.0;
+    p.speed_sigma_min_mps = 0.0;
+    p.map_offset_sigma_m_per_sqrt_s = 0.02;
+    p.map_scale_sigma_per_sqrt_s = 0.002;
+    p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const double yaw_err = 6.0 * kPi / 180, scale = 1.04, dt = 0.1;
+    Eigen::Vector2d truth(0, 0);
+    double heading = 0.0;  // map heading
+    for (int k = 1; k <= 1600; ++k) {
+        const double w = (k > 600 && k <= 757) ? 0.1 : 0.0;  // a 90-degree left turn
+        ASSERT_TRUE(f.predict(Control{1.0, w}, dt));
+        heading += w * dt;
+        truth += scale * dt * Eigen::Vector2d(std::cos(heading + yaw_err), std::sin(heading + yaw_err));
+        if (k % 10 == 0) {
+            ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(truth.x() + n01(rng), truth.y() + n01(rng), 0.0),
+                                        Eigen::Vector3d(1, 1, 0)));
+        }
+    }
+    for (int n = 0; n < kN; ++n) {
+        EXPECT_NEAR(f.particleMapYaw(n), yaw_err, 1.0 * kPi / 180) << n;
+        EXPECT_NEAR(f.particleMapScale(n), scale - 1.0, 0.01) << n;
+        EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], heading, 1e-9) << n;
+    }
+    const Estimate e = f.estimate();
+    EXPECT_NEAR(std::remainder(rollPitchYaw(e.mean.orientation)[2] - heading - yaw_err, 2 * kPi), 0.0,
+                1.0 * kPi / 180);
+    EXPECT_LT((e.mean.position_m.head<2>() - truth).norm(), 1.0);
+    EXPECT_GT(e.covariance(5, 5), 0.0);  // the frame's yaw variance is in the estimate
+}
+
 // Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
 // in the executed motion, camera frames at 5 Hz and noisy GPS at 1 Hz.
 struct ClosedLoopResult {

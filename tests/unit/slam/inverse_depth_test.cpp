@@ -179,6 +179,19 @@ TEST(InverseDepth, PoseJacobianMatchesFiniteDifferences) {
         ASSERT_TRUE(predictInverseDepth(cam, r_cw, p + r_wb * cam.t_body_m, anchor, y, uv_ref, h_ref));
         EXPECT_TRUE(uv0.isApprox(uv_ref, 1e-12));
         EXPECT_TRUE(h.isApprox(h_ref, 1e-12));
+        // The prepared-pose form with the cached ray basis (the filter's hot path) agrees.
+        {
+            Eigen::Vector2d uv_v;
+            Eigen::Matrix<double, 2, 3> h_v;
+            Eigen::Matrix<double, 2, 6> hp_v;
+            ASSERT_TRUE(predictInverseDepthFromView(cam, poseView(cam, r_wb, p), anchor, y,
+                                                    rayBasis(y[0], y[1]), uv_v, h_v, hp_v));
+            EXPECT_TRUE(uv_v.isApprox(uv0, 1e-12));
+            EXPECT_TRUE(h_v.isApprox(h, 1e-10));
+            EXPECT_TRUE(hp_v.isApprox(hp, 1e-10));
+            const Eigen::Matrix3d rb = rayBasis(y[0], y[1]);
+            EXPECT_TRUE(rb.col(2).isApprox(rayDirection(y[0], y[1]), 1e-15));
+        }
         const double eps = 1e-6;
         for (int k = 0; k < 6; ++k) {
             Eigen::Vector3d dp = Eigen::Vector3d::Zero(), dth = Eigen::Vector3d::Zero();
