@@ -1,7 +1,6 @@
 #include "snomote/slam/fast_slam.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -36,13 +35,22 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
     return s;
 }
 
+// Bit count of a 64-bit word, inline (SWAR): without a popcount instruction in the target's
+// baseline (x86-64 without -mpopcnt) std::popcount is a libgcc call, 18 % of a frame update.
+inline int popcount64(uint64_t x) {
+    x -= (x >> 1) & 0x5555555555555555ull;
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+}
+
 int hamming(const Descriptor& a, const Descriptor& b) {
     int d = 0;
     for (size_t i = 0; i < a.size(); i += 8) {
         uint64_t x, y;
         std::memcpy(&x, a.data() + i, 8);
         std::memcpy(&y, b.data() + i, 8);
-        d += std::popcount(x ^ y);
+        d += popcount64(x ^ y);
     }
     return d;
 }
@@ -385,8 +393,8 @@ void FastSlam::observeParticle(int n, int count) {
         Eigen::Vector2d uv;
         Eigen::Matrix<double, 2, 3> h;
         Eigen::Matrix<double, 2, 6> hx;
-        if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx) ||
-            !cam.inImage(uv))
+        if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx,
+                                         /*in_image_only=*/true))
             continue;  // not expected in this frame: neither observed nor missed
         // Innovation covariance: landmark + pixel, and the pose's pending uncertainty when the
         // proposal will absorb it (the gate must hold the truth wherever the pose is).

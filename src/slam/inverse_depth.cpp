@@ -112,13 +112,14 @@ bool predictInverseDepthFromView(const CameraModel& camera, const PoseView& v,
                                  const Eigen::Vector3d& anchor, const Eigen::Vector3d& y,
                                  const Eigen::Matrix3d& ray, Eigen::Vector2d& uv,
                                  Eigen::Matrix<double, 2, 3>& h,
-                                 Eigen::Matrix<double, 2, 6>& h_pose) {
+                                 Eigen::Matrix<double, 2, 6>& h_pose, bool in_image_only) {
     // As predictInverseDepthFromPose: b = R_wb^T (rho (x_a - p) + m) in body axes, the
     // camera sees h_c = R_cb (b - rho t_b).
     const Eigen::Vector3d b = v.r_bw * (y[2] * (anchor - v.position_m) + ray.col(2));
     const Eigen::Vector3d hc = v.r_cb * (b - y[2] * camera.t_body_m);
     Eigen::Matrix<double, 2, 3> jp;
     if (!camera.project(hc, uv, &jp)) return false;
+    if (in_image_only && !camera.inImage(uv)) return false;
     const Eigen::Matrix<double, 2, 3> jr = jp * v.r_cw;
     h.leftCols<2>() = jr * ray.leftCols<2>();
     h.col(2) = jr * (anchor - v.x_c);

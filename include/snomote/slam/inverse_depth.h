@@ -50,12 +50,13 @@ struct PoseView {
 };
 PoseView poseView(const CameraModel& camera, const Eigen::Matrix3d& r_wb,
                   const Eigen::Vector3d& position_m);
-// predictInverseDepthFromPose with the pose prepared and the landmark's rayBasis given.
+// predictInverseDepthFromPose with the pose prepared and the landmark's rayBasis given. With
+// in_image_only it also returns false (Jacobians not computed) when uv falls outside the image.
 bool predictInverseDepthFromView(const CameraModel& camera, const PoseView& view,
                                  const Eigen::Vector3d& anchor_m, const Eigen::Vector3d& y,
                                  const Eigen::Matrix3d& ray, Eigen::Vector2d& uv,
                                  Eigen::Matrix<double, 2, 3>& h,
-                                 Eigen::Matrix<double, 2, 6>& h_pose);
+                                 Eigen::Matrix<double, 2, 6>& h_pose, bool in_image_only = false);
 
 struct LandmarkInit {
     Eigen::Vector3d y = Eigen::Vector3d::Zero();

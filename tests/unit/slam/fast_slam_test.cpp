@@ -513,7 +513,8 @@ struct ClosedLoopResult {
     double mean_associations = 0;
 };
 
-ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_after_warmup) {
+ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_after_warmup,
+                               bool attitude = false) {
     test::SyntheticWorld world(11, -40, 100, -40, 100, 0.08, 40);
     std::mt19937_64 rng(5);
     std::normal_distribution<double> n01(0.0, 1.0);
@@ -540,6 +541,7 @@ ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_aft
         world.observe(f.params().camera, truth, 1.0, 40.0, 80, obs);
         if (k == 25 && allocs_after_warmup) counter = std::make_unique<snomote::test::AllocCounter>();
         f.predict(u, dt);
+        if (attitude && k % 2 == 0) f.observeAttitude(0.0, 0.0, 0.02);  // flat world: level
         f.observe(obs);
         if (k % 5 == 0) {
             const Eigen::Vector3d gps = truth.position_m + Eigen::Vector3d(gps_sigma * n01(rng),
@@ -589,6 +591,17 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     uint64_t allocs = 99;
     runClosedLoop(f, 10.0, &allocs);
     EXPECT_EQ(allocs, 0u);
+    // With the map frame filter (offset, rate, scale, yaw) and the accelerometer attitude.
+    FastSlamParams p = smallParams(10);
+    p.map_offset_sigma_m_per_sqrt_s = 0.05;
+    p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
+    p.map_scale_sigma_per_sqrt_s = 0.004;
+    p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
+    FastSlam g(p);
+    allocs = 99;
+    runClosedLoop(g, 10.0, &allocs, true);
+    EXPECT_EQ(allocs, 0u);
+    EXPECT_GT(g.health().attitude_updates, 0u);
 }
 
 }  // namespace
