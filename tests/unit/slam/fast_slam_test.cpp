@@ -402,6 +402,108 @@ TEST(FastSlam, GpsWithMapOffsetMovesTheOffsetNotThePose) {
     EXPECT_NEAR(e.best.position_m.x(), 3.0 * k, 1e-9);
 }
 
+// The accelerometer's roll/pitch (observeAttitude): particles tilted up to 6 degrees either
+// way converge on the measured roll and pitch within a few updates; their headings (a rotation
+// about the vertical, which gravity does not see) stay where they were; the first update
+// weights the particle closest to the measurement highest.
+TEST(FastSlam, AttitudeMeasurementPullsRollPitchAndLeavesYaw) {
+    const int kN = 25;
+    FastSlamParams p = proposalParams(kN, true);
+    p.tilt_sigma_rad_per_sqrt_s = 1.0 * kPi / 180;
+    p.yaw_sigma_rad_per_sqrt_s = 3.0 * kPi / 180;  // heading far less certain than tilt
+    p.resample_ess_frac = 0.0;                     // keep particle n = particle n
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    const double deg = kPi / 180, roll_z = 2.0 * deg, pitch_z = -3.0 * deg, sigma = 0.5 * deg;
+    std::vector<double> yaw0(kN);
+    int closest = -1;
+    double closest_d = 1e9;
+    for (int n = 0; n < kN; ++n) {
+        const double roll = (-6.0 + 12.0 * (n % 5) / 4.0) * deg;
+        const double pitch = (-6.0 + 12.0 * (n / 5) / 4.0) * deg;
+        yaw0[n] = (30.0 + 2.0 * (n % 3)) * deg;
+        Pose pose = poseAt(1.0, 2.0);
+        pose.orientation = Eigen::AngleAxisd(yaw0[n], Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX());
+        f.setParticle(n, pose, 0.0);
+        const double d = std::hypot(roll - roll_z, pitch - pitch_z);
+        if (d < closest_d) closest_d = d, closest = n;
+    }
+    EXPECT_FALSE(f.observeAttitude(roll_z, pitch_z, 0.0));  // sigma 0: not a measurement
+    for (int it = 0; it < 30; ++it) {
+        ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 0.5));
+        ASSERT_TRUE(f.observeAttitude(roll_z, pitch_z, sigma));
+        if (it == 0) {
+            for (int n = 0; n < kN; ++n) EXPECT_LE(f.logWeight(n), f.logWeight(closest)) << n;
+            EXPECT_LT(f.logWeight(0), f.logWeight(closest) - 10.0);  // 8.5 deg off
+        }
+    }
+    for (int n = 0; n < kN; ++n) {
+        const Eigen::Vector3d rpy = rollPitchYaw(f.particlePose(n).orientation);
+        EXPECT_NEAR(rpy[0], roll_z, 0.3 * deg) << n;
+        EXPECT_NEAR(rpy[1], pitch_z, 0.3 * deg) << n;
+        // Heading untouched to first order (second order in an 8-degree tilt change: 0.6).
+        EXPECT_NEAR(rpy[2], yaw0[n], 1.0 * deg) << n;
+        EXPECT_NEAR(f.particlePose(n).orientation.norm(), 1.0, 1e-12);
+        // The pending covariance is the posterior: roll and pitch tighter than one reading.
+        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]), tp = std::tan(rpy[1]);
+        Eigen::Matrix<double, 2, 3> e;
+        e << 1.0, sr * tp, cr * tp, 0.0, cr, -sr;
+        const Eigen::Matrix2d rp = e * f.pendingCovariance(n).bottomRightCorner<3, 3>() * e.transpose();
+        EXPECT_LT(rp(0, 0), std::pow(sigma, 2)) << n;
+        EXPECT_LT(rp(1, 1), std::pow(sigma, 2)) << n;
+    }
+    EXPECT_EQ(f.health().attitude_updates, 30u);
+}
+
+// The map frame's scale and yaw (map_scale_* / map_yaw_*): the particles' own map says the
+// rover drove east at the commanded 1 m/s; the fixes (1 m sigma) show it 4 % faster on a
+// heading 6 degrees left of that, then 90 degrees later (so offset rate, scale and yaw are
+// told apart). The frame filter learns the scale and the yaw from the track, the estimate's
+// heading and position follow, the poses stay in their map.
+TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
+    const int kN = 8;
+    FastSlamParams p = proposalParams(kN, true);
+    p.position_sigma_m_per_sqrt_s = 0.01;
+    p.z_sigma_m_per_sqrt_s = 0.01;
+    p.yaw_sigma_rad_per_sqrt_s = 0.0;
+    p.yaw_rate_sigma_rps = 0.0;
+    p.tilt_sigma_rad_per_sqrt_s = 0.0;
+    p.speed_sigma_frac = 0.0;
+    p.speed_sigma_min_mps = 0.0;
+    p.map_offset_sigma_m_per_sqrt_s = 0.02;
+    p.map_scale_sigma_per_sqrt_s = 0.002;
+    p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const double yaw_err = 6.0 * kPi / 180, scale = 1.04, dt = 0.1;
+    Eigen::Vector2d truth(0, 0);
+    double heading = 0.0;  // map heading
+    for (int k = 1; k <= 1600; ++k) {
+        const double w = (k > 600 && k <= 757) ? 0.1 : 0.0;  // a 90-degree left turn
+        ASSERT_TRUE(f.predict(Control{1.0, w}, dt));
+        heading += w * dt;
+        truth += scale * dt * Eigen::Vector2d(std::cos(heading + yaw_err), std::sin(heading + yaw_err));
+        if (k % 10 == 0) {
+            ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(truth.x() + n01(rng), truth.y() + n01(rng), 0.0),
+                                        Eigen::Vector3d(1, 1, 0)));
+        }
+    }
+    for (int n = 0; n < kN; ++n) {
+        EXPECT_NEAR(f.particleMapYaw(n), yaw_err, 1.0 * kPi / 180) << n;
+        EXPECT_NEAR(f.particleMapScale(n), scale - 1.0, 0.01) << n;
+        EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], heading, 1e-9) << n;
+    }
+    const Estimate e = f.estimate();
+    EXPECT_NEAR(std::remainder(rollPitchYaw(e.mean.orientation)[2] - heading - yaw_err, 2 * kPi), 0.0,
+                1.0 * kPi / 180);
+    EXPECT_LT((e.mean.position_m.head<2>() - truth).norm(), 1.0);
+    EXPECT_GT(e.covariance(5, 5), 0.0);  // the frame's yaw variance is in the estimate
+}
+
 // Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
 // in the executed motion, camera frames at 5 Hz and noisy GPS at 1 Hz.
 struct ClosedLoopResult {
@@ -411,7 +513,8 @@ struct ClosedLoopResult {
     double mean_associations = 0;
 };
 
-ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_after_warmup) {
+ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_after_warmup,
+                               bool attitude = false) {
     test::SyntheticWorld world(11, -40, 100, -40, 100, 0.08, 40);
     std::mt19937_64 rng(5);
     std::normal_distribution<double> n01(0.0, 1.0);
@@ -438,6 +541,7 @@ ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_aft
         world.observe(f.params().camera, truth, 1.0, 40.0, 80, obs);
         if (k == 25 && allocs_after_warmup) counter = std::make_unique<snomote::test::AllocCounter>();
         f.predict(u, dt);
+        if (attitude && k % 2 == 0) f.observeAttitude(0.0, 0.0, 0.02);  // flat world: level
         f.observe(obs);
         if (k % 5 == 0) {
             const Eigen::Vector3d gps = truth.position_m + Eigen::Vector3d(gps_sigma * n01(rng),
@@ -487,6 +591,17 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     uint64_t allocs = 99;
     runClosedLoop(f, 10.0, &allocs);
     EXPECT_EQ(allocs, 0u);
+    // With the map frame filter (offset, rate, scale, yaw) and the accelerometer attitude.
+    FastSlamParams p = smallParams(10);
+    p.map_offset_sigma_m_per_sqrt_s = 0.05;
+    p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
+    p.map_scale_sigma_per_sqrt_s = 0.004;
+    p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
+    FastSlam g(p);
+    allocs = 99;
+    runClosedLoop(g, 10.0, &allocs, true);
+    EXPECT_EQ(allocs, 0u);
+    EXPECT_GT(g.health().attitude_updates, 0u);
 }
 
 }  // namespace
