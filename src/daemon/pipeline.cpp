@@ -140,6 +140,7 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, SensorSource
 void Pipeline::sense(int64_t now_ns) {
     now_ns_ = now_ns;
     fix_new_ = false;
+    attitude_new_ = false;
     if (gps_) {
         gps_->poll(now_ns);
         const uint64_t fixes = gps_->parserCounters().fixes;
@@ -152,7 +153,8 @@ void Pipeline::sense(int64_t now_ns) {
     if (sample_new_) {
         // The attitude keeps its last plausible value while the rover is shaken.
         double roll = 0.0, pitch = 0.0;
-        if (attitudeFromAccel(sample_.accel_g, roll, pitch)) {
+        attitude_new_ = attitudeFromAccel(sample_.accel_g, roll, pitch);
+        if (attitude_new_) {
             roll_rad_ = roll;
             pitch_rad_ = pitch;
         }
@@ -197,6 +199,11 @@ void Pipeline::localize(int64_t now_ns) {
     const std::span<const slam::Observation> corners = vision_->newObservations();
     if (!corners.empty()) slam_->observe(corners);
     if (fix_new_) slam_->observeGps(gps_->latestFix());
+    // The accelerometer's roll and pitch hold the particles' attitude where the corners do not
+    // (slam.accel_attitude_sigma_deg, 0 = off).
+    const double attitude_sigma_rad = slam_->params().attitude_sigma_rad;
+    if (attitude_new_ && attitude_sigma_rad > 0.0)
+        slam_->observeAttitude(roll_rad_, pitch_rad_, attitude_sigma_rad);
 }
 
 void Pipeline::updateMission(int64_t now_ns) {

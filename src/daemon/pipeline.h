@@ -6,7 +6,7 @@
 //   capture, enhance, horizon, slope, features   camera frame -> slope grid and ground
 //             corners (vision_stage.h)
 //   localize  FastSLAM: motion model from the last command, then the frame's corners
-//             (features.enabled) and each new GPS fix
+//             (features.enabled), each new GPS fix and the accelerometer's roll and pitch
 //   mission   base camp -> waypoints -> goal state machine (src/mission)
 //   control   DAMN goal pursuit toward the mission's target and slope avoidance on the
 //             camera's slope grid -> DriveCommand (src/control)
@@ -135,6 +135,7 @@ private:
     bool tapped_ = false;
     msg::WeatherSample sample_;
     double roll_rad_ = 0.0, pitch_rad_ = 0.0;  // chassis attitude from the accelerometer
+    bool attitude_new_ = false;                 // roll_rad_/pitch_rad_ measured on this tick
     bool sample_new_ = false;
     size_t gps_fixes_seen_ = 0;
     bool fix_new_ = false;
