@@ -26,6 +26,8 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.cues.alpha_above = h.alpha_above_per_level;
     p.cues.column_margin = h.column_margin_levels;
     p.cues.weight_floor = h.weight_floor;
+    p.cues.region_exponent = h.region_exponent;
+    p.sky_band_frac = h.sky_band_frac;
     p.predicted_sigma_frac = h.predicted_sigma_frac;
     p.below_sigma_frac = h.below_sigma_frac;
     p.extend.jump_penalty = h.jump_penalty;

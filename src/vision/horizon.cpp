@@ -60,6 +60,8 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     work_size_ = cv::Size(std::max(8, static_cast<int>(std::lround(frame_size.width * scale_))),
                           std::max(8, static_cast<int>(std::lround(frame_size.height * scale_))));
     params_.cues.sigma_px = std::max(1.0, params.predicted_sigma_frac * work_size_.height);
+    params_.cues.sky_band_rows =
+        static_cast<int>(std::lround(params.sky_band_frac * work_size_.height));
     params_.cues.sigma_below_px =
         params.below_sigma_frac > 0.0 ? std::max(1.0, params.below_sigma_frac * work_size_.height)
                                       : 0.0;
@@ -148,6 +150,7 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
         return true;
     }
     scorer_->setFrame(blurred_, q_s, params_.cues);
+    scorer_->setRegionModels(hist);
     buildSegments();
     int best = -1;
     for (size_t i = 0; i < segments_.size(); ++i) {

@@ -176,13 +176,17 @@ void simplifyRdp(const cv::Point* pts, int n, double epsilon_px, std::vector<int
 }
 
 SegmentScorer::SegmentScorer(cv::Size size)
-    : size_(size), col_count_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
+    : size_(size),
+      col_count_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
+      sky_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
+      ground_below_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
 
 bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params) {
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
     gray_ = gray;
     seed_ = seed;
     params_ = params;
+    regions_ = false;
     // Eq. 14: A(i, j) = 1 inside the centre 50% range of the seed, (Q_S(1), Q_S(3)), widened
     // by a small margin so that an 8-bit quantised, very uniform seed keeps a usable range.
     // col_count_(y, x) = sum of A over rows y..height-1 of column x, so eq. 15 costs one
@@ -199,6 +203,64 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
         below = c;
     }
     return true;
+}
+
+void SegmentScorer::setRegionModels(const Histogram& seed_hist) {
+    // The sky model: the top band of the frame, which shows sky in nearly every frame as the
+    // seed shows ground. Each gray level (in bins of 8, so sparse histograms still compare)
+    // is sky-like where the band's share of it exceeds the seed's.
+    const int band = std::clamp(params_.sky_band_rows, 0, size_.height);
+    if (band == 0 || params_.region_exponent <= 0.0) return;
+    constexpr int kBins = 32;
+    std::array<uint32_t, kBins> top{};
+    std::array<uint64_t, kBins> seed{};
+    uint64_t n_seed = 0;
+    for (int y = 0; y < band; ++y) {
+        const uint8_t* g = gray_.ptr<uint8_t>(y);
+        for (int x = 0; x < size_.width; ++x) ++top[static_cast<size_t>(g[x] >> 3)];
+    }
+    const uint64_t n_top = static_cast<uint64_t>(band) * static_cast<uint64_t>(size_.width);
+    for (int g = 0; g < 256; ++g) {
+        seed[static_cast<size_t>(g >> 3)] += seed_hist[static_cast<size_t>(g)];
+        n_seed += seed_hist[static_cast<size_t>(g)];
+    }
+    if (n_seed == 0) return;
+    // Gray levels neither model has seen go to the nearer model's median.
+    uint64_t cum = 0;
+    int top_median = 0;
+    while (top_median < kBins - 1 && (cum += top[static_cast<size_t>(top_median)]) * 2 < n_top)
+        ++top_median;
+    const int top_median_level = 8 * top_median + 4;
+    for (int g = 0; g < 256; ++g) {
+        const auto b = static_cast<size_t>(g >> 3);
+        // Compare top[b] / n_top with seed[b] / n_seed without division.
+        const uint64_t t = static_cast<uint64_t>(top[b]) * n_seed;
+        const uint64_t s = seed[b] * n_top;
+        bool sky = t > s;
+        if (t == 0 && s == 0)
+            sky = static_cast<float>(std::abs(g - top_median_level)) <
+                  std::abs(static_cast<float>(g) - seed_.q2);
+        sky_lut_[static_cast<size_t>(g)] = sky ? 1 : 0;
+    }
+    const int w = size_.width;
+    const int h = size_.height;
+    int32_t* above = sky_above_.ptr<int32_t>(0);
+    std::fill(above, above + w, 0);
+    for (int y = 0; y < h; ++y) {
+        const uint8_t* g = gray_.ptr<uint8_t>(y);
+        int32_t* c = sky_above_.ptr<int32_t>(y + 1);
+        for (int x = 0; x < w; ++x) c[x] = above[x] + sky_lut_[g[x]];
+        above = c;
+    }
+    int32_t* below = ground_below_.ptr<int32_t>(h);
+    std::fill(below, below + w, 0);
+    for (int y = h - 1; y >= 0; --y) {
+        const uint8_t* g = gray_.ptr<uint8_t>(y);
+        int32_t* c = ground_below_.ptr<int32_t>(y);
+        for (int x = 0; x < w; ++x) c[x] = below[x] + (1 - sky_lut_[g[x]]);
+        below = c;
+    }
+    regions_ = true;
 }
 
 float SegmentScorer::weightLength(const Segment& s) const {
@@ -288,13 +350,41 @@ float SegmentScorer::weightDistance(const Segment& s, const HorizonLine& predict
     return clampWeight(sum / n, params_.weight_floor);
 }
 
+float SegmentScorer::weightRegion(const Segment& s) const {
+    // How well the segment splits its columns into a sky-like part above and a ground-like
+    // part below. Eq. 12-15 compare only with the seed, and near snow often differs from a
+    // shaded hill face as much as from the overcast sky, so an edge inside the terrain or at
+    // a cloud scores as high as the horizon; the sky model is meant to separate them (above a
+    // crest lies more ground, below a cloud edge more sky). Measured, it does only in part,
+    // where sky and snow differ in gray level (src/vision/README.md), so it is off by default.
+    if (!regions_) return 1.0F;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
+    const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
+    const int gap = params_.band_gap_px;
+    int64_t sky = 0, n_above = 0, ground = 0, n_below = 0;
+    for (int x = x0; x <= x1; ++x) {
+        const int r = static_cast<int>(std::floor(s.rowAt(static_cast<float>(x))));
+        const int ya = std::clamp(r - gap + 1, 0, size_.height);  // rows 0..ya-1 above
+        const int yb = std::clamp(r + gap, 0, size_.height);      // rows yb.. below
+        sky += sky_above_.ptr<int32_t>(ya)[x];
+        n_above += ya;
+        ground += ground_below_.ptr<int32_t>(yb)[x];
+        n_below += size_.height - yb;
+    }
+    const double f_above = n_above > 0 ? static_cast<double>(sky) / static_cast<double>(n_above) : 1.0;
+    const double f_below =
+        n_below > 0 ? static_cast<double>(ground) / static_cast<double>(n_below) : 0.0;
+    return clampWeight(std::pow(f_above * f_below, params_.region_exponent), params_.weight_floor);
+}
+
 void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
     s.w_len = weightLength(s);
     s.w_below = weightBelow(s);
     s.w_above = weightAbove(s);
     s.w_column = weightColumn(s);
     s.w_dist = weightDistance(s, predicted);
-    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist;
+    s.w_region = weightRegion(s);
+    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region;
 }
 
 namespace {

@@ -391,11 +391,12 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 if (n_true > 0)
                     std::fprintf(stderr,
                                  "  true (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
-                                 "above %.2f column %.2f dist %.2f\n",
+                                 "above %.2f column %.2f dist %.2f region %.2f\n",
                                  double(best_true.a.x), double(best_true.a.y), double(best_true.b.x),
                                  double(best_true.b.y), double(best_true.weight), double(best_true.w_len),
                                  double(best_true.w_below), double(best_true.w_above),
-                                 double(best_true.w_column), double(best_true.w_dist));
+                                 double(best_true.w_column), double(best_true.w_dist),
+                                 double(best_true.w_region));
                 std::fprintf(stderr, "  true candidates %d, best true w %.4f, best w %.4f\n", n_true,
                              double(w_true), double(w_all));
                 // The three best candidates with their weights (working pixels), to see why.
@@ -406,11 +407,12 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 for (size_t k = 0; k < std::min<size_t>(3, c.size()); ++k)
                     std::fprintf(stderr,
                                  "  cand (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
-                                 "above %.2f column %.2f dist %.2f\n",
+                                 "above %.2f column %.2f dist %.2f region %.2f\n",
                                  double(c[k].a.x), double(c[k].a.y), double(c[k].b.x),
                                  double(c[k].b.y), double(c[k].weight), double(c[k].w_len),
                                  double(c[k].w_below), double(c[k].w_above),
-                                 double(c[k].w_column), double(c[k].w_dist));
+                                 double(c[k].w_column), double(c[k].w_dist),
+                                 double(c[k].w_region));
             }
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);

@@ -46,10 +46,12 @@ struct HorizonParams {
     double predicted_sigma_frac = 0.35;
     // The same below the predicted horizon (0 = predicted_sigma_frac).
     double below_sigma_frac = 0.04;
+    // Height of the top band that gives the split cue's sky model, fraction of the height.
+    double sky_band_frac = 0.2;
     CueParams cues;  // eq. 12-16; cues.sigma_px is set from predicted_sigma_frac
     ExtendParams extend;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
-    double min_confidence = 0.002;
+    double min_confidence = 0.0006;
 };
 
 // The [horizon] section of the configuration.

@@ -64,6 +64,7 @@ struct Segment {
     float w_above = 0.0F;   // eq. 13
     float w_column = 0.0F;  // eq. 14-15
     float w_dist = 0.0F;    // eq. 16
+    float w_region = 1.0F;  // sky-like above and ground-like below (two-model split)
     float weight = 0.0F;    // their product
     float length() const;
     float slope() const;            // dy/dx
@@ -96,6 +97,10 @@ struct CueParams {
     double sigma_px = 80.0;        // sigma of the Gaussian kernel of eq. 16
     // Sigma of eq. 16 for segments below the predicted horizon; <= 0: sigma_px on both sides.
     double sigma_below_px = 0.0;
+    // Split cue: rows [0, sky_band_rows) give the sky model (the seed gives the ground model);
+    // W_region = (sky-like share above * ground-like share below)^region_exponent; 0 = off.
+    int sky_band_rows = 24;
+    double region_exponent = 0.0;
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and
@@ -108,6 +113,11 @@ class SegmentScorer {
     // Hot path. Prepares a frame: `gray` (CV_8UC1, the constructor's size) and the seed
     // statistics Q_S. Returns false on a wrong frame.
     bool setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params);
+    // Hot path, after setFrame: the split cue's two models, the ground from the seed's
+    // histogram and the sky from the top band of the frame. Without it W_region is 1.
+    void setRegionModels(const Histogram& seed_hist);
+    // Whether gray level g is classed sky-like (false: ground-like) by the last models.
+    bool skyLike(int g) const { return sky_lut_[static_cast<size_t>(g & 255)] != 0; }
 
     // Fills the five weights of `s` and their product. `predicted` is the horizon predicted
     // from the camera pose. Hot path.
@@ -119,6 +129,7 @@ class SegmentScorer {
     float weightAbove(const Segment& s) const;                                   // eq. 13
     float weightColumn(const Segment& s) const;                                  // eq. 14-15
     float weightDistance(const Segment& s, const HorizonLine& predicted) const;  // eq. 16
+    float weightRegion(const Segment& s) const;  // split cue, not in the thesis
     // Quartiles of the band below (below = true) or above the segment; false when the band
     // lies outside the image.
     bool bandQuartiles(const Segment& s, bool below, Quartiles& out) const;
@@ -127,6 +138,10 @@ class SegmentScorer {
     cv::Size size_;
     cv::Mat gray_;       // header onto the caller's frame
     cv::Mat col_count_;  // CV_32S (rows+1) x cols: seed-coloured pixels from row y down
+    cv::Mat sky_above_;     // CV_32S (rows+1) x cols: sky-like pixels in rows 0..y-1
+    cv::Mat ground_below_;  // CV_32S (rows+1) x cols: ground-like pixels in rows y..rows-1
+    std::array<uint8_t, 256> sky_lut_{};
+    bool regions_ = false;
     Quartiles seed_;
     CueParams params_;
 };

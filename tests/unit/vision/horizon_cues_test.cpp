@@ -209,10 +209,49 @@ TEST_F(WeightsTest, DistanceKernelIsNarrowerBelowThePrediction) {  // eq. 16
     EXPECT_NEAR(scorer_.weightDistance(seg(50, 120, 150, 120), pred), std::exp(-0.5), 1e-6);
 }
 
+// The split cue: the top 24 rows (all sky, 200) are the sky model, the seed's histogram (all
+// ground, 120) the ground model; the weight is the sky-like share above the segment times the
+// ground-like share below it, band_gap_px (2) rows from the segment on either side.
+TEST_F(WeightsTest, RegionIsSkyAboveTimesGroundBelow) {
+    CueParams p = params_;
+    p.sky_band_rows = 24;
+    p.region_exponent = 1.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    // Without the models the cue is neutral.
+    EXPECT_FLOAT_EQ(scorer_.weightRegion(seg(50, 50, 150, 50)), 1.0F);
+    Histogram seed_hist;
+    seed_hist.fill(0);
+    seed_hist[120] = 1000;
+    scorer_.setRegionModels(seed_hist);
+    EXPECT_TRUE(scorer_.skyLike(200));
+    EXPECT_FALSE(scorer_.skyLike(120));
+    EXPECT_TRUE(scorer_.skyLike(199));  // same bin of 8 levels as 200
+    EXPECT_TRUE(scorer_.skyLike(250));  // seen by neither: nearer the sky's median (204)
+    EXPECT_FALSE(scorer_.skyLike(40));  // nearer the seed's median (120)
+    // On the boundary: rows 0..97 all sky, rows 101..239 all ground.
+    EXPECT_FLOAT_EQ(scorer_.weightRegion(seg(50, 99.5F, 150, 99.5F)), 1.0F);
+    // In the sky (row 50): rows 52..239 below, of which 100..239 (140) are ground.
+    EXPECT_NEAR(scorer_.weightRegion(seg(50, 50, 150, 50)), 140.0 / 188.0, 1e-6);
+    // In the ground (row 180): rows 0..178 above, of which 0..99 (100) are sky.
+    EXPECT_NEAR(scorer_.weightRegion(seg(50, 180, 150, 180)), 100.0 / 179.0, 1e-6);
+    // The exponent sharpens it.
+    p.region_exponent = 2.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setRegionModels(seed_hist);
+    EXPECT_NEAR(scorer_.weightRegion(seg(50, 50, 150, 50)), (140.0 / 188.0) * (140.0 / 188.0),
+                1e-6);
+    // Off: exponent 0.
+    p.region_exponent = 0.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setRegionModels(seed_hist);
+    EXPECT_FLOAT_EQ(scorer_.weightRegion(seg(50, 50, 150, 50)), 1.0F);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});
-    EXPECT_FLOAT_EQ(s.weight, s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist);
+    EXPECT_FLOAT_EQ(s.weight,
+                    s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region);
     Segment sky = seg(40, 50, 200, 50);
     scorer_.score(sky, HorizonLine{99.5, 0.0});
     EXPECT_GT(s.weight, 5.0F * sky.weight);
