@@ -55,6 +55,23 @@ int hamming(const Descriptor& a, const Descriptor& b) {
     return d;
 }
 
+// Innovation covariance of a landmark's predicted pixel: its own covariance through h, plus
+// the pose's pending covariance through hx when `pose_cov` is given (the proposal absorbs it),
+// plus the pixel noise. False when it is not positive definite; else s, its determinant and
+// inverse.
+bool innovationCovariance(const Eigen::Matrix<double, 2, 3>& h, const Eigen::Matrix3d& lm_cov,
+                          const Eigen::Matrix<double, 2, 6>& hx, const Mat6* pose_cov,
+                          double var_px, Eigen::Matrix2d& s, double& det, Eigen::Matrix2d& s_inv) {
+    s = h * lm_cov * h.transpose();
+    if (pose_cov) s += hx * *pose_cov * hx.transpose();
+    s(0, 0) += var_px;
+    s(1, 1) += var_px;
+    det = s.determinant();
+    if (!(det > 0.0)) return false;
+    s_inv = s.inverse();
+    return true;
+}
+
 Eigen::Vector2d pixel(const Observation& o) {
     return Eigen::Vector2d(static_cast<double>(o.u_px), static_cast<double>(o.v_px));
 }
@@ -398,13 +415,11 @@ void FastSlam::observeParticle(int n, int count) {
             continue;  // not expected in this frame: neither observed nor missed
         // Innovation covariance: landmark + pixel, and the pose's pending uncertainty when the
         // proposal will absorb it (the gate must hold the truth wherever the pose is).
-        Eigen::Matrix2d s = h * lm.covariance * h.transpose();
-        if (proposal) s += hx * pose_cov * hx.transpose();
-        s(0, 0) += var_px;
-        s(1, 1) += var_px;
-        const double det = s.determinant();
-        if (!(det > 0.0)) continue;
-        const Eigen::Matrix2d s_inv = s.inverse();
+        Eigen::Matrix2d s, s_inv;
+        double det = 0.0;
+        if (!innovationCovariance(h, lm.covariance, hx, proposal ? &pose_cov : nullptr, var_px, s,
+                                  det, s_inv))
+            continue;
         // 3-sigma gate (4.3.6): scan the grid cells the ellipse's bounding box touches, keep
         // the candidate with the smallest descriptor distance.
         const double hw = g * std::sqrt(s(0, 0)), hh = g * std::sqrt(s(1, 1));
@@ -462,11 +477,9 @@ void FastSlam::observeParticle(int n, int count) {
         Eigen::Matrix<double, 2, 6> hx;
         if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx))
             continue;
-        Eigen::Matrix2d s = h * lm.covariance * h.transpose();
-        s(0, 0) += var_px;
-        s(1, 1) += var_px;
-        if (!(s.determinant() > 0.0)) continue;
-        const Eigen::Matrix2d s_inv = s.inverse();
+        Eigen::Matrix2d s, s_inv;
+        double det = 0.0;
+        if (!innovationCovariance(h, lm.covariance, hx, nullptr, var_px, s, det, s_inv)) continue;
         const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(assoc_obs_[j])]) - uv;
         // A match the pose step left far outside its ellipse is likely wrong: the landmark
         // keeps its estimate rather than being dragged onto it.
@@ -566,12 +579,10 @@ double FastSlam::proposePose(int n, int assoc) {
             Eigen::Matrix<double, 2, 6> hx;
             if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx))
                 continue;
-            Eigen::Matrix2d s = h * lm.covariance * h.transpose();
-            s(0, 0) += var_px;
-            s(1, 1) += var_px;
-            const double det = s.determinant();
-            if (!(det > 0.0)) continue;
-            const Eigen::Matrix2d s_inv = s.inverse();
+            Eigen::Matrix2d s, s_inv;
+            double det = 0.0;
+            if (!innovationCovariance(h, lm.covariance, hx, nullptr, var_px, s, det, s_inv))
+                continue;
             const Eigen::Vector2d r = pixel(obs_[static_cast<size_t>(assoc_obs_[j])]) - uv;
             const double d2 = r.dot(s_inv * r);
             double wgt = 1.0;
