@@ -195,14 +195,27 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         particles_[0][n] = Particle{};
         particles_[1][n] = Particle{};
     }
+    // With the map-frame filter on, the start's position uncertainty (and a small heading
+    // uncertainty) belongs to the map frame, not to the particle spread: every particle builds
+    // its map from the same start, so frames cannot tell the particles' absolute positions
+    // apart, and the resampling after each frame would otherwise collapse the spread to a few
+    // survivors and lose the uncertainty of a start from one fix (the daemon's case: the
+    // estimate's sigma then claimed 1.5 m against 3.3 m of error). The frame's Kalman filter
+    // carries it exactly and every later fix refines it.
+    const bool in_frame = mapOffsetOn();
+    const bool yaw_in_frame = in_frame && params_.map_yaw_sigma_rad_per_sqrt_s > 0.0 &&
+                              sigma[5] <= kMaxFrameYawSigmaRad;
+    Eigen::Matrix<double, 6, 1> spread = sigma;
+    if (in_frame) spread.head<3>().setZero();
+    if (yaw_in_frame) spread[5] = 0.0;
     for (int n = 0; n < params_.particles; ++n) {
         Particle& p = particles_[cur_][n];
         p.pose.position_m = pose.position_m;
-        for (int a = 0; a < 3; ++a) p.pose.position_m[a] += sigma[a] * normal_(rng_);
+        for (int a = 0; a < 3; ++a) p.pose.position_m[a] += spread[a] * normal_(rng_);
         // The first particle keeps the given pose exactly, so a perfect prior stays available.
         if (n == 0) p.pose.position_m = pose.position_m;
-        Eigen::Vector3d rv(sigma[3] * normal_(rng_), sigma[4] * normal_(rng_),
-                           sigma[5] * normal_(rng_));
+        Eigen::Vector3d rv(spread[3] * normal_(rng_), spread[4] * normal_(rng_),
+                           spread[5] * normal_(rng_));
         if (n == 0) rv.setZero();
         p.pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
         p.pending.setZero();
@@ -210,6 +223,12 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         p.frame_cov.setZero();
         p.z_offset.setZero();
         p.z_offset_cov.setZero();
+        if (in_frame) {
+            p.frame_cov(0, 0) = sigma[0] * sigma[0];
+            p.frame_cov(1, 1) = sigma[1] * sigma[1];
+            p.z_offset_cov(0, 0) = sigma[2] * sigma[2];
+        }
+        if (yaw_in_frame) p.frame_cov(5, 5) = sigma[5] * sigma[5];
         p.speed_scale = n == 0 ? 1.0 : 1.0 + params_.speed_scale_sigma * normal_(rng_);
         log_w_[n] = 0.0;
     }

@@ -1,5 +1,6 @@
-// snomote-bench mission [--scenario NAME] [--max-s S]: the whole daemon on a simulator scenario,
-// base camp to goal, as the README's main job runs it (issue: mission and science log).
+// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]: the whole
+// daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
+// mission and science log).
 //
 // Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
 // config/scenarios/NAME.toml, writes the science log to a temporary directory, and runs the
@@ -60,11 +61,16 @@ void scienceStats(const std::string& dir, uint64_t& rows, double& max_gap_s) {
 }  // namespace
 
 int benchMission(const Args& args) {
-    std::string scenario;
+    std::string scenario, features;
     double max_s = 0.0;
     if (!optionString(args, "--scenario", "rolling-hills", scenario) ||
-        !optionDouble(args, "--max-s", 1800.0, max_s))
+        !optionDouble(args, "--max-s", 1800.0, max_s) ||
+        !optionString(args, "--features", "config", features))
         return 2;
+    if (features != "config" && features != "on" && features != "off") {
+        std::fprintf(stderr, "mission: --features takes config, on or off, not '%s'\n", features.c_str());
+        return 2;
+    }
     const std::string src = SNOMOTE_SOURCE_DIR;
     core::Config cfg, scen;
     core::ConfigError err;
@@ -74,6 +80,8 @@ int benchMission(const Args& args) {
         return 2;
     }
     cfg.sim = scen.sim;
+    // The localizer with or without the camera path, for the same run.
+    if (features != "config") cfg.features.enabled = features == "on";
     char tmpl[] = "/tmp/snomote-mission-XXXXXX";
     const char* dir = mkdtemp(tmpl);
     if (!dir) {

@@ -225,6 +225,9 @@ private:
     double proposePose(int n, int assoc);
     void removeLandmark(int n, int index);
     void finishUpdate(double max_log_weight_drop);
+    // The map frame's yaw is a small-angle state (offset += psi J d): a start heading less
+    // certain than this stays in the particles' spread.
+    static constexpr double kMaxFrameYawSigmaRad = 0.35;
     bool mapOffsetOn() const {
         return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
                                             params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0 ||

@@ -402,6 +402,47 @@ TEST(FastSlam, GpsWithMapOffsetMovesTheOffsetNotThePose) {
     EXPECT_NEAR(e.best.position_m.x(), 3.0 * k, 1e-9);
 }
 
+// A start from one fix (the daemon's case): with the map frame on, reset puts the start's
+// position and small heading uncertainty into every particle's map frame instead of spreading
+// the poses, so frames (which resample) cannot lose it; later fixes refine it as a Kalman
+// filter would.
+TEST(FastSlam, StartUncertaintyLivesInTheMapFrameAndSurvivesFrames) {
+    const int kN = 10;
+    FastSlamParams p = proposalParams(kN, true);
+    p.map_offset_sigma_m_per_sqrt_s = 0.01;
+    p.map_yaw_sigma_rad_per_sqrt_s = 0.01 * kPi / 180;
+    FastSlam f(p);
+    const double yaw_sigma = 5.0 * kPi / 180;
+    f.reset(poseAt(0, 0), (Eigen::Matrix<double, 6, 1>() << 5.0, 4.0, 1.0, 0.0, 0.0, yaw_sigma).finished());
+    for (int n = 0; n < kN; ++n) {
+        EXPECT_TRUE(f.particlePose(n).position_m.isZero()) << n;
+        EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], 0.0, 1e-12) << n;
+    }
+    Estimate e = f.estimate();
+    EXPECT_NEAR(e.covariance(0, 0), 25.0, 1e-9);
+    EXPECT_NEAR(e.covariance(1, 1), 16.0, 1e-9);
+    EXPECT_NEAR(e.covariance(2, 2), 1.0, 1e-9);
+    EXPECT_NEAR(e.covariance(5, 5), yaw_sigma * yaw_sigma, 1e-12);
+
+    // Frames of exact maps seen from the start: whatever they do to the weights, the start's
+    // uncertainty stays.
+    std::vector<Observation> obs, unused;
+    for (int n = 0; n < kN; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
+    for (int k = 0; k < 5; ++k) {
+        ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+        ASSERT_TRUE(f.observe(obs));
+    }
+    e = f.estimate();
+    EXPECT_GE(e.covariance(0, 0), 25.0);
+    EXPECT_GE(e.covariance(1, 1), 16.0);
+
+    // One fix 3 m east with sigma 5 m: the offset moves by about half of it, the variance halves.
+    ASSERT_TRUE(f.observeGpsEnu(Eigen::Vector3d(3, 0, 0), Eigen::Vector3d(5, 5, 0)));
+    e = f.estimate();
+    EXPECT_NEAR(e.mean.position_m.x(), 1.5, 0.2);
+    EXPECT_NEAR(e.covariance(0, 0), 12.5, 0.5);
+}
+
 // The accelerometer's roll/pitch (observeAttitude): particles tilted up to 6 degrees either
 // way converge on the measured roll and pitch within a few updates; their headings (a rotation
 // about the vertical, which gravity does not see) stay where they were; the first update
