@@ -25,6 +25,7 @@ AppearanceParams AppearanceParams::fromConfig(const core::Config& cfg) {
     a.direct_light = cfg.sim.direct_light;
     a.ice_fraction = cfg.sim.ice_fraction;
     a.texture_contrast = cfg.sim.texture_contrast;
+    a.relief_patchiness = cfg.sim.relief_patchiness;
     a.exposure = cfg.sim.exposure;
     a.noise_gray = cfg.sim.noise_gray;
     a.mountain_ring_deg = cfg.sim.mountain_ring_deg;
@@ -174,6 +175,7 @@ struct Renderer::Impl {
     ReliefLayer layers[kReliefLayers];
     cv::Mat albedo;  // CV_32F, wrapping, texel albedo_texel_m
     double albedo_texel_m = 0.8;
+    cv::Mat patch;   // CV_32F, wrapping, texel albedo_texel_m: relief amplitude factor, or empty
     cv::Mat ice;     // CV_32F on the terrain grid, 0..1
     cv::Mat pano;    // CV_32F sky + clouds + mountains radiance, kPanoAz x el rows
     std::vector<double> ring_deg;  // mountain top elevation per azimuth bin
@@ -291,6 +293,21 @@ Renderer::Renderer(const Terrain& terrain, const CameraIntrinsics& intrinsics,
         const double f = std::hypot(fx, fy);
         return 1.0 / (1.0 + f * f / 16.0);
     });
+
+    // Relief amplitude in patches (AppearanceParams::relief_patchiness): the wind scours some
+    // stretches into hard sastrugi and leaves soft snow on others, so the relief's contrast
+    // is not the same everywhere; a log-normal factor (mean 1) over ~10-40 m patches. Its own
+    // stream, drawn only when on, so the other fields of a seed stay what they were.
+    if (a_.relief_patchiness > 0.0) {
+        Rng patch_rng(subSeed(a_.seed, 11));
+        const double tile_m = kTexN * m.albedo_texel_m;
+        cv::Mat f = spectralField(patch_rng, [&](double fx, double fy) {
+            const double lambda_m = tile_m / std::max(std::hypot(fx, fy), 1e-9);
+            const double q = std::log(lambda_m / 5.0) / 0.5;
+            return std::exp(-q * q);
+        });
+        cv::exp(f * a_.relief_patchiness, m.patch);
+    }
 
     // Bare blue-ice patches: a smooth random field on the terrain grid above its quantile.
     const cv::Mat& hs = terrain_.samples();
@@ -600,7 +617,10 @@ void Renderer::renderColumns(int u0, int u1) {
                     gm += wgt * Eigen::Vector2d(s[0], s[1]);
                     cav += wgt * static_cast<double>(s[2]);
                 }
-                const double relief = m.micro_scale * (1.0 - 0.75 * ice);
+                double relief = m.micro_scale * (1.0 - 0.75 * ice);
+                if (!m.patch.empty())
+                    relief *= static_cast<double>(
+                        sampleWrap1(m.patch, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m));
                 // The overcast sky lights the terrain's own slope; the relief under it shows
                 // by its hollows (occluded, darker) and crests, an isotropic cue, while the sun
                 // shades the relief's facets (a directional one).

@@ -33,6 +33,8 @@ struct AppearanceParams {
     double direct_light = 0.35;      // share of directional light
     double ice_fraction = 0.06;
     double texture_contrast = 1.0;
+    // Log-normal sigma of the relief amplitude over the ground (mean 1); 0 = uniform.
+    double relief_patchiness = 0.0;
     double exposure = 1.0;
     double noise_gray = 1.2;
     double mountain_ring_deg = 3.0;  // 0 = no mountains

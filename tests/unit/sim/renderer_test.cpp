@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <opencv2/core.hpp>
 
 #include "snomote/sim/terrain.h"
@@ -13,14 +15,26 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-CameraIntrinsics smallCamera() {
+// A centred pinhole, width x height, fx = fy = 0.875 width (a 60-degree horizontal field).
+CameraIntrinsics cameraOf(int width, int height) {
     CameraIntrinsics k;
-    k.width = 160;
-    k.height = 120;
-    k.fx = k.fy = 140.0;
-    k.cx = 79.5;
-    k.cy = 59.5;
+    k.width = width;
+    k.height = height;
+    k.fx = k.fy = 0.875 * width;
+    k.cx = 0.5 * (width - 1);
+    k.cy = 0.5 * (height - 1);
     return k;
+}
+
+CameraIntrinsics smallCamera() { return cameraOf(160, 120); }
+
+// The default procedural terrain on 200 m x 200 m around the origin.
+Terrain procedural200() {
+    TerrainParams p;
+    p.size_m = 200;
+    p.origin_east_m = -100;
+    p.origin_north_m = -100;
+    return Terrain::procedural(p);
 }
 
 AppearanceParams noMountains() {
@@ -141,11 +155,7 @@ TEST(RendererTest, TrueSlopeAcrossLineOfSight) {
 }
 
 TEST(RendererTest, DeterministicAndThreadIndependent) {
-    TerrainParams p;
-    p.size_m = 200;
-    p.origin_east_m = -100;
-    p.origin_north_m = -100;
-    const Terrain t = Terrain::procedural(p);
+    const Terrain t = procedural200();
     const CameraIntrinsics k = smallCamera();
     Renderer r1(t, k, AppearanceParams{}, 1), r2(t, k, AppearanceParams{}, 2);
     const CameraPose cam = cameraPose(makePose(0, Eigen::Vector3d(0, 0, 0), 0.02, 0.01, 2.0), CameraMount{});
@@ -160,6 +170,44 @@ TEST(RendererTest, DeterministicAndThreadIndependent) {
     cv::meanStdDev(a, mean, sd);
     EXPECT_GT(mean[0], 150.0);
     EXPECT_GT(sd[0], 1.0);
+}
+
+// sim.relief_patchiness: the relief's amplitude varies over the ground in a log-normal field,
+// so the blocks of the ground with the crispest texture are far crisper than the typical one,
+// the typical one stays as it was, and everything else of the seed (sky, clouds) is unchanged.
+TEST(RendererTest, ReliefPatchinessGivesAHeavyTailOfCrispPatches) {
+    const Terrain t = procedural200();
+    const CameraIntrinsics k = cameraOf(320, 240);
+    AppearanceParams a;
+    a.whiteout = 0.7;
+    a.direct_light = 0.1;
+    a.noise_gray = 0.0;
+    AppearanceParams patchy = a;
+    patchy.relief_patchiness = 0.7;
+    Renderer uniform_r(t, k, a, 1), patchy_r(t, k, patchy, 1);
+    const CameraPose cam = cameraPose(makePose(0, Eigen::Vector3d(0, 0, 0), 0.0, 0.0, 0.3), CameraMount{});
+    cv::Mat u, v;
+    uniform_r.render(cam, 1, u, nullptr);
+    patchy_r.render(cam, 1, v, nullptr);
+    // Sky: the same pixels.
+    EXPECT_EQ(cv::norm(u.rowRange(0, 40), v.rowRange(0, 40), cv::NORM_INF), 0.0);
+    // Ground (the bottom third): the standard deviation of each 16x16 block, patchy over
+    // uniform. Same geometry and texture, so the ratio is the patch factor there.
+    std::vector<double> ratio;
+    for (int y = u.rows * 2 / 3; y + 16 <= u.rows; y += 16)
+        for (int x = 0; x + 16 <= u.cols; x += 16) {
+            cv::Scalar m, sd_u, sd_v;
+            cv::meanStdDev(u(cv::Rect(x, y, 16, 16)), m, sd_u);
+            cv::meanStdDev(v(cv::Rect(x, y, 16, 16)), m, sd_v);
+            ASSERT_GT(sd_u[0], 0.3) << "the whiteout still shows some relief";
+            ratio.push_back(sd_v[0] / sd_u[0]);
+        }
+    ASSERT_GT(ratio.size(), 50u);
+    std::sort(ratio.begin(), ratio.end());
+    auto q = [&](double f) { return ratio[static_cast<size_t>(f * static_cast<double>(ratio.size() - 1))]; };
+    EXPECT_NEAR(q(0.5), 1.0, 0.35);  // the typical patch as before
+    EXPECT_GT(q(0.9), 1.5);          // crisp patches
+    EXPECT_LT(q(0.1), 0.75);         // and softer ones
 }
 
 }  // namespace
