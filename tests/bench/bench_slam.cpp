@@ -28,10 +28,12 @@
 #include "bench.h"
 #include "json.h"
 #include "snomote/core/config.h"
+#include "snomote/features/corner_extractor.h"
 #include "snomote/features/extractor.h"
 #include "snomote/msg/gps_fix.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
+#include "snomote/vision/enhance.h"
 #include "snomote/weather/transfer.h"
 #include "vision_stage.h"  // attitudeFromAccel: the daemon's own conversion
 
@@ -56,6 +58,11 @@ int benchSlam(const Args& args) {
     int legs = 5;            // waypoints driven to, of the 5 (fewer: a shorter run to iterate)
     double max_s = 2000.0;   // simulated seconds at most (a short run for callgrind)
     long seed = -1;          // slam.seed; -1 = the config's
+    // "harris-brief" (default): the daemon's own vision::Enhancer + features::CornerExtractor
+    // with the [enhance] and [features] keys; any other detectorName() goes through
+    // features::FeatureExtractor (OpenCV; the earlier rows of src/slam/README.md used "harris").
+    std::string detector_name = "harris-brief";
+    std::string diag_path;   // --diag FILE: one CSV row per frame (error time series)
     for (size_t i = 0; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         if (args[i] == "--scenario" && has) scenario = args[++i];
@@ -69,6 +76,8 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
         else if (args[i] == "--max-s" && has) max_s = std::atof(args[++i].c_str());
         else if (args[i] == "--seed" && has) seed = std::atol(args[++i].c_str());
+        else if (args[i] == "--detector" && has) detector_name = args[++i];
+        else if (args[i] == "--diag" && has) diag_path = args[++i];
         else if (args[i] == "--set" && has) {
             // section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
             const std::string& kv = args[++i];
@@ -89,6 +98,11 @@ int benchSlam(const Args& args) {
             std::fprintf(stderr, "slam: unknown option '%s'\n", args[i].c_str());
             return 2;
         }
+    }
+    features::Detector detector = features::Detector::HarrisBrief;
+    if (!features::detectorFromName(detector_name, detector) || !features::binaryDescriptor(detector)) {
+        std::fprintf(stderr, "slam: unknown or non-binary detector '%s'\n", detector_name.c_str());
+        return 2;
     }
     if (scenario != "rolling-hills") {
         std::fprintf(stderr, "slam: unknown scenario '%s' (have: rolling-hills)\n", scenario.c_str());
@@ -155,8 +169,26 @@ int benchSlam(const Args& args) {
     slam::FastSlamParams slam_params = slam::FastSlamParams::fromConfig(cfg);
     if (frame_cap > 0.0) slam_params.max_frame_log_weight_drop = frame_cap;
     slam::FastSlam filter(slam_params);
-    features::FeatureExtractor extractor(features::ExtractorParams{});
+    const cv::Size frame_size(static_cast<int>(cfg.sim.camera_width_px),
+                              static_cast<int>(cfg.sim.camera_height_px));
+    const bool daemon_path = detector == features::Detector::HarrisBrief;
+    features::ExtractorParams xp;
+    xp.detector = detector;
+    features::FeatureExtractor extractor(xp);  // the OpenCV comparison path only
+    vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), frame_size);
+    features::CornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size);
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
+    std::FILE* diag = nullptr;
+    if (!diag_path.empty()) {
+        diag = std::fopen(diag_path.c_str(), "w");
+        if (!diag) {
+            std::fprintf(stderr, "slam: cannot write %s\n", diag_path.c_str());
+            return 1;
+        }
+        std::fprintf(diag, "t_s,wp,ex,ey,ez,sx,sy,sz,droll,dpitch,dyaw,syaw,yaw_rate_dps,ess,"
+                           "assoc,new,active,features,resamples,gps_ex,gps_ey\n");
+    }
+    Eigen::Vector2d last_gps_err(0, 0);
     const weather::TransferParams transfer = weather::transferParamsFromConfig(cfg);
     const double accel_period_s = 1.0 / cfg.adc.rate_hz;
     double next_accel_s = 0.0;
@@ -227,8 +259,14 @@ int benchSlam(const Args& args) {
             frames_seen = world->framesDue();
             world->renderDueFrame(gray, &truth);
             auto f0 = std::chrono::steady_clock::now();
-            extractor.enhance(gray, enhanced);
-            const size_t n = extractor.extract(enhanced, truth.terrain_mask, obs);
+            size_t n = 0;
+            if (daemon_path) {
+                enhancer.apply(gray);
+                n = corners.extract(enhancer.output(), truth.terrain_mask, obs);
+            } else {
+                extractor.enhance(gray, enhanced);
+                n = extractor.extract(enhanced, truth.terrain_mask, obs);
+            }
             feat_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
             t0 = std::chrono::steady_clock::now();
             if (oracle) {
@@ -265,6 +303,7 @@ int benchSlam(const Args& args) {
                 filter.observeGps(fix);
                 slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 gps_se += r.error_enu.squaredNorm();
+                last_gps_err = r.error_enu.head<2>();
                 ++gps_n;
             }
         }
@@ -280,6 +319,16 @@ int benchSlam(const Args& args) {
         const Eigen::Matrix3d c = e.covariance.topLeftCorner<3, 3>() + 1e-9 * Eigen::Matrix3d::Identity();
         if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95%
         ++samples;
+        if (diag && steps % 5 == 0) {
+            const slam::Health hd = filter.health();
+            std::fprintf(diag, "%.1f,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.1f,%d,%d,%d,%ld,%ld,%.2f,%.2f\n",
+                         now_s, wp, pe.x(), pe.y(), pe.z(), std::sqrt(c(0, 0)), std::sqrt(c(1, 1)),
+                         std::sqrt(c(2, 2)), wrapDeg(rpy[0] - tp.roll_rad), wrapDeg(rpy[1] - tp.pitch_rad),
+                         wrapDeg(rpy[2] - tp.yaw_rad), std::sqrt(std::max(0.0, e.covariance(5, 5))) * 180.0 / kPi,
+                         u.yaw_rate_rps * 180.0 / kPi, hd.ess, hd.associations, hd.new_landmarks,
+                         hd.active_landmarks, static_cast<long>(hd.observations), static_cast<long>(hd.resamples),
+                         last_gps_err.x(), last_gps_err.y());
+        }
         if (steps % 200 == 0)
             std::fprintf(stderr, "slam t=%.0f s wp %zu err %.2f %.2f %.2f m yaw %.1f deg active %d ess %.0f assoc %d new %d\n",
                          steps * dt, wp, pe.x(), pe.y(), pe.z(), wrapDeg(rpy[2] - tp.yaw_rad),
@@ -287,6 +336,7 @@ int benchSlam(const Args& args) {
                          filter.health().associations, filter.health().new_landmarks);
     }
     std::fprintf(stderr, "\n");
+    if (diag) std::fclose(diag);
     const slam::Health h = filter.health();
     JsonLine line("slam");
     line.add("scenario", scenario).add("gps_model", gps_model)
@@ -309,6 +359,7 @@ int benchSlam(const Args& args) {
         .add("attitude_updates", static_cast<double>(accel_updates))
         .add("seed", static_cast<double>(cfg.slam.seed))
         .add("legs", legs)
+        .add("detector", detector_name)
         .add("optimal_proposal", slam_params.optimal_proposal)
         .add("reached", wp >= wp_end);
     line.print();
