@@ -21,6 +21,7 @@ namespace snomote::slam {
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kGravityMps2 = 9.80665;
 constexpr int kCellPx = 32;  // feature grid cell: a gate a few pixels wide touches 1-4 cells
 // Added to the proposal's prior covariance so a particle without pending motion noise (set by
 // setParticle, two measurements in one tick) still has an invertible prior: it barely moves.
@@ -35,24 +36,24 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
     return s;
 }
 
-// Bit count of a 64-bit word, inline (SWAR): without a popcount instruction in the target's
-// baseline (x86-64 without -mpopcnt) std::popcount is a libgcc call, 18 % of a frame update.
-inline int popcount64(uint64_t x) {
-    x -= (x >> 1) & 0x5555555555555555ull;
-    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
-    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
-    return static_cast<int>((x * 0x0101010101010101ull) >> 56);
-}
-
+// Hamming distance of two 256-bit descriptors, inline (SWAR): without a popcount instruction
+// in the target's baseline (x86-64 without -mpopcnt) std::popcount is a libgcc call. The four
+// words' per-byte counts (<= 8 each) are summed before the one horizontal add (bytes <= 32),
+// which is folded to 16-bit lanes first so a distance of 256 cannot overflow a byte.
 int hamming(const Descriptor& a, const Descriptor& b) {
-    int d = 0;
+    static_assert(sizeof(Descriptor) == 32);
+    uint64_t acc = 0;
     for (size_t i = 0; i < a.size(); i += 8) {
         uint64_t x, y;
         std::memcpy(&x, a.data() + i, 8);
         std::memcpy(&y, b.data() + i, 8);
-        d += popcount64(x ^ y);
+        x ^= y;
+        x -= (x >> 1) & 0x5555555555555555ull;
+        x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+        acc += (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
     }
-    return d;
+    acc = (acc & 0x00ff00ff00ff00ffull) + ((acc >> 8) & 0x00ff00ff00ff00ffull);
+    return static_cast<int>((acc * 0x0001000100010001ull) >> 48);
 }
 
 // Innovation covariance of a landmark's predicted pixel: its own covariance through h, plus
@@ -69,6 +70,79 @@ bool innovationCovariance(const Eigen::Matrix<double, 2, 3>& h, const Eigen::Mat
     det = s.determinant();
     if (!(det > 0.0)) return false;
     s_inv = s.inverse();
+    return true;
+}
+
+// The pose's pending covariance in camera axes, prepared once per particle and frame for the
+// association gate (GateView::project): with hc = R_cw (rho (x_a - p) + m) - rho R_cb t_b the
+// landmark in camera axes and bc = hc + rho R_cb t_b, the pose Jacobian is
+// hx = jp [-rho R_cw, [bc]x R_cb] (R [b]x = [R b]x R), so
+// hx P hx^T = jp (rho^2 A - rho (B [bc]x^T + [bc]x B^T) + [bc]x C [bc]x^T) jp^T
+// with A = R_cw P_pp R_cw^T, B = R_cw P_pt R_cb^T, C = R_cb P_tt R_cb^T: 3x3 blocks and the
+// pinhole jp's four non-zeros instead of the 2x6 hx and its 2x6x6 product per landmark.
+struct GateView {
+    Eigen::Matrix3d a, b, c;
+    Eigen::Vector3d tc;  // R_cb t_b
+    bool with_pose = false;
+};
+
+GateView gateView(const CameraModel& cam, const PoseView& pv, const Eigen::Matrix<double, 6, 6>* pose_cov) {
+    GateView g;
+    g.tc = pv.r_cb * cam.t_body_m;
+    if (pose_cov) {
+        g.with_pose = true;
+        g.a = pv.r_cw * pose_cov->topLeftCorner<3, 3>() * pv.r_cw.transpose();
+        g.b = pv.r_cw * pose_cov->topRightCorner<3, 3>() * pv.r_cb.transpose();
+        g.c = pv.r_cb * pose_cov->bottomRightCorner<3, 3>() * pv.r_cb.transpose();
+    }
+    return g;
+}
+
+// The association pass' projection: the pixel (eq. 39-41) and the innovation covariance of
+// innovationCovariance(h, lm_cov, hx, pose_cov, var_px) without forming hx. False when the
+// landmark is not in front of the camera, outside the image, or s is not positive definite.
+bool projectForGate(const CameraModel& cam, const PoseView& pv, const GateView& gv,
+                    const Landmark& lm, double var_px, Eigen::Vector2d& uv, Eigen::Matrix2d& s,
+                    double& det, Eigen::Matrix2d& s_inv) {
+    const double rho = lm.y[2];
+    const Eigen::Vector3d b = pv.r_bw * (rho * (lm.anchor_m - pv.position_m) + lm.ray.col(2));
+    const Eigen::Vector3d hc = pv.r_cb * (b - rho * cam.t_body_m);
+    if (!(hc.z() > 1e-9 * hc.norm()) || !(hc.z() > 0.0)) return false;
+    const double iz = 1.0 / hc.z();
+    uv = Eigen::Vector2d(cam.fx_px * hc.x() * iz + cam.cx_px, cam.fy_px * hc.y() * iz + cam.cy_px);
+    if (!cam.inImage(uv)) return false;
+    // jp = [ja 0 jc; 0 jd je]
+    const double ja = cam.fx_px * iz, jc = -cam.fx_px * hc.x() * iz * iz;
+    const double jd = cam.fy_px * iz, je = -cam.fy_px * hc.y() * iz * iz;
+    Eigen::Matrix<double, 2, 3> jr;
+    jr.row(0) = ja * pv.r_cw.row(0) + jc * pv.r_cw.row(2);
+    jr.row(1) = jd * pv.r_cw.row(1) + je * pv.r_cw.row(2);
+    Eigen::Matrix<double, 2, 3> h;
+    h.leftCols<2>().noalias() = jr * lm.ray.leftCols<2>();
+    h.col(2).noalias() = jr * (lm.anchor_m - pv.x_c);
+    const Eigen::Matrix<double, 2, 3> hp = h * lm.covariance;
+    double s00 = hp.row(0).dot(h.row(0)) + var_px;
+    double s01 = hp.row(0).dot(h.row(1));
+    double s11 = hp.row(1).dot(h.row(1)) + var_px;
+    if (gv.with_pose) {
+        const Eigen::Vector3d bc = hc + rho * gv.tc;
+        // k = [bc]x C [bc]x^T - rho (B [bc]x^T + [bc]x B^T) + rho^2 A; [bc]x^T v = v x bc.
+        Eigen::Matrix3d sc;  // [bc]x C
+        for (int j = 0; j < 3; ++j) sc.col(j) = bc.cross(gv.c.col(j));
+        Eigen::Matrix3d bs;  // B [bc]x^T: row i = B.row(i) x ... ; (B [bc]x^T)^T = [bc]x B^T
+        for (int i = 0; i < 3; ++i) bs.col(i) = bc.cross(gv.b.row(i).transpose());  // = ([bc]x B^T).col(i)
+        // m = sc [bc]x^T + rho^2 A - rho (bs + bs^T), where (sc [bc]x^T)(i, j) = sc.row(i) . ([bc]x^T).col(j)
+        Eigen::Matrix3d m;
+        for (int i = 0; i < 3; ++i) m.row(i) = bc.cross(sc.row(i).transpose()).transpose();
+        m += rho * rho * gv.a - rho * (bs + bs.transpose());
+        s00 += ja * ja * m(0, 0) + 2.0 * ja * jc * m(0, 2) + jc * jc * m(2, 2);
+        s01 += ja * jd * m(0, 1) + ja * je * m(0, 2) + jc * jd * m(2, 1) + jc * je * m(2, 2);
+        s11 += jd * jd * m(1, 1) + 2.0 * jd * je * m(1, 2) + je * je * m(2, 2);
+    }
+    s << s00, s01, s01, s11;
+    det = s00 * s11 - s01 * s01;
+    if (!(det > 0.0)) return false;
+    s_inv << s11 / det, -s01 / det, -s01 / det, s00 / det;
     return true;
 }
 
@@ -113,6 +187,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
     p.attitude_sigma_rad = s.accel_attitude_sigma_deg * kDegToRad;
+    p.attitude_turn_compensation = s.accel_turn_compensation;
     p.p_new = s.p_new;
     p.p_missing = s.p_missing;
     p.pixel_sigma_px = s.pixel_sigma_px;
@@ -221,6 +296,7 @@ bool FastSlam::predict(const Control& u, double dt) {
     if (!initialised_ || !(dt > 0.0) || !std::isfinite(dt) || !std::isfinite(u.speed_mps) ||
         !std::isfinite(u.yaw_rate_rps))
         return false;
+    last_control_ = u;
     const double sq = std::sqrt(dt);
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
@@ -390,7 +466,7 @@ void FastSlam::observeParticle(int n, int count) {
     const double log_2pi = std::log(2.0 * std::numbers::pi);
     double logl = 0.0;
     int assoc = 0;
-    const Mat6& pose_cov = p.pending;
+    const GateView gv = gateView(cam, pv, proposal ? &p.pending : nullptr);
 
     // Association at the predicted pose. Removals are marked and done afterwards, so the
     // indices of the association list stay valid through the pose step.
@@ -407,19 +483,13 @@ void FastSlam::observeParticle(int n, int count) {
             drop_[i] = 1;
             continue;
         }
+        // Pixel and innovation covariance: landmark + pixel, and the pose's pending uncertainty
+        // when the proposal will absorb it (the gate must hold the truth wherever the pose is).
+        // Outside the image: not expected in this frame, neither observed nor missed.
         Eigen::Vector2d uv;
-        Eigen::Matrix<double, 2, 3> h;
-        Eigen::Matrix<double, 2, 6> hx;
-        if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx,
-                                         /*in_image_only=*/true))
-            continue;  // not expected in this frame: neither observed nor missed
-        // Innovation covariance: landmark + pixel, and the pose's pending uncertainty when the
-        // proposal will absorb it (the gate must hold the truth wherever the pose is).
         Eigen::Matrix2d s, s_inv;
         double det = 0.0;
-        if (!innovationCovariance(h, lm.covariance, hx, proposal ? &pose_cov : nullptr, var_px, s,
-                                  det, s_inv))
-            continue;
+        if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
         // 3-sigma gate (4.3.6): scan the grid cells the ellipse's bounding box touches, keep
         // the candidate with the smallest descriptor distance.
         const double hw = g * std::sqrt(s(0, 0)), hh = g * std::sqrt(s(1, 1));
@@ -800,6 +870,21 @@ bool FastSlam::observeAttitude(double roll, double pitch, double sigma) {
     if (!initialised_ || !std::isfinite(roll) || !std::isfinite(pitch) || !(sigma > 0.0) ||
         !std::isfinite(sigma))
         return false;
+    if (params_.attitude_turn_compensation) {
+        // The specific force's direction from (roll, pitch) as attitudeFromAccel measured it,
+        // scaled to its norm with a lateral acceleration c (in g), minus that acceleration:
+        // f = up_body + (0, c, 0), |f|^2 ~ 1 + c^2 (the longitudinal part is small at steady
+        // speed and not known here).
+        const double c = last_control_.speed_mps * last_control_.yaw_rate_rps / kGravityMps2;
+        if (std::isfinite(c) && c != 0.0) {
+            const double norm = std::sqrt(1.0 + c * c);
+            const double fx = -std::sin(pitch) * norm;
+            const double fy = std::cos(pitch) * std::sin(roll) * norm - c;
+            const double fz = std::cos(pitch) * std::cos(roll) * norm;
+            roll = std::atan2(fy, fz);
+            pitch = std::asin(std::clamp(-fx / std::sqrt(fx * fx + fy * fy + fz * fz), -1.0, 1.0));
+        }
+    }
     const double var = sigma * sigma;
     for (int n = 0; n < params_.particles; ++n) {
         Particle& p = particles_[cur_][n];

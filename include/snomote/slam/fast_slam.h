@@ -87,6 +87,11 @@ struct FastSlamParams {
     // the caller then does not call it). Driving accelerations (turns: v omega / g, up to
     // 1.5 deg here) and the ADC's quantisation (10 bits: ~0.9 deg steps) are inside it.
     double attitude_sigma_rad = 0.0;
+    // observeAttitude's roll/pitch come from the specific force, which in a turn holds the
+    // centripetal acceleration v omega (body y): up to 1.5 deg of roll on the simulator's
+    // turns, biased to one side for a whole turn. true: the filter removes it with the last
+    // predict's commanded speed and yaw rate (the daemon's attitudeFromAccel does not).
+    bool attitude_turn_compensation = true;
     double p_new = 0.05, p_missing = 0.05;
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;
@@ -262,6 +267,7 @@ private:
     bool enu_anchored_ = false;
     uint32_t next_id_ = 1;
     double last_ess_ = 0.0;
+    Control last_control_;  // the last predict's command (observeAttitude's turn compensation)
     int last_observations_ = 0;
     Health counters_;
 };

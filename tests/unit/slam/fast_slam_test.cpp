@@ -457,6 +457,35 @@ TEST(FastSlam, AttitudeMeasurementPullsRollPitchAndLeavesYaw) {
     EXPECT_EQ(f.health().attitude_updates, 30u);
 }
 
+// A level rover turning at 1 m/s and 0.3 rad/s: the accelerometer's roll is atan(v omega / g)
+// = 1.75 deg though the chassis is level. With attitude_turn_compensation the filter removes
+// the commanded turn's share and stays level; without it, it leans into the turn.
+TEST(FastSlam, AttitudeMeasurementRemovesTheTurnsCentripetalAcceleration) {
+    const double deg = kPi / 180, v = 1.0, w = 0.3;
+    const double roll_meas = std::atan2(v * w / 9.80665, 1.0);
+    EXPECT_GT(roll_meas, 1.7 * deg);
+    for (const bool compensate : {true, false}) {
+        FastSlamParams p = proposalParams(4, true);
+        p.tilt_sigma_rad_per_sqrt_s = 1.0 * deg;
+        p.attitude_turn_compensation = compensate;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        for (int k = 0; k < 40; ++k) {
+            ASSERT_TRUE(f.predict(Control{v, w}, 0.5));
+            ASSERT_TRUE(f.observeAttitude(roll_meas, 0.0, 0.5 * deg));
+        }
+        const Eigen::Vector3d rpy = rollPitchYaw(f.estimate().mean.orientation);
+        if (compensate) {
+            EXPECT_NEAR(rpy[0], 0.0, 0.05 * deg);
+            EXPECT_NEAR(rpy[1], 0.0, 0.05 * deg);
+        } else {
+            // Leaning into the turn; turning about a rolled body z also tilts the nose a little.
+            EXPECT_NEAR(rpy[0], roll_meas, 0.1 * deg);
+            EXPECT_NEAR(rpy[1], 0.0, 0.2 * deg);
+        }
+    }
+}
+
 // The map frame's scale and yaw (map_scale_* / map_yaw_*): the particles' own map says the
 // rover drove east at the commanded 1 m/s; the fixes (1 m sigma) show it 4 % faster on a
 // heading 6 degrees left of that, then 90 degrees later (so offset rate, scale and yaw are
@@ -541,7 +570,9 @@ ClosedLoopResult runClosedLoop(FastSlam& f, double seconds, uint64_t* allocs_aft
         world.observe(f.params().camera, truth, 1.0, 40.0, 80, obs);
         if (k == 25 && allocs_after_warmup) counter = std::make_unique<snomote::test::AllocCounter>();
         f.predict(u, dt);
-        if (attitude && k % 2 == 0) f.observeAttitude(0.0, 0.0, 0.02);  // flat world: level
+        // Flat world: level, but the accelerometer also reads the executed turn's centripetal
+        // acceleration (the filter removes the commanded one).
+        if (attitude && k % 2 == 0) f.observeAttitude(std::atan2(v * w / 9.80665, 1.0), 0.0, 0.02);
         f.observe(obs);
         if (k % 5 == 0) {
             const Eigen::Vector3d gps = truth.position_m + Eigen::Vector3d(gps_sigma * n01(rng),
