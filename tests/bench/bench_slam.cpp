@@ -1,7 +1,8 @@
 // snomote-bench slam [--scenario NAME] [--particles N] [--frames-hz F] [--width W]: the thesis'
 // experiment (4.4) in the simulator: a switchback traverse of about 550 m over the procedural
 // rolling-hills terrain, driven by a waypoint follower through the rover's direct command;
-// frames rendered at F Hz, ORB features on the CLAHE frame inside the terrain mask, FastSLAM
+// frames rendered at F Hz, the daemon's corners (vision::Enhancer + features::CornerExtractor,
+// harris-brief; --detector NAME: an OpenCV detector instead) inside the terrain mask, FastSLAM
 // fed with the commanded (v, omega) at 10 Hz and the simulated GPS fixes (1 Hz). Figures
 // against ground truth and against the GPS fixes alone (BENCH.md keys). --no-vision: motion +
 // GPS only; --oracle-pose: every particle set to the true pose before each frame (isolates
@@ -12,7 +13,7 @@
 // the terrain and the GPS errors are the scenario's, fixed by sim.seed). The accelerometer's
 // roll/pitch (as the daemon computes it from the ADC volts, quantised and noisy, driving
 // accelerations included) goes to FastSlam::observeAttitude at adc.rate_hz when
-// slam.accel_attitude_sigma_deg > 0.
+// slam.accel_attitude_sigma_deg > 0. --diag FILE: the error time series as CSV (every 0.5 s).
 #include <time.h>
 
 #include <algorithm>
