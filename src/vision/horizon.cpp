@@ -151,6 +151,7 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
     }
     scorer_->setFrame(blurred_, q_s, params_.cues);
     scorer_->setRegionModels(hist);
+    scorer_->setEdges(edges_);
     buildSegments();
     int best = -1;
     for (size_t i = 0; i < segments_.size(); ++i) {

@@ -179,7 +179,8 @@ SegmentScorer::SegmentScorer(cv::Size size)
     : size_(size),
       col_count_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
       sky_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
-      ground_below_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
+      ground_below_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
+      edge_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
 
 bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params) {
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
@@ -187,6 +188,7 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
     seed_ = seed;
     params_ = params;
     regions_ = false;
+    edges_ = false;
     // Eq. 14: A(i, j) = 1 inside the centre 50% range of the seed, (Q_S(1), Q_S(3)), widened
     // by a small margin so that an 8-bit quantised, very uniform seed keeps a usable range.
     // col_count_(y, x) = sum of A over rows y..height-1 of column x, so eq. 15 costs one
@@ -261,6 +263,20 @@ void SegmentScorer::setRegionModels(const Histogram& seed_hist) {
         below = c;
     }
     regions_ = true;
+}
+
+void SegmentScorer::setEdges(const cv::Mat& edges) {
+    if (params_.texture_exponent <= 0.0 || edges.type() != CV_8UC1 || edges.size() != size_) return;
+    const int w = size_.width;
+    int32_t* above = edge_above_.ptr<int32_t>(0);
+    std::fill(above, above + w, 0);
+    for (int y = 0; y < size_.height; ++y) {
+        const uint8_t* e = edges.ptr<uint8_t>(y);
+        int32_t* c = edge_above_.ptr<int32_t>(y + 1);
+        for (int x = 0; x < w; ++x) c[x] = above[x] + static_cast<int32_t>(e[x] != 0);
+        above = c;
+    }
+    edges_ = true;
 }
 
 float SegmentScorer::weightLength(const Segment& s) const {
@@ -377,6 +393,46 @@ float SegmentScorer::weightRegion(const Segment& s) const {
     return clampWeight(std::pow(f_above * f_below, params_.region_exponent), params_.weight_floor);
 }
 
+float SegmentScorer::weightTexture(Segment& s) const {
+    // The horizon is a texture boundary: on one side the land, on the other the sky, and the
+    // two differ in how many edges they hold, while a crest inside the terrain has terrain
+    // texture on both sides and a cloud edge cloud texture on both. Which side is smoother
+    // depends on the scene: a clear sky is smooth above textured land (Horizon-UAV), but in
+    // the simulator's overcast the far land is fogged smooth under a cloud-textured sky
+    // (rho_A > rho_B on 14 of 20 true horizon segments in rolling-hills, 9 of 19 in
+    // mountain-edge, where the land's top is the textured mountain ring), so the cue takes the contrast
+    // |rho_A - rho_B|, not its sign. rho = Canny edge pixels per pixel of a band of
+    // texture_band_px rows, band_gap_px off the segment; eps keeps the ratio defined where
+    // both bands are smooth (W = 0.5^exponent there, between a texture boundary's 1 and a
+    // crest's eps / (2 rho + 2 eps)).
+    if (!edges_) return 1.0F;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
+    const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
+    const int gap = params_.band_gap_px;
+    const int hb = params_.texture_band_px;
+    const int h = size_.height;
+    int64_t e_above = 0, n_above = 0, e_below = 0, n_below = 0;
+    for (int x = x0; x <= x1; ++x) {
+        const int r = static_cast<int>(std::floor(s.rowAt(static_cast<float>(x))));
+        // Above: rows [r - gap - hb + 1, r - gap + 1); below: rows [r + gap, r + gap + hb).
+        const int a1 = std::clamp(r - gap + 1, 0, h);
+        const int a0 = std::clamp(r - gap - hb + 1, 0, h);
+        const int b0 = std::clamp(r + gap, 0, h);
+        const int b1 = std::clamp(r + gap + hb, 0, h);
+        e_above += edge_above_.ptr<int32_t>(a1)[x] - edge_above_.ptr<int32_t>(a0)[x];
+        n_above += a1 - a0;
+        e_below += edge_above_.ptr<int32_t>(b1)[x] - edge_above_.ptr<int32_t>(b0)[x];
+        n_below += b1 - b0;
+    }
+    s.rho_above = n_above > 0 ? static_cast<float>(e_above) / static_cast<float>(n_above) : 0.0F;
+    s.rho_below = n_below > 0 ? static_cast<float>(e_below) / static_cast<float>(n_below) : 0.0F;
+    const double eps = params_.texture_eps;
+    const double ra = static_cast<double>(s.rho_above);
+    const double rb = static_cast<double>(s.rho_below);
+    const double ratio = (std::abs(ra - rb) + eps) / (ra + rb + 2.0 * eps);
+    return clampWeight(std::pow(ratio, params_.texture_exponent), params_.weight_floor);
+}
+
 void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
     s.w_len = weightLength(s);
     s.w_below = weightBelow(s);
@@ -384,7 +440,8 @@ void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
     s.w_column = weightColumn(s);
     s.w_dist = weightDistance(s, predicted);
     s.w_region = weightRegion(s);
-    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region;
+    s.w_texture = weightTexture(s);
+    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region * s.w_texture;
 }
 
 namespace {

@@ -243,8 +243,10 @@ class FolderSource : public FrameSource {
 // would measure them.
 class SimSource : public FrameSource {
   public:
+    // terrain_truth: score against the terrain mask (mountains = not ground, the thesis'
+    // traversable foreground) instead of the land mask (the Horizon-UAV convention).
     static std::unique_ptr<SimSource> create(const std::string& scenario, int frames,
-                                             std::string& err) {
+                                             bool terrain_truth, std::string& err) {
         const std::string src = SNOMOTE_SOURCE_DIR;
         core::Config cfg, scen;
         core::ConfigError cerr;
@@ -256,7 +258,9 @@ class SimSource : public FrameSource {
         cfg.sim = scen.sim;
         auto world = sim::World::create(cfg, err);
         if (!world) return nullptr;
-        return std::unique_ptr<SimSource>(new SimSource(std::move(world), cfg, frames));
+        auto out = std::unique_ptr<SimSource>(new SimSource(std::move(world), cfg, frames));
+        out->terrain_truth_ = terrain_truth;
+        return out;
     }
     int count() const override { return frames_; }
     bool get(int i, Labelled& out) override {
@@ -264,7 +268,7 @@ class SimSource : public FrameSource {
         const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
         const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
         world_->renderer().render(cam, static_cast<uint64_t>(i) + 1, out.gray, &truth_);
-        truth_.land_mask.copyTo(out.truth);
+        (terrain_truth_ ? truth_.terrain_mask : truth_.land_mask).copyTo(out.truth);
         // Up in camera coordinates, tilted by the simulated attitude error.
         const Eigen::Matrix3d err =
             (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
@@ -284,6 +288,7 @@ class SimSource : public FrameSource {
     struct Draw {
         double east_m, north_m, yaw_rad, roll_err_rad, pitch_err_rad;
     };
+    bool terrain_truth_ = false;
     SimSource(std::unique_ptr<sim::World> world, const core::Config& cfg, int frames)
         : world_(std::move(world)), frames_(frames) {
         const sim::Terrain& t = world_->terrain();
@@ -391,12 +396,14 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 if (n_true > 0)
                     std::fprintf(stderr,
                                  "  true (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
-                                 "above %.2f column %.2f dist %.2f region %.2f\n",
+                                 "above %.2f column %.2f dist %.2f region %.2f texture %.2f "
+                                 "(rho above %.3f below %.3f)\n",
                                  double(best_true.a.x), double(best_true.a.y), double(best_true.b.x),
                                  double(best_true.b.y), double(best_true.weight), double(best_true.w_len),
                                  double(best_true.w_below), double(best_true.w_above),
                                  double(best_true.w_column), double(best_true.w_dist),
-                                 double(best_true.w_region));
+                                 double(best_true.w_region), double(best_true.w_texture),
+                                 double(best_true.rho_above), double(best_true.rho_below));
                 std::fprintf(stderr, "  true candidates %d, best true w %.4f, best w %.4f\n", n_true,
                              double(w_true), double(w_all));
                 // The three best candidates with their weights (working pixels), to see why.
@@ -407,12 +414,14 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 for (size_t k = 0; k < std::min<size_t>(3, c.size()); ++k)
                     std::fprintf(stderr,
                                  "  cand (%.0f,%.0f)-(%.0f,%.0f) w %.4f len %.2f below %.2f "
-                                 "above %.2f column %.2f dist %.2f region %.2f\n",
+                                 "above %.2f column %.2f dist %.2f region %.2f texture %.2f "
+                                 "(rho above %.3f below %.3f)\n",
                                  double(c[k].a.x), double(c[k].a.y), double(c[k].b.x),
                                  double(c[k].b.y), double(c[k].weight), double(c[k].w_len),
                                  double(c[k].w_below), double(c[k].w_above),
                                  double(c[k].w_column), double(c[k].w_dist),
-                                 double(c[k].w_region));
+                                 double(c[k].w_region), double(c[k].w_texture),
+                                 double(c[k].rho_above), double(c[k].rho_below));
             }
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
@@ -539,12 +548,18 @@ int benchHorizon(const Args& args) {
         std::fprintf(stderr, "horizon: overrides:\n%s", overrides.c_str());
     }
     const bool per_frame = hasFlag(args, "--per-frame");
+    std::string sim_truth;
+    if (!optionString(args, "--sim-truth", "land", sim_truth) ||
+        (sim_truth != "land" && sim_truth != "terrain")) {
+        std::fprintf(stderr, "horizon: --sim-truth must be land or terrain\n");
+        return 2;
+    }
     int rc = 0;
     for (const std::string& sc : scenarios) {
         std::string err;
         const int n = limit > 0.0 ? std::min(static_cast<int>(limit), static_cast<int>(sim_frames))
                                   : static_cast<int>(sim_frames);
-        std::unique_ptr<SimSource> src = SimSource::create(sc, n, err);
+        std::unique_ptr<SimSource> src = SimSource::create(sc, n, sim_truth == "terrain", err);
         if (!src) {
             std::fprintf(stderr, "horizon: scenario %s: %s\n", sc.c_str(), err.c_str());
             rc = 1;

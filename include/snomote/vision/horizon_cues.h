@@ -65,7 +65,10 @@ struct Segment {
     float w_column = 0.0F;  // eq. 14-15
     float w_dist = 0.0F;    // eq. 16
     float w_region = 1.0F;  // sky-like above and ground-like below (two-model split)
-    float weight = 0.0F;    // their product
+    float w_texture = 1.0F;  // texture contrast across the segment (edge densities rho_A, rho_B)
+    float rho_above = 0.0F;  // edge pixels per pixel in the band above (rho_A)
+    float rho_below = 0.0F;  // the same below (rho_B)
+    float weight = 0.0F;     // their product
     float length() const;
     float slope() const;            // dy/dx
     float rowAt(float x_px) const;  // y on the segment's line at column x
@@ -101,6 +104,13 @@ struct CueParams {
     // W_region = (sky-like share above * ground-like share below)^region_exponent; 0 = off.
     int sky_band_rows = 24;
     double region_exponent = 0.0;
+    // Texture cue: Canny edge densities rho_A, rho_B (edge pixels per pixel) in bands of
+    // texture_band_px rows above and below the segment (band_gap_px off it);
+    // W_texture = ((|rho_A - rho_B| + eps) / (rho_A + rho_B + 2 eps))^texture_exponent,
+    // eps = texture_eps; texture_exponent 0 = off (W_texture = 1).
+    int texture_band_px = 12;
+    double texture_eps = 0.01;
+    double texture_exponent = 0.5;
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and
@@ -116,10 +126,14 @@ class SegmentScorer {
     // Hot path, after setFrame: the split cue's two models, the ground from the seed's
     // histogram and the sky from the top band of the frame. Without it W_region is 1.
     void setRegionModels(const Histogram& seed_hist);
+    // Hot path, after setFrame and before the edges are traced (which clears them): the
+    // per-column counts of edge pixels (non-zero in `edges`, the frame's size) that make the
+    // texture cue's band densities one lookup per column.
+    void setEdges(const cv::Mat& edges);
     // Whether gray level g is classed sky-like (false: ground-like) by the last models.
     bool skyLike(int g) const { return sky_lut_[static_cast<size_t>(g & 255)] != 0; }
 
-    // Fills the five weights of `s` and their product. `predicted` is the horizon predicted
+    // Fills the weights of `s` (eq. 11-16, the split and the texture cue) and their product. `predicted` is the horizon predicted
     // from the camera pose. Hot path.
     void score(Segment& s, const HorizonLine& predicted) const;
 
@@ -130,6 +144,8 @@ class SegmentScorer {
     float weightColumn(const Segment& s) const;                                  // eq. 14-15
     float weightDistance(const Segment& s, const HorizonLine& predicted) const;  // eq. 16
     float weightRegion(const Segment& s) const;  // split cue, not in the thesis
+    // Texture cue, not in the thesis; also stores rho_A and rho_B in `s`.
+    float weightTexture(Segment& s) const;
     // Quartiles of the band below (below = true) or above the segment; false when the band
     // lies outside the image.
     bool bandQuartiles(const Segment& s, bool below, Quartiles& out) const;
@@ -140,6 +156,8 @@ class SegmentScorer {
     cv::Mat col_count_;  // CV_32S (rows+1) x cols: seed-coloured pixels from row y down
     cv::Mat sky_above_;     // CV_32S (rows+1) x cols: sky-like pixels in rows 0..y-1
     cv::Mat ground_below_;  // CV_32S (rows+1) x cols: ground-like pixels in rows y..rows-1
+    cv::Mat edge_above_;    // CV_32S (rows+1) x cols: edge pixels in rows 0..y-1
+    bool edges_ = false;
     std::array<uint8_t, 256> sky_lut_{};
     bool regions_ = false;
     Quartiles seed_;

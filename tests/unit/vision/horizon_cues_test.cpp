@@ -247,11 +247,73 @@ TEST_F(WeightsTest, RegionIsSkyAboveTimesGroundBelow) {
     EXPECT_FLOAT_EQ(scorer_.weightRegion(seg(50, 50, 150, 50)), 1.0F);
 }
 
+// The texture cue on a hand-made edge map: no edges in rows 0..109, every pixel an edge in
+// rows 110..239. Bands of 12 rows, 2 rows off the segment (rows r-13..r-2 above, r+2..r+13
+// below for a segment on row r), W = ((|rho_A - rho_B| + eps) / (rho_A + rho_B + 2 eps))^g.
+TEST_F(WeightsTest, TextureIsTheEdgeDensityContrastAcrossTheSegment) {
+    CueParams p = params_;
+    p.texture_band_px = 12;
+    p.texture_eps = 0.01;
+    p.texture_exponent = 1.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    cv::Mat edges(size_, CV_8UC1, cv::Scalar(0));
+    edges.rowRange(110, 240).setTo(255);
+    // Before setEdges the cue is neutral.
+    Segment s = seg(50, 100, 150, 100);
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(s), 1.0F);
+    scorer_.setEdges(edges);
+    // Row 100: above rows 87..98, no edges; below rows 102..113, of which 110..113 are edges.
+    EXPECT_NEAR(scorer_.weightTexture(s), (4.0 / 12.0 + 0.01) / (4.0 / 12.0 + 0.02), 1e-6);
+    EXPECT_NEAR(s.rho_above, 0.0, 1e-7);
+    EXPECT_NEAR(s.rho_below, 4.0 / 12.0, 1e-6);
+    // Row 120: above rows 107..118 (9 of 12 edge rows), below rows 122..133 (all).
+    Segment in_edge = seg(50, 120, 150, 120);
+    EXPECT_NEAR(scorer_.weightTexture(in_edge), (0.25 + 0.01) / (1.75 + 0.02), 1e-6);
+    // Row 180, textured on both sides (a crest): 0.01 / 2.02, under the floor (0.02); row 50,
+    // smooth on both sides: 0.01 / 0.02.
+    Segment crest = seg(50, 180, 150, 180);
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(crest), static_cast<float>(p.weight_floor));
+    EXPECT_NEAR(crest.rho_above, 1.0, 1e-6);
+    EXPECT_NEAR(crest.rho_below, 1.0, 1e-6);
+    Segment smooth = seg(50, 50, 150, 50);
+    EXPECT_NEAR(scorer_.weightTexture(smooth), 0.5, 1e-6);
+    // The polarity does not matter: the same map upside down gives the same weight.
+    cv::Mat flipped;
+    cv::flip(edges, flipped, 0);  // edges in rows 0..129
+    scorer_.setEdges(flipped);
+    Segment mirrored = seg(50, 139, 150, 139);  // above rows 126..137 (4 edge rows), below none
+    EXPECT_NEAR(scorer_.weightTexture(mirrored), (4.0 / 12.0 + 0.01) / (4.0 / 12.0 + 0.02), 1e-6);
+    // Near the top the band is cut at the image: row 5, above rows 0..3, all edges.
+    Segment top = seg(50, 5, 150, 5);
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(top), static_cast<float>(p.weight_floor));
+    EXPECT_NEAR(top.rho_above, 1.0, 1e-6);  // rows 7..18 below: edges too
+    EXPECT_NEAR(top.rho_below, 1.0, 1e-6);
+    // The exponent sharpens it; the floor bounds it.
+    p.texture_exponent = 0.5;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setEdges(edges);
+    EXPECT_NEAR(scorer_.weightTexture(smooth), std::sqrt(0.5), 1e-6);
+    EXPECT_NEAR(scorer_.weightTexture(crest), std::sqrt(0.01 / 2.02), 1e-6);
+    p.texture_exponent = 3.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setEdges(edges);
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(crest), static_cast<float>(p.weight_floor));
+    // Off (exponent 0) or an edge map of the wrong size: neutral.
+    p.texture_exponent = 0.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setEdges(edges);
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(crest), 1.0F);
+    p.texture_exponent = 1.0;
+    ASSERT_TRUE(scorer_.setFrame(img_, seed_, p));
+    scorer_.setEdges(cv::Mat(10, 10, CV_8UC1, cv::Scalar(255)));
+    EXPECT_FLOAT_EQ(scorer_.weightTexture(crest), 1.0F);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});
-    EXPECT_FLOAT_EQ(s.weight,
-                    s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region);
+    EXPECT_FLOAT_EQ(s.weight, s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist *
+                                  s.w_region * s.w_texture);
     Segment sky = seg(40, 50, 200, 50);
     scorer_.score(sky, HorizonLine{99.5, 0.0});
     EXPECT_GT(s.weight, 5.0F * sky.weight);
