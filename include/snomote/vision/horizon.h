@@ -94,7 +94,7 @@ class HorizonDetector {
     // (predictHorizonFlatGround / predictHorizonFromUp); when no segment is credible
     // (result().fallback, e.g. a full whiteout) result().rows is exactly this line.
     // Returns false, leaving result() unchanged, on a wrong frame. No heap allocation after
-    // the constructor; about 16 million instructions per 640x480 frame (x86-64, GCC 12),
+    // the constructor; about 16.5 million instructions per 640x480 frame (x86-64, GCC 12),
     // all on the calling thread (no OpenCV worker threads).
     bool detect(const cv::Mat& gray, const HorizonLine& predicted);
 

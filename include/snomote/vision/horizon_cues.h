@@ -1,7 +1,8 @@
 #pragma once
 // Building blocks of the horizon-line extraction (thesis 3.1.4), public so that each step can
 // be tested on its own: seed-region statistics, edge chains and their Ramer-Douglas-Peucker
-// simplification, the five per-segment weights of equations 11-16, and the greedy extension.
+// simplification, the five per-segment weights of equations 11-16 (and two cues of our own:
+// the split cue and the texture contrast), and the greedy extension.
 // HorizonDetector (snomote/vision/horizon.h) strings them together. All functions here work in
 // the detector's working resolution and never allocate once their output vectors have the
 // capacity they need.
