@@ -3,7 +3,8 @@
 //
 // A dataset is either a folder with images/NAME.{jpg,png} and masks/land/NAME.png (white =
 // ground), or a simulator scenario (config/scenarios/NAME.toml) rendered at seeded poses along
-// and around its traverse, with the renderer's true land mask. Default: every scenario and
+// and around its traverse, with the renderer's true land mask (--sim-truth terrain: its terrain
+// mask, distant mountains = not ground, the thesis' convention). Default: every scenario and
 // every folder under the shipped real-set root (../shared/data/horizon/); --scenarios A,B picks
 // scenarios (none: --scenarios none), --data-root DIR replaces the folder root, --images/--masks
 // name one folder. Both kinds go through the same evaluation loop. The algorithms see only the
