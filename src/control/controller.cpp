@@ -21,6 +21,7 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.slope_weight = c.slope_weight;
     p.smoothing_sigma_candidates = c.smoothing_sigma_candidates;
     p.goal_radius_m = c.goal_radius_m;
+    p.goal_patience_m = c.goal_patience_m;
     p.goal.gain_per_s = c.goal_gain_per_s;
     p.goal.vote_variance = c.goal_vote_variance;
     p.slope.model = c.slope_model == "plane" ? SlopeModel::Plane : SlopeModel::ArcPixels;
@@ -53,6 +54,8 @@ bool Controller::init(const CameraGeometry& camera, const ControllerParams& para
     goal_.setParams(params.goal);
     if (!slope_.init(camera, arbiter_, params.slope)) return false;
     reached_ = false;
+    tracking_ = false;
+    excess_m_ = 0.0;
     return true;
 }
 
@@ -65,6 +68,7 @@ void Controller::setTuning(const ControllerParams& p) {
     params_.slope_weight = p.slope_weight;
     params_.smoothing_sigma_candidates = p.smoothing_sigma_candidates;
     params_.goal_radius_m = p.goal_radius_m;
+    params_.goal_patience_m = p.goal_patience_m;
     params_.goal = p.goal;
     params_.vehicle.speed_at_full_duty_mps = p.vehicle.speed_at_full_duty_mps;
     params_.vehicle.duty_deadband = p.vehicle.duty_deadband;
@@ -84,11 +88,30 @@ bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_
     const double dist = std::hypot(goal_east_m - pose.east_m, goal_north_m - pose.north_m);
     if (dist <= params_.goal_radius_m) {
         reached_ = true;
+        tracking_ = false;
+        excess_m_ = 0.0;
         decision_ = Decision{};
         out.brake = true;
         return false;
     }
     reached_ = false;
+    // Circling guard: whatever slope avoidance prefers, every metre driven without getting
+    // closer makes the goal weigh more, so goal pursuit wins eventually.
+    if (!tracking_ || goal_east_m != goalE_ || goal_north_m != goalN_) {
+        tracking_ = true;
+        goalE_ = goal_east_m;
+        goalN_ = goal_north_m;
+        travelled_m_ = 0.0;
+        start_dist_m_ = dist;
+    } else {
+        travelled_m_ += std::hypot(pose.east_m - lastE_, pose.north_m - lastN_);
+    }
+    lastE_ = pose.east_m;
+    lastN_ = pose.north_m;
+    excess_m_ = std::max(0.0, travelled_m_ - (start_dist_m_ - dist));
+    const double boost =
+        params_.goal_patience_m > 0.0 ? 1.0 + excess_m_ / params_.goal_patience_m : 1.0;
+    arbiter_.setWeight(goalId_, params_.goal_weight * boost);
     goal_.vote(pose, goal_east_m, goal_north_m, arbiter_, arbiter_.votes(goalId_));
     Votes& sv = arbiter_.votes(slopeId_);
     if (grid) {

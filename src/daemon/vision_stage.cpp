@@ -101,7 +101,9 @@ void VisionStage::horizon() {
 void VisionStage::slope() {
     if (!new_frame_) return;
     // Slopes from the enhanced texture, on the ground only (thesis 3.2.3).
-    grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, grid_) &&
+    // With the accelerometer's roll and pitch of the frame: world slopes.
+    grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, roll_deg_,
+                                  pitch_rad_ * kRadToDeg, grid_) &&
                   grid_.validCount() > 0;
 }
 

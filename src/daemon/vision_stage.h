@@ -73,9 +73,9 @@ public:
     // The slope grid of the last frame if it was processed at most camera.max_age_s before
     // now_ns and holds estimates, else nullptr (control then pursues the goal alone).
     const slope::SlopeGrid* freshSlopes(int64_t now_ns) const;
-    // Camera roll when the last frame was taken, degrees: the offset from camera-relative to
-    // terrain slopes (control::SlopeAvoidance::vote).
-    double slopeOffsetDeg() const { return roll_deg_; }
+    // Offset from the grid's slopes to terrain slopes (control::SlopeAvoidance::vote): 0, the
+    // estimator inverts with the chassis roll and pitch of the frame (world slopes).
+    double slopeOffsetDeg() const { return 0.0; }
 
     bool hasCamera() const { return camera_ != nullptr; }
     // True on the tick whose capture() got a new frame.

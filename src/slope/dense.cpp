@@ -27,12 +27,26 @@ double cross(const Vec2& a, const Vec2& b) {
     return a.x * b.y - a.y * b.x;
 }
 
-// J(up x d) and J(r x d) at normalised image point (x, y) (slopeFromOrientationDeg).
-// Camera axes x right, y down, z forward; the chassis is level, the camera tilted down by
-// tilt: up = (0, -cos tilt, -sin tilt). J w = (fx (w_x - x w_z), fy (w_y - y w_z)), up to the
+// World up in camera axes (x right, y down, z forward) for a camera tilted down by `tilt`
+// on a chassis with roll `roll` (right side down positive) and pitch `pitch` (nose down
+// positive), ZYX Euler angles: in the chassis frame (x forward, y left, z up) up is
+// (-sin pitch, sin roll cos pitch, cos roll cos pitch); the camera's axes there are
+// x = (0, -1, 0), y = (-sin tilt, 0, -cos tilt), z = (cos tilt, 0, -sin tilt).
+// Level chassis: (0, -cos tilt, -sin tilt).
+void upInCamera(double tilt, double roll, double pitch, double& ux, double& uy, double& uz) {
+    const double bx = -std::sin(pitch), by = std::sin(roll) * std::cos(pitch),
+                 bz = std::cos(roll) * std::cos(pitch);
+    const double st = std::sin(tilt), ct = std::cos(tilt);
+    ux = -by;
+    uy = -st * bx - ct * bz;
+    uz = ct * bx - st * bz;
+}
+
+// J(up x d) and J(r x d) at normalised image point (x, y) (slopeFromOrientationDeg), for
+// world up (ux, uy, uz) in camera axes. J w = (fx (w_x - x w_z), fy (w_y - y w_z)), up to the
 // positive factor 1/depth, which the ratio does not need.
-void projectedDirections(double x, double y, double fx, double fy, double tilt, Vec2& a, Vec2& b) {
-    const double ux = 0.0, uy = -std::cos(tilt), uz = -std::sin(tilt);
+void projectedDirections(double x, double y, double fx, double fy, double ux, double uy,
+                         double uz, Vec2& a, Vec2& b) {
     const double dx = x, dy = y, dz = 1.0;
     // r = d x up, normalised (image right for the central ray).
     double rx = dy * uz - dz * uy, ry = dz * ux - dx * uz, rz = dx * uy - dy * ux;
@@ -58,9 +72,11 @@ double slopeFromDirections(double orientation_deg, const Vec2& a, const Vec2& b)
 }  // namespace
 
 double slopeFromOrientationDeg(double orientation_deg, double x, double y, double fx, double fy,
-                               double tilt_rad) {
+                               double tilt_rad, double roll_rad, double pitch_rad) {
+    double ux = 0.0, uy = 0.0, uz = 0.0;
+    upInCamera(tilt_rad, roll_rad, pitch_rad, ux, uy, uz);
     Vec2 a{}, b{};
-    projectedDirections(x, y, fx, fy, tilt_rad, a, b);
+    projectedDirections(x, y, fx, fy, ux, uy, uz, a, b);
     return slopeFromDirections(orientation_deg, a, b);
 }
 
@@ -103,6 +119,8 @@ DenseParams denseParamsFromConfig(const core::Config& cfg) {
     p.neighbourhood_px = static_cast<int>(cfg.slope.neighbourhood_px);
     p.min_ground_fraction = cfg.slope.min_ground_fraction;
     p.min_gradient_energy = cfg.slope.min_gradient_energy;
+    p.gradient_norm = static_cast<int>(cfg.slope.gradient_norm);
+    p.min_depression_deg = cfg.slope.min_depression_deg;
     p.min_coherence = cfg.slope.min_coherence;
     p.calibration.gain = cfg.slope.calib_gain;
     p.calibration.offset_deg = cfg.slope.calib_offset_deg;
@@ -119,7 +137,7 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
     width_ = 0;
     height_ = 0;
     if (width < 3 || height < 3 || params.spacing_px < 2 || params.neighbourhood_px < 3 ||
-        params.neighbourhood_px > 81)
+        params.neighbourhood_px > 161 || params.gradient_norm < 0 || params.gradient_norm > 2)
         return false;
     params_ = params;
     width_ = width;
@@ -129,8 +147,11 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
     satEnergy_.assign(n, 0);
     satGxy_.assign(n, 0);
     satVy_.assign(n, 0);
+    satWEnergy_.assign(params.gradient_norm > 0 ? n : 0, 0);
     geomA_.clear();
     geomB_.clear();
+    depressionSin_.clear();
+    haveCamera_ = false;
     const SlopeCamera& cam = params.camera;
     if (cam.fx > 0.0 && cam.fy > 0.0 && cam.width > 0) {
         // Intrinsics for a frame of another size scale with its width (pixel centres on
@@ -141,32 +162,66 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
         const int rows = height / params.spacing_px, cols = width / params.spacing_px;
         geomA_.resize(2 * static_cast<size_t>(rows) * static_cast<size_t>(cols));
         geomB_.resize(geomA_.size());
+        depressionSin_.resize(geomA_.size() / 2);
         const double tilt = cam.tilt_deg / kRadToDeg;
-        for (int r = 0; r < rows; ++r)
-            for (int c = 0; c < cols; ++c) {
-                const int u = params.spacing_px / 2 + c * params.spacing_px;
-                const int v = params.spacing_px / 2 + r * params.spacing_px;
-                Vec2 a{}, b{};
-                projectedDirections((u - cx) / fx, (v - cy) / fy, fx, fy, tilt, a, b);
-                const size_t i = 2 * (static_cast<size_t>(r) * static_cast<size_t>(cols) +
-                                      static_cast<size_t>(c));
-                geomA_[i] = static_cast<float>(a.x);
-                geomA_[i + 1] = static_cast<float>(a.y);
-                geomB_[i] = static_cast<float>(b.x);
-                geomB_[i + 1] = static_cast<float>(b.y);
-            }
+        haveCamera_ = true;
+        fx_ = fx;
+        fy_ = fy;
+        cx_ = cx;
+        cy_ = cy;
+        tilt_rad_ = tilt;
+        computeGeometry(0.0, 0.0);
     }
     return true;
+}
+
+void DenseSlopeEstimator::computeGeometry(double roll_rad, double pitch_rad) {
+    geom_roll_rad_ = roll_rad;
+    geom_pitch_rad_ = pitch_rad;
+    double ux = 0.0, uy = 0.0, uz = 0.0;
+    upInCamera(tilt_rad_, roll_rad, pitch_rad, ux, uy, uz);
+    const int rows = height_ / params_.spacing_px, cols = width_ / params_.spacing_px;
+    for (int r = 0; r < rows; ++r)
+        for (int c = 0; c < cols; ++c) {
+            const int u = params_.spacing_px / 2 + c * params_.spacing_px;
+            const int v = params_.spacing_px / 2 + r * params_.spacing_px;
+            Vec2 a{}, b{};
+            const double x = (u - cx_) / fx_, y = (v - cy_) / fy_;
+            projectedDirections(x, y, fx_, fy_, ux, uy, uz, a, b);
+            depressionSin_[static_cast<size_t>(r) * static_cast<size_t>(cols) +
+                           static_cast<size_t>(c)] =
+                static_cast<float>(-(x * ux + y * uy + uz) / std::sqrt(x * x + y * y + 1.0));
+            const size_t i =
+                2 * (static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c));
+            geomA_[i] = static_cast<float>(a.x);
+            geomA_[i + 1] = static_cast<float>(a.y);
+            geomB_[i] = static_cast<float>(b.x);
+            geomB_[i + 1] = static_cast<float>(b.y);
+        }
 }
 
 void DenseSlopeEstimator::setTuning(const DenseParams& params) {
     params_.min_ground_fraction = params.min_ground_fraction;
     params_.min_gradient_energy = params.min_gradient_energy;
     params_.min_coherence = params.min_coherence;
+    params_.min_depression_deg = params.min_depression_deg;
     params_.calibration = params.calibration;
 }
 
 bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out) {
+    if (haveCamera_ && (geom_roll_rad_ != 0.0 || geom_pitch_rad_ != 0.0)) computeGeometry(0.0, 0.0);
+    return estimateImpl(gray, ground, out);
+}
+
+bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, double roll_deg,
+                                   double pitch_deg, SlopeGrid& out) {
+    const double roll = roll_deg / kRadToDeg, pitch = pitch_deg / kRadToDeg;
+    if (haveCamera_ && (roll != geom_roll_rad_ || pitch != geom_pitch_rad_))
+        computeGeometry(roll, pitch);
+    return estimateImpl(gray, ground, out);
+}
+
+bool DenseSlopeEstimator::estimateImpl(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out) {
     if (width_ == 0 || gray.type() != CV_8UC1 || gray.cols != width_ || gray.rows != height_)
         return false;
     const bool useMask = !ground.empty();
@@ -181,12 +236,14 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
     // they would dominate the texture.
     const int W = width_;
     const int H = height_;
+    const int norm = params_.gradient_norm;
     const size_t stride = static_cast<size_t>(W) + 1;
     for (int y = 0; y < H; ++y) {
-        uint32_t rowCount = 0;
-        uint32_t rowEnergy = 0;
-        uint32_t rowGxy = 0;
-        uint32_t rowVy = 0;
+        uint64_t rowCount = 0;
+        uint64_t rowEnergy = 0;
+        uint64_t rowGxy = 0;
+        uint64_t rowVy = 0;
+        uint64_t rowW = 0;
         const bool inner = y >= 1 && y < H - 1;
         const uint8_t* pm = inner ? gray.ptr<uint8_t>(y - 1) : nullptr;
         const uint8_t* p0 = gray.ptr<uint8_t>(y);
@@ -194,15 +251,18 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
         const uint8_t* mm = (useMask && inner) ? ground.ptr<uint8_t>(y - 1) : nullptr;
         const uint8_t* m0 = useMask ? ground.ptr<uint8_t>(y) : nullptr;
         const uint8_t* mp = (useMask && inner) ? ground.ptr<uint8_t>(y + 1) : nullptr;
-        const uint32_t* above = &satCount_[static_cast<size_t>(y) * stride];
-        uint32_t* cur = &satCount_[static_cast<size_t>(y + 1) * stride];
-        const uint32_t* aboveE = &satEnergy_[static_cast<size_t>(y) * stride];
-        uint32_t* curE = &satEnergy_[static_cast<size_t>(y + 1) * stride];
-        const uint32_t* aboveX = &satGxy_[static_cast<size_t>(y) * stride];
-        uint32_t* curX = &satGxy_[static_cast<size_t>(y + 1) * stride];
-        const uint32_t* aboveY = &satVy_[static_cast<size_t>(y) * stride];
-        uint32_t* curY = &satVy_[static_cast<size_t>(y + 1) * stride];
+        const uint64_t* above = &satCount_[static_cast<size_t>(y) * stride];
+        uint64_t* cur = &satCount_[static_cast<size_t>(y + 1) * stride];
+        const uint64_t* aboveE = &satEnergy_[static_cast<size_t>(y) * stride];
+        uint64_t* curE = &satEnergy_[static_cast<size_t>(y + 1) * stride];
+        const uint64_t* aboveX = &satGxy_[static_cast<size_t>(y) * stride];
+        uint64_t* curX = &satGxy_[static_cast<size_t>(y + 1) * stride];
+        const uint64_t* aboveY = &satVy_[static_cast<size_t>(y) * stride];
+        uint64_t* curY = &satVy_[static_cast<size_t>(y + 1) * stride];
+        const uint64_t* aboveW = norm > 0 ? &satWEnergy_[static_cast<size_t>(y) * stride] : nullptr;
+        uint64_t* curW = norm > 0 ? &satWEnergy_[static_cast<size_t>(y + 1) * stride] : nullptr;
         cur[0] = curE[0] = curX[0] = curY[0] = 0;
+        if (curW) curW[0] = 0;
         for (int x = 0; x < W; ++x) {
             bool use = inner && x >= 1 && x < W - 1;
             if (use && useMask) {
@@ -218,11 +278,24 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
                                 3 * (pp[x + 1] - pm[x + 1]);
                 const int gx = (gxs + 4) >> 3;
                 const int gy = (gys + 4) >> 3;
+                const int e = gx * gx + gy * gy;
                 rowCount += 1u;
-                rowEnergy += static_cast<uint32_t>(gx * gx + gy * gy);
-                rowGxy += static_cast<uint32_t>(gx * gy);
-                rowVy += static_cast<uint32_t>(gx * gx - gy * gy);
+                rowEnergy += static_cast<uint64_t>(e);
+                if (norm == 0 || e == 0) {
+                    rowGxy += static_cast<uint64_t>(gx * gy);
+                    rowVy += static_cast<uint64_t>(gx * gx - gy * gy);
+                } else {
+                    // Scaled so no pixel contributes more than an unweighted one could
+                    // (|g| <= 510).
+                    const double k = norm == 1 ? 510.0 / std::sqrt(static_cast<double>(e))
+                                               : 260100.0 / static_cast<double>(e);
+                    rowGxy += static_cast<uint64_t>(static_cast<int64_t>(std::lround(k * gx * gy)));
+                    rowVy += static_cast<uint64_t>(
+                        static_cast<int64_t>(std::lround(k * (gx * gx - gy * gy))));
+                    rowW += static_cast<uint64_t>(std::lround(k * e));
+                }
             }
+            if (curW) curW[x + 1] = aboveW[x + 1] + rowW;
             cur[x + 1] = above[x + 1] + rowCount;
             curE[x + 1] = aboveE[x + 1] + rowEnergy;
             curX[x + 1] = aboveX[x + 1] + rowGxy;
@@ -232,10 +305,13 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
 
     // Pass 2: one orientation per grid point from its window sums.
     const int half = params_.neighbourhood_px / 2;
+    const bool shiftBorder = params_.shift_border_windows;
+    const float minDepressionSin =
+        static_cast<float>(std::sin(params_.min_depression_deg / kRadToDeg));
     const double gain = params_.calibration.gain;
     const double varScale = gain * gain * kRadToDeg * kRadToDeg * 0.5;
-    auto windowSum = [&](const std::vector<uint32_t>& sat, int x0, int y0, int x1, int y1) {
-        const uint32_t s = sat[static_cast<size_t>(y1) * stride + static_cast<size_t>(x1)] -
+    auto windowSum = [&](const std::vector<uint64_t>& sat, int x0, int y0, int x1, int y1) {
+        const uint64_t s = sat[static_cast<size_t>(y1) * stride + static_cast<size_t>(x1)] -
                            sat[static_cast<size_t>(y0) * stride + static_cast<size_t>(x1)] -
                            sat[static_cast<size_t>(y1) * stride + static_cast<size_t>(x0)] +
                            sat[static_cast<size_t>(y0) * stride + static_cast<size_t>(x0)];
@@ -243,8 +319,16 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
     };
     for (int r = 0; r < out.rows; ++r) {
         const int cy = out.centerY(r);
-        const int y0 = std::max(0, cy - half);
-        const int y1 = std::min(H, cy + half + 1);
+        // Windows that would cross the image border are shifted inside it (when the image
+        // is large enough) rather than clipped: a clipped window has fewer texture elements and
+        // a noisier orientation, the bottom rows' estimates most.
+        int y0 = cy - half, y1 = cy + half + 1;
+        if (shiftBorder) {
+            if (y0 < 0) { y1 = std::min(H, y1 - y0); y0 = 0; }
+            if (y1 > H) { y0 = std::max(0, y0 - (y1 - H)); y1 = H; }
+        }
+        y0 = std::max(0, y0);
+        y1 = std::min(H, y1);
         float* orient = out.orientation_deg.ptr<float>(r);
         float* slope = out.slope_deg.ptr<float>(r);
         float* conf = out.confidence.ptr<float>(r);
@@ -256,19 +340,31 @@ bool DenseSlopeEstimator::estimate(const cv::Mat& gray, const cv::Mat& ground, S
             ok[c] = 0;
             conf[c] = 0.0f;
             if (useMask && !mrow[cx]) continue;
-            const int x0 = std::max(0, cx - half);
-            const int x1 = std::min(W, cx + half + 1);
-            const uint32_t count = windowSum(satCount_, x0, y0, x1, y1);
+            if (!depressionSin_.empty() &&
+                depressionSin_[static_cast<size_t>(r) * static_cast<size_t>(out.cols) +
+                               static_cast<size_t>(c)] < minDepressionSin)
+                continue;
+            int x0 = cx - half, x1 = cx + half + 1;
+            if (shiftBorder) {
+                if (x0 < 0) { x1 = std::min(W, x1 - x0); x0 = 0; }
+                if (x1 > W) { x0 = std::max(0, x0 - (x1 - W)); x1 = W; }
+            }
+            x0 = std::max(0, x0);
+            x1 = std::min(W, x1);
+            const uint64_t count = windowSum(satCount_, x0, y0, x1, y1);
             const double area = static_cast<double>((x1 - x0) * (y1 - y0));
             if (count == 0 || static_cast<double>(count) < params_.min_ground_fraction * area)
                 continue;
             const double energy = static_cast<double>(windowSum(satEnergy_, x0, y0, x1, y1));
             if (energy < params_.min_gradient_energy * static_cast<double>(count)) continue;
             const double vx =
-                2.0 * static_cast<double>(static_cast<int32_t>(windowSum(satGxy_, x0, y0, x1, y1)));
+                2.0 * static_cast<double>(static_cast<int64_t>(windowSum(satGxy_, x0, y0, x1, y1)));
             const double vy =
-                static_cast<double>(static_cast<int32_t>(windowSum(satVy_, x0, y0, x1, y1)));
-            const double coherence = std::sqrt(vx * vx + vy * vy) / energy;
+                static_cast<double>(static_cast<int64_t>(windowSum(satVy_, x0, y0, x1, y1)));
+            const double wEnergy =
+                norm > 0 ? static_cast<double>(windowSum(satWEnergy_, x0, y0, x1, y1)) : energy;
+            if (!(wEnergy > 0.0)) continue;
+            const double coherence = std::sqrt(vx * vx + vy * vy) / wEnergy;
             if (!(coherence > params_.min_coherence) || coherence <= 0.0) continue;
             // Dominant gradient angle in image axes (x right, y down); texture lines are
             // perpendicular to it.

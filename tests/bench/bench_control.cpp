@@ -76,6 +76,9 @@ public:
         cam_.forward_m = world_->mount().forward_m;
         cam_.tilt_down_deg = world_->mount().tilt_deg;
         dense_params_ = slope::denseParamsFromConfig(cfg);
+        // The window is given in pixels of the camera's frames: half of it at half the size.
+        dense_params_.neighbourhood_px =
+            std::max(3, dense_params_.neighbourhood_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1;
         if (!dense_.init(k_.width, k_.height, dense_params_)) {
             err = "bad [slope] parameters";
             return false;
@@ -109,8 +112,9 @@ public:
             const control::Pose2D p2{pose.position_enu.x(), pose.position_enu.y(), pose.yaw_rad};
             const slope::SlopeGrid* grid =
                 mode == Mode::Direct || !haveGrid ? nullptr : (mode == Mode::True ? &truthGrid_ : &visualGrid_);
-            // Visual slopes are relative to the camera: add its roll (an accelerometer on the rover).
-            const double offset = mode == Mode::Visual ? pose.roll_rad * kRadToDeg : 0.0;
+            // Visual slopes come inverted with the chassis attitude (visualSlopes): world slopes
+            // like the true ones, no roll offset.
+            const double offset = 0.0;
             // The rover's inclinometer (the same that gives the roll offset above).
             ctl.setChassisPitch(pose.pitch_rad * kRadToDeg, true);
             const bool driving = ctl.step(p2, t.e1, t.n1, grid, offset, cmd);
@@ -146,7 +150,7 @@ private:
             diagVotes_.veto.assign(static_cast<size_t>(p.candidates), 0);
             diagInit_ = true;
         }
-        diagSa_.vote(visualGrid_, pose.roll_rad * kRadToDeg, diagVotes_);
+        diagSa_.vote(visualGrid_, 0.0, diagVotes_);
         const double vx = diagSa_.planeGradX(), vy = diagSa_.planeGradY();
         const int vc = diagSa_.planeCells();
         trueSlopes(pose);
@@ -181,7 +185,9 @@ private:
         const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
         renderer_->render(cam, static_cast<uint64_t>(tick), gray_, &truth_);
         clahe_->apply(gray_, enhanced_);
-        return dense_.estimate(enhanced_, truth_.terrain_mask, visualGrid_);
+        // The inversion with the chassis' roll and pitch (the rover's accelerometer): world slopes.
+        return dense_.estimate(enhanced_, truth_.terrain_mask, pose.roll_rad * kRadToDeg,
+                               pose.pitch_rad * kRadToDeg, visualGrid_);
     }
 
     core::Config cfg_;
@@ -252,7 +258,7 @@ void plotCurve(const std::string& path, const std::vector<double>& knob,
 
 int benchControl(const Args& args) {
     double trialsArg = 0.0;
-    double goalVar = -1.0, pitchW = -1.0;
+    double goalVar = -1.0, pitchW = -1.0, patience = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
@@ -262,6 +268,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--knob", -1.0, knobArg) ||
         !optionDouble(args, "--goal-variance", -1.0, goalVar) ||
         !optionDouble(args, "--pitch-weight", -1.0, pitchW) ||
+        !optionDouble(args, "--patience-m", -1.0, patience) ||
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
         !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
@@ -287,6 +294,7 @@ int benchControl(const Args& args) {
     if (knobArg >= 0.0) cfg.control.roll_free_deg = knobArg;
     if (goalVar > 0.0) cfg.control.goal_vote_variance = goalVar;
     if (pitchW >= 0.0) cfg.control.pitch_weight = pitchW;
+    if (patience >= 0.0) cfg.control.goal_patience_m = patience;
     if (!model.empty()) cfg.control.slope_model = model;
     if (cfg.control.slope_weight <= 0.0) {
         std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
@@ -376,31 +384,54 @@ int benchControl(const Args& args) {
 
 namespace snomote::bench {
 
-// snomote-bench control-tick [--ticks N]: the control stage alone on a synthetic slope map
-// (rolling slopes varying across the image), for time and callgrind instruction counts per tick.
+// snomote-bench control-tick [--ticks N] [--config PATH] [--slope-model M]: the control stage
+// alone on a synthetic slope map (rolling slopes varying across the image), for time and
+// callgrind instruction counts per tick. The shipped config/sim.toml by default (its camera,
+// grid spacing and [control] keys: the plane slope model and the pitch input).
 int benchControlTick(const Args& args) {
     double ticksArg = 0.0;
-    if (!optionDouble(args, "--ticks", 1000.0, ticksArg) || ticksArg < 1.0) {
+    std::string configPath, model;
+    if (!optionDouble(args, "--ticks", 1000.0, ticksArg) || ticksArg < 1.0 ||
+        !optionString(args, "--config", SNOMOTE_SOURCE_DIR "/config/sim.toml", configPath) ||
+        !optionString(args, "--slope-model", "", model)) {
         std::fprintf(stderr, "control-tick: need --ticks N >= 1\n");
         return 2;
     }
     const int ticks = static_cast<int>(ticksArg);
-    const core::Config cfg;
+    core::Config cfg;
+    core::ConfigError cerr;
+    if (!core::loadConfig(configPath, cfg, cerr)) {
+        std::fprintf(stderr, "control-tick: %s\n", cerr.message.c_str());
+        return 2;
+    }
+    if (!model.empty()) cfg.control.slope_model = model;
+    control::CameraGeometry cam;
+    cam.width = static_cast<int>(cfg.slam.camera_width_px);
+    cam.height = static_cast<int>(cfg.slam.camera_height_px);
+    cam.fx = cfg.slam.camera_fx_px;
+    cam.fy = cfg.slam.camera_fy_px;
+    cam.cx = cfg.slam.camera_cx_px;
+    cam.cy = cfg.slam.camera_cy_px;
+    cam.height_m = cfg.slam.camera_up_m;
+    cam.forward_m = cfg.slam.camera_forward_m;
+    cam.tilt_down_deg = cfg.slam.camera_pitch_down_deg;
     control::Controller ctl;
-    if (!ctl.init(control::CameraGeometry{}, control::controllerParamsFromConfig(cfg))) return 1;
+    if (!ctl.init(cam, control::controllerParamsFromConfig(cfg))) return 1;
     slope::SlopeGrid grid;
-    grid.allocate(640, 480, static_cast<int>(cfg.slope.grid_spacing_px));
+    grid.allocate(cam.width, cam.height, static_cast<int>(cfg.slope.grid_spacing_px));
     for (int r = 0; r < grid.rows; ++r) {
         for (int c = 0; c < grid.cols; ++c) {
             grid.slope_deg.at<float>(r, c) = static_cast<float>(12.0 * std::sin(0.05 * c + 0.1 * r));
             grid.confidence.at<float>(r, c) = 0.8f;
+            grid.variance_deg2.at<float>(r, c) = 4.0f;
             grid.valid.at<uint8_t>(r, c) = r > grid.rows / 3 ? 1 : 0;
         }
     }
-    msg::DriveCommand cmd;
-    double sink = 0.0;
+    ctl.setChassisPitch(2.0, true);
     int pixels = 0;
     for (int i = 0; i < ctl.slopeAvoidance().arcs(); ++i) pixels += ctl.slopeAvoidance().arcPixelCount(i);
+    msg::DriveCommand cmd;
+    double sink = 0.0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < ticks; ++i) {
         ctl.step({0.01 * i, 0.0, 0.001 * i}, 150.0, 40.0, &grid, 0.0, cmd);
@@ -409,6 +440,8 @@ int benchControlTick(const Args& args) {
     const auto t1 = std::chrono::steady_clock::now();
     JsonLine("control-tick")
         .add("ticks", ticks)
+        .add("slope_model", cfg.control.slope_model)
+        .add("grid_cells", grid.rows * grid.cols)
         .add("candidates", ctl.arbiter().candidates())
         .add("arc_pixels", pixels)
         .add("arc_time_s", ctl.slopeAvoidance().arcTime())

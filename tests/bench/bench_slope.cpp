@@ -36,6 +36,7 @@ namespace {
 
 struct Samples {
     std::vector<double> visual, truth, orientation, roll, conf, row, truthWindow;
+    std::vector<double> col, range, pitch, variance, chassisRoll;
     double seconds = 0.0;
     int frames = 0;
 };
@@ -57,7 +58,9 @@ Stats errorStats(const Samples& s) {
     return st;
 }
 
-bool runScenario(const std::string& name, core::Config cfg, int frames, Samples& dense,
+bool g_shiftBorder = true;  // --no-shift: clip border windows (before issue 6's second pass)
+
+bool runScenario(const std::string& name, core::Config cfg, int frames, bool attitude, Samples& dense,
                  Samples& sparse) {
     std::string err;
     auto world = sim::World::create(cfg, err);
@@ -69,7 +72,9 @@ bool runScenario(const std::string& name, core::Config cfg, int frames, Samples&
     const sim::CameraIntrinsics& k = world->intrinsics();
     slope::DenseSlopeEstimator denseEst;
     slope::SparseSlopeEstimator sparseEst;
-    if (!denseEst.init(k.width, k.height, slope::denseParamsFromConfig(cfg)) ||
+    slope::DenseParams dp = slope::denseParamsFromConfig(cfg);
+    dp.shift_border_windows = g_shiftBorder;
+    if (!denseEst.init(k.width, k.height, dp) ||
         !sparseEst.init(k.width, k.height, slope::sparseParamsFromConfig(cfg))) {
         std::fprintf(stderr, "slope: bad [slope] parameters for %dx%d\n", k.width, k.height);
         return false;
@@ -91,7 +96,14 @@ bool runScenario(const std::string& name, core::Config cfg, int frames, Samples&
         clahe->apply(gray, enhanced);
         const double rollDeg = pose.roll_rad * 180.0 / std::numbers::pi;
         auto t0 = std::chrono::steady_clock::now();
-        denseEst.estimate(enhanced, truth.terrain_mask, grid);
+        const double pitchDeg = pose.pitch_rad * 180.0 / std::numbers::pi;
+        if (attitude) {
+            denseEst.estimate(enhanced, truth.terrain_mask, rollDeg, pitchDeg, grid);
+        } else {
+            denseEst.estimate(enhanced, truth.terrain_mask, grid);
+        }
+        // With the attitude the estimates are world slopes; without, relative to the chassis.
+        const double addDeg = attitude ? 0.0 : rollDeg;
         auto t1 = std::chrono::steady_clock::now();
         sparseEst.estimate(enhanced, truth.terrain_mask, blocks);
         auto t2 = std::chrono::steady_clock::now();
@@ -113,12 +125,17 @@ bool runScenario(const std::string& name, core::Config cfg, int frames, Samples&
                 if (!grid.valid.at<uint8_t>(r, c)) continue;
                 const float t = truth.slope_deg.at<float>(grid.centerY(r), grid.centerX(c));
                 if (!std::isfinite(t)) continue;
-                dense.visual.push_back(static_cast<double>(grid.slope_deg.at<float>(r, c)) + rollDeg);
+                dense.visual.push_back(static_cast<double>(grid.slope_deg.at<float>(r, c)) + addDeg);
                 dense.truth.push_back(static_cast<double>(t));
                 dense.orientation.push_back(static_cast<double>(grid.orientation_deg.at<float>(r, c)));
-                dense.roll.push_back(rollDeg);
+                dense.roll.push_back(addDeg);
+                dense.chassisRoll.push_back(rollDeg);
                 dense.conf.push_back(static_cast<double>(grid.confidence.at<float>(r, c)));
                 dense.row.push_back(grid.centerY(r));
+                dense.col.push_back(grid.centerX(c));
+                dense.range.push_back(static_cast<double>(truth.range_m.at<float>(grid.centerY(r), grid.centerX(c))));
+                dense.pitch.push_back(pitchDeg);
+                dense.variance.push_back(static_cast<double>(grid.variance_deg2.at<float>(r, c)));
                 const float n = sumN.at<float>(grid.centerY(r), grid.centerX(c));
                 dense.truthWindow.push_back(
                     n > 0.0f ? static_cast<double>(sumT.at<float>(grid.centerY(r), grid.centerX(c)) / n)
@@ -279,6 +296,14 @@ int benchSlope(const Args& args) {
         std::fprintf(stderr, "slope: %s\n", cerr.message.c_str());
         return 2;
     }
+    // Overrides of [slope] keys for exploring; the figures of record use none.
+    double window = -1.0, norm = -1.0, depression = -1.0;
+    if (!optionDouble(args, "--norm", -1.0, norm) || !optionDouble(args, "--window", -1.0, window) ||
+        !optionDouble(args, "--min-depression", -1.0, depression))
+        return 2;
+    if (depression >= 0.0) cfg.slope.min_depression_deg = depression;
+    if (norm >= 0.0) cfg.slope.gradient_norm = static_cast<int64_t>(norm);
+    if (window > 0.0) cfg.slope.neighbourhood_px = static_cast<int64_t>(window);
     if (hasFlag(args, "--planes")) {
         double directional = 1.0;
         if (!optionDouble(args, "--directional", 1.0, directional)) return 2;
@@ -288,8 +313,13 @@ int benchSlope(const Args& args) {
     core::Config crevasse = cfg;
     crevasse.sim.seed = cfg.sim.seed + 2;
     crevasse.sim.crevasses = 8;
-    if (!runScenario("rolling-hills", cfg, (frames + 1) / 2, denseA, sparseA) ||
-        !runScenario("crevasse-field", crevasse, frames / 2, denseB, sparseB))
+    // The estimator inverts with the chassis' roll and pitch (the rover's accelerometer);
+    // --no-attitude: level-chassis inversion plus the roll added afterwards (before issue 6's
+    // second pass).
+    const bool attitude = !hasFlag(args, "--no-attitude");
+    g_shiftBorder = !hasFlag(args, "--no-shift");
+    if (!runScenario("rolling-hills", cfg, (frames + 1) / 2, attitude, denseA, sparseA) ||
+        !runScenario("crevasse-field", crevasse, frames / 2, attitude, denseB, sparseB))
         return 1;
     auto merged = [](const Samples& a, const Samples& b) {
         Samples m = a;
@@ -301,10 +331,35 @@ int benchSlope(const Args& args) {
         cat(m.conf, b.conf);
         cat(m.row, b.row);
         cat(m.truthWindow, b.truthWindow);
+        cat(m.col, b.col);
+        cat(m.range, b.range);
+        cat(m.pitch, b.pitch);
+        cat(m.variance, b.variance);
+        cat(m.chassisRoll, b.chassisRoll);
         m.seconds += b.seconds;
         m.frames += b.frames;
         return m;
     };
+    std::string dumpPath;
+    if (!optionString(args, "--dump", "", dumpPath)) return 2;
+    if (!dumpPath.empty()) {
+        // Every dense estimate, for breakdowns of the error (src/slope/README.md).
+        FILE* f = std::fopen(dumpPath.c_str(), "w");
+        if (!f) {
+            std::fprintf(stderr, "slope: cannot write %s\n", dumpPath.c_str());
+            return 2;
+        }
+        std::fprintf(f, "scenario,row,col,range_m,conf,variance_deg2,roll_deg,pitch_deg,visual_deg,truth_deg,truth_window_deg\n");
+        int sc = 0;
+        for (const Samples* s : {&denseA, &denseB}) {
+            for (size_t i = 0; i < s->visual.size(); ++i)
+                std::fprintf(f, "%d,%.0f,%.0f,%.3f,%.4f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", sc, s->row[i], s->col[i],
+                             s->range[i], s->conf[i], s->variance[i], s->chassisRoll[i], s->pitch[i], s->visual[i],
+                             s->truth[i], s->truthWindow[i]);
+            ++sc;
+        }
+        std::fclose(f);
+    }
     report("dense", merged(denseA, denseB));
     report("sparse", merged(sparseA, sparseB));
     // Per scenario (the same estimates split), for the README's table.

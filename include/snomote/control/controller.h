@@ -25,6 +25,10 @@ struct ControllerParams {
     double slope_weight = 1.0;
     double smoothing_sigma_candidates = 1.0;
     double goal_radius_m = 3.0;
+    // The guard against circling: goal pursuit's weight is goal_weight * (1 + excess /
+    // goal_patience_m), excess the distance driven beyond the progress made towards the goal
+    // since it was set (0 = off, the thesis' fixed weight).
+    double goal_patience_m = 0.0;
     GoalPursuitParams goal;
     SlopeAvoidanceParams slope;
     VehicleParams vehicle;
@@ -53,6 +57,8 @@ public:
     bool reached() const { return reached_; }
     // Predicted maximum |roll| on the chosen candidate (0 without slope information).
     double predictedRollDeg() const { return predicted_roll_deg_; }
+    // Distance driven beyond the progress made towards the current goal, metres.
+    double excessPathM() const { return excess_m_; }
     Arbiter& arbiter() { return arbiter_; }
     const Arbiter& arbiter() const { return arbiter_; }
     const GoalPursuit& goal() const { return goal_; }
@@ -69,6 +75,10 @@ private:
     Decision decision_;
     bool reached_ = false;
     double predicted_roll_deg_ = 0.0;
+    // The circling guard's track of the current goal.
+    bool tracking_ = false;
+    double goalE_ = 0.0, goalN_ = 0.0, lastE_ = 0.0, lastN_ = 0.0;
+    double travelled_m_ = 0.0, start_dist_m_ = 0.0, excess_m_ = 0.0;
 };
 
 }  // namespace snomote::control

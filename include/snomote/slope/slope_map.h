@@ -81,8 +81,11 @@ struct SlopeCamera {
 // e = (cos o, sin o) when  tan(alpha) = -cross(e, J(up x d)) / cross(e, J(r x d)).
 // At the image centre this is tan(alpha) = cos(tilt) tan(o); towards the image edges it
 // removes the perspective tilt of horizontal texture (about 9 degrees at the bottom corners).
+// With roll_rad / pitch_rad (the chassis' roll, right side down positive, and pitch, nose down
+// positive) the same for a tilted chassis: the alpha is then the world inclination across the
+// line of sight (up is the world's, r its horizontal), not one relative to the chassis.
 double slopeFromOrientationDeg(double orientation_deg, double x, double y, double fx, double fy,
-                               double tilt_rad);
+                               double tilt_rad, double roll_rad = 0.0, double pitch_rad = 0.0);
 
 struct DenseParams {
     int spacing_px = 8;
@@ -90,6 +93,16 @@ struct DenseParams {
     double min_ground_fraction = 0.6;
     double min_gradient_energy = 4.0;
     double min_coherence = 0.02;
+    // Per-pixel weight of the gradient's outer product: 0 = none (|g|^2, eqs. 23-24), 1 = 1/|g|
+    // (weight |g|), 2 = 1/|g|^2 (every textured pixel one vote). Higher values keep a few
+    // strong edges (ice borders, crevasse lips) from dominating a window.
+    int gradient_norm = 0;
+    // Cells whose centre ray lies less than this below the horizon (flat ground, the chassis
+    // attitude when given) get no estimate: their window reaches from tens of metres to the
+    // horizon and says nothing about the slope at the centre pixel. Needs a camera.
+    double min_depression_deg = 2.0;
+    // Windows crossing the image border are shifted inside it instead of clipped.
+    bool shift_border_windows = true;
     SlopeCalibration calibration;
     SlopeCamera camera;
 };
@@ -105,9 +118,8 @@ DenseParams denseParamsFromConfig(const core::Config& cfg);
 //   variance  = (gain dalpha/do)^2 * (-ln(coherence) / 2) in deg^2: the circular variance of
 //               the orientations inside the window (a wrapped-normal model of the doubled
 //               angles), carried through the inversion.
-// Window sums come from summed-area tables kept in 32-bit unsigned wrap-around arithmetic,
-// exact because with the scaled gradients (|g| <= 510) and neighbourhood_px <= 81 no window
-// sum of gx gy or gx^2 - gy^2 exceeds 2^31 in magnitude, nor one of gx^2 + gy^2 2^32.
+// Window sums come from summed-area tables kept in 64-bit unsigned wrap-around arithmetic,
+// exact for any window (|g| <= 510 after the scaling).
 class DenseSlopeEstimator {
 public:
     // Preallocates every buffer for width x height frames. Returns false (and leaves the
@@ -119,20 +131,35 @@ public:
     // (= everything ground), both width x height. Fills `out` (allocated here on first use or
     // size change). Returns false on a size or type mismatch.
     bool estimate(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out);
+    // The same for a chassis at roll_deg (right side down positive) and pitch_deg (nose down
+    // positive), from the accelerometer: the geometric inversion uses the camera's actual
+    // attitude, and the slopes are world inclinations across each line of sight (the roll is
+    // not to be added again). Needs a camera in the params (else as the overload above). Hot
+    // path, no allocation (the per-cell geometry is recomputed when the attitude changes).
+    bool estimate(const cv::Mat& gray, const cv::Mat& ground, double roll_deg, double pitch_deg,
+                  SlopeGrid& out);
     const DenseParams& params() const { return params_; }
 
 private:
+    bool estimateImpl(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out);
+    void computeGeometry(double roll_rad, double pitch_rad);
+    bool haveCamera_ = false;
+    double fx_ = 0.0, fy_ = 0.0, cx_ = 0.0, cy_ = 0.0, tilt_rad_ = 0.0;
+    double geom_roll_rad_ = 0.0, geom_pitch_rad_ = 0.0;
     DenseParams params_;
     int width_ = 0;
     int height_ = 0;
     // Per grid cell (row-major, spacing_px grid): the projected directions J(up x d) and
     // J(r x d) of slopeFromOrientationDeg, empty without a camera.
     std::vector<float> geomA_, geomB_;
+    // Per grid cell: sine of the centre ray's depression below the horizon.
+    std::vector<float> depressionSin_;
     // Summed-area tables, (height+1) x (width+1): ground count, gx^2+gy^2, gx gy, gx^2-gy^2.
-    std::vector<uint32_t> satCount_;
-    std::vector<uint32_t> satEnergy_;
-    std::vector<uint32_t> satGxy_;
-    std::vector<uint32_t> satVy_;
+    std::vector<uint64_t> satCount_;
+    std::vector<uint64_t> satEnergy_;
+    std::vector<uint64_t> satGxy_;
+    std::vector<uint64_t> satVy_;
+    std::vector<uint64_t> satWEnergy_;  // weighted energy (gradient_norm > 0), for the coherence
 };
 
 struct SparseParams {

@@ -107,6 +107,43 @@ TEST(Controller, StopsAtTheGoalAndWhenEverythingIsVetoed) {
     EXPECT_EQ(cmd.motor_duty, 0.0);
 }
 
+TEST(Controller, GoalPatienceLetsGoalPursuitWinOverASlope) {
+    // Goal straight ahead across a steep slope on the right and ahead, flat on the left:
+    // slope avoidance turns left, away from the course.
+    ControllerParams p = defaults();
+    p.slope.roll_free_deg = 0.0;
+    p.slope_weight = 3.0;
+    p.goal_patience_m = 10.0;
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, p));
+    slope::SlopeGrid g = uniformGrid(12.0);
+    g.slope_deg.colRange(0, 280 / 8).setTo(0.0);
+    msg::DriveCommand cmd;
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    const double fresh = c.decision().yaw_rate_rps;
+    EXPECT_GT(fresh, 2.0 * kDeg);
+    EXPECT_NEAR(c.excessPathM(), 0.0, 1e-12);
+    // 40 m driven sideways, away from the goal (y from 0 to 40 at x = 0): the excess is the
+    // 40 m plus the 7.7 m the goal receded, and the goal weighs 1 + 47.7 / 10 times as much.
+    for (int i = 1; i <= 40; ++i) ASSERT_TRUE(c.step({0.0, 1.0 * i, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_NEAR(c.excessPathM(), 40.0 + std::hypot(100.0, 40.0) - 100.0, 1e-9);
+    const double later = c.decision().yaw_rate_rps;
+    // From (0, 40) the goal at (100, 0) lies 21.8 degrees to the right; a fresh controller
+    // there turns left off the slope, the impatient one markedly less.
+    Controller freshCtl;
+    ASSERT_TRUE(freshCtl.init(CameraGeometry{}, p));
+    ASSERT_TRUE(freshCtl.step({0.0, 40.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_GT(freshCtl.decision().yaw_rate_rps, later + 1.0 * kDeg);
+    // Off (0): the weight stays fixed whatever the excess.
+    p.goal_patience_m = 0.0;
+    c.setTuning(p);
+    ASSERT_TRUE(c.step({0.0, 41.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_NEAR(c.decision().yaw_rate_rps, freshCtl.decision().yaw_rate_rps, 2.0 * kDeg);
+    // A new goal restarts the track.
+    ASSERT_TRUE(c.step({0.0, 42.0, 0.0}, 100.0, 5.0, &g, 0.0, cmd));
+    EXPECT_NEAR(c.excessPathM(), 0.0, 1e-12);
+}
+
 TEST(Controller, NoHeapAllocationPerTick) {
     Controller c;
     ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));

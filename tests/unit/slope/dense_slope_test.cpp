@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -326,6 +327,150 @@ TEST(DenseSlope, InclinedTexturedPlaneAtKnownAngles) {
     }
 }
 
+// The inversion for a tilted chassis against an independent forward model: rotate the camera
+// like the simulator (ZYX roll, pitch; the camera pitched down by the mount tilt), take a
+// plane's least-foreshortened direction n x d, project it, and invert its image orientation.
+TEST(DenseSlope, GeometricInversionWithChassisAttitude) {
+    using V = std::array<double, 3>;
+    auto crossV = [](const V& a, const V& b) {
+        return V{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    };
+    auto dot = [](const V& a, const V& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+    auto unit = [&](const V& a) {
+        const double n = std::sqrt(dot(a, a));
+        return V{a[0] / n, a[1] / n, a[2] / n};
+    };
+    const double fx = 560.0, fy = 560.0, tilt = 8.0 * kPi / 180.0;
+    double maxLevelError = 0.0;
+    for (const double rollDeg : {-12.0, 0.0, 7.0}) {
+        for (const double pitchDeg : {-9.0, 0.0, 5.0}) {
+            const double ro = rollDeg * kPi / 180.0, pi = pitchDeg * kPi / 180.0;
+            // World <- body: Ry(pitch) Rx(roll) applied to a body vector.
+            auto toWorld = [&](const V& b) {
+                const V r1{b[0], std::cos(ro) * b[1] - std::sin(ro) * b[2],
+                           std::sin(ro) * b[1] + std::cos(ro) * b[2]};
+                return V{std::cos(pi) * r1[0] + std::sin(pi) * r1[2], r1[1],
+                         -std::sin(pi) * r1[0] + std::cos(pi) * r1[2]};
+            };
+            const V cx = toWorld({0.0, -1.0, 0.0});
+            const V cy = toWorld({-std::sin(tilt), 0.0, -std::cos(tilt)});
+            const V cz = toWorld({std::cos(tilt), 0.0, -std::sin(tilt)});
+            // Planes inclined across each line of sight by alpha (no slope along it, the
+            // inversion's model: one orientation measures one angle).
+            for (const double alphaDeg : {-15.0, -4.0, 9.0}) {
+                const double al = alphaDeg * kPi / 180.0;
+                for (const double x : {-0.5, 0.0, 0.4}) {
+                    for (const double y : {0.1, 0.25, 0.42}) {
+                        const V d{x * cx[0] + y * cy[0] + cz[0], x * cx[1] + y * cy[1] + cz[1],
+                                  x * cx[2] + y * cy[2] + cz[2]};
+                        const V r = unit(crossV(d, V{0.0, 0.0, 1.0}));
+                        const V n{std::sin(al) * r[0], std::sin(al) * r[1], std::cos(al) + std::sin(al) * r[2]};
+                        const V t = crossV(n, d);
+                        const V tc{dot(t, cx), dot(t, cy), dot(t, cz)};
+                        const double o =
+                            std::atan2(fy * (tc[1] - y * tc[2]), fx * (tc[0] - x * tc[2])) * 180.0 / kPi;
+                        EXPECT_NEAR(slopeFromOrientationDeg(o, x, y, fx, fy, tilt, ro, pi), alphaDeg, 1e-6)
+                            << rollDeg << " " << pitchDeg << " " << x << " " << y;
+                        // The level-chassis inversion plus the roll: what it replaces.
+                        maxLevelError = std::max(
+                            maxLevelError, std::abs(slopeFromOrientationDeg(o, x, y, fx, fy, tilt) + rollDeg - alphaDeg));
+                    }
+                }
+            }
+        }
+    }
+    EXPECT_GT(maxLevelError, 1.0);
+}
+
+TEST(DenseSlope, EstimateWithAttitudeUsesTheInversionPerCell) {
+    const int w = 320, h = 240;
+    DenseParams p;
+    p.neighbourhood_px = 31;
+    p.min_depression_deg = 0.0;
+    p.camera = {280.0, 280.0, (w - 1) / 2.0, (h - 1) / 2.0, w, 8.0};
+    DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(w, h, p));
+    const cv::Mat img = grating(w, h, 12.0, 7.0, 2.0, 4);
+    SlopeGrid level, tilted, again;
+    ASSERT_TRUE(est.estimate(img, cv::Mat(), level));
+    ASSERT_TRUE(est.estimate(img, cv::Mat(), 6.0, -4.0, tilted));
+    ASSERT_TRUE(est.estimate(img, cv::Mat(), 0.0, 0.0, again));
+    ASSERT_GT(tilted.validCount(), 100);
+    const double t = 8.0 * kPi / 180.0;
+    for (int r = 0; r < tilted.rows; ++r) {
+        for (int c = 0; c < tilted.cols; ++c) {
+            if (!tilted.valid.at<uint8_t>(r, c)) continue;
+            const double x = (tilted.centerX(c) - (w - 1) / 2.0) / 280.0;
+            const double y = (tilted.centerY(r) - (h - 1) / 2.0) / 280.0;
+            const double o = tilted.orientation_deg.at<float>(r, c);
+            EXPECT_NEAR(tilted.slope_deg.at<float>(r, c),
+                        slopeFromOrientationDeg(o, x, y, 280.0, 280.0, t, 6.0 * kPi / 180.0, -4.0 * kPi / 180.0),
+                        1e-3);
+            // Zero attitude is the level inversion.
+            EXPECT_NEAR(again.slope_deg.at<float>(r, c), level.slope_deg.at<float>(r, c), 1e-5);
+        }
+    }
+}
+
+TEST(DenseSlope, NoEstimatesNearTheHorizon) {
+    // Level camera tilted 8 degrees down at f = 280: the horizon is row 119.5 - 280 tan(8 deg)
+    // = 80.1; a 2 degree depression is row 80.1 + ~9.8 = 89.9 (as atan: 119.5 + 280 tan(-6 deg)).
+    const int w = 320, h = 240;
+    DenseParams p;
+    p.neighbourhood_px = 15;
+    p.min_ground_fraction = 0.0;
+    p.camera = {280.0, 280.0, (w - 1) / 2.0, (h - 1) / 2.0, w, 8.0};
+    p.min_depression_deg = 2.0;
+    DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(w, h, p));
+    SlopeGrid grid;
+    ASSERT_TRUE(est.estimate(grating(w, h, 0.0, 6.0, 1.0, 2), cv::Mat(), grid));
+    const double limitRow = (h - 1) / 2.0 + 280.0 * std::tan(-6.0 * kPi / 180.0);
+    for (int r = 0; r < grid.rows; ++r) {
+        const bool far = grid.centerY(r) < limitRow;
+        for (int c = 0; c < grid.cols; ++c)
+            EXPECT_EQ(grid.valid.at<uint8_t>(r, c) != 0, !far) << r << " " << c;
+    }
+    // Reloadable: 0 estimates up to the horizon (row 84, 0.8 degrees below it), not above.
+    p.min_depression_deg = 0.0;
+    est.setTuning(p);
+    ASSERT_TRUE(est.estimate(grating(w, h, 0.0, 6.0, 1.0, 2), cv::Mat(), grid));
+    EXPECT_TRUE(grid.valid.at<uint8_t>(10, grid.cols / 2));
+    EXPECT_FALSE(grid.valid.at<uint8_t>(9, grid.cols / 2));
+}
+
+TEST(DenseSlope, GradientNormKeepsAStrongEdgeFromDominating) {
+    // A faint grating at 10 degrees plus one bright bar at 40 degrees through the window:
+    // energy weighting (0) is pulled towards the bar, one vote per pixel (2) much less.
+    const int w = 96, h = 96;
+    cv::Mat img = grating(w, h, 10.0, 5.0, 0.5, 9);
+    img.convertTo(img, CV_8U, 0.15, 128.0 * 0.85);
+    cv::line(img, cv::Point(10, 10), cv::Point(86, 10 + static_cast<int>(76 * std::tan(40.0 * kPi / 180.0))),
+             cv::Scalar(255), 3);
+    double err[3] = {0, 0, 0};
+    for (int norm = 0; norm <= 2; ++norm) {
+        DenseParams p;
+        p.spacing_px = 48;
+        p.neighbourhood_px = 81;
+        p.min_gradient_energy = 0.0;
+        p.gradient_norm = norm;
+        DenseSlopeEstimator est;
+        ASSERT_TRUE(est.init(w, h, p));
+        SlopeGrid grid;
+        ASSERT_TRUE(est.estimate(img, cv::Mat(), grid));
+        ASSERT_TRUE(grid.valid.at<uint8_t>(0, 0));
+        err[norm] = angleDiff(grid.orientation_deg.at<float>(0, 0), 10.0);
+    }
+    EXPECT_LT(err[2], err[0]);
+    EXPECT_LE(err[1], err[0]);
+    EXPECT_LT(err[2], 5.0);
+    // Out of range.
+    DenseParams bad;
+    bad.gradient_norm = 3;
+    DenseSlopeEstimator est;
+    EXPECT_FALSE(est.init(w, h, bad));
+}
+
 TEST(DenseSlope, TexturelessAndBadInput) {
     DenseSlopeEstimator est;
     ASSERT_TRUE(est.init(160, 120, DenseParams{}));
@@ -337,7 +482,7 @@ TEST(DenseSlope, TexturelessAndBadInput) {
     EXPECT_FALSE(est.estimate(cv::Mat(120, 160, CV_8UC3, cv::Scalar(0)), cv::Mat(), grid));
     EXPECT_FALSE(est.estimate(flat, cv::Mat(120, 100, CV_8U), grid));
     DenseParams bad;
-    bad.neighbourhood_px = 99;
+    bad.neighbourhood_px = 163;
     EXPECT_FALSE(DenseSlopeEstimator().init(160, 120, bad));
 }
 
