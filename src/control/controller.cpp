@@ -138,8 +138,13 @@ bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_
     const double rollSpan = std::max(1e-6, params_.slope.veto_roll_deg - params_.slow_roll_deg);
     const double fRoll =
         std::clamp(1.0 - (predicted_roll_deg_ - params_.slow_roll_deg) / rollSpan, 0.0, 1.0);
-    const double speed = std::max(params_.min_speed_mps,
-                                  params_.cruise_speed_mps * std::min(fVote, fRoll));
+    // Near the goal the turning circle at the maximum yaw rate (radius v / w_max) must fit
+    // inside the remaining distance, or a rover arriving at an angle orbits the goal for ever
+    // (3.05 m at 0.8 m/s and 15 deg/s, against a 3 m goal radius): v <= w_max dist / 2.
+    const double approach = params_.max_yaw_rate_rps * dist / 2.0;
+    const double speed =
+        std::max(params_.min_speed_mps,
+                 std::min(approach, params_.cruise_speed_mps * std::min(fVote, fRoll)));
     const SteeringResult st = steeringForYawRate(speed, decision_.yaw_rate_rps, params_.vehicle);
     out.speed_mps = speed;
     out.yaw_rate_rps = st.yaw_rate_rps;

@@ -42,7 +42,7 @@ enum class Mode { Direct, True, Visual };
 const char* modeName(Mode m) { return m == Mode::Direct ? "direct" : m == Mode::True ? "true" : "visual"; }
 
 struct Run {
-    double avg_roll_deg = 0.0, max_roll_deg = 0.0, path_m = 0.0, time_s = 0.0;
+    double avg_roll_deg = 0.0, max_roll_deg = 0.0, path_m = 0.0, time_s = 0.0, final_dist_m = 0.0;
     bool reached = false;
 };
 
@@ -131,6 +131,7 @@ public:
         }
         run.avg_roll_deg = ticks ? rollSum / ticks : 0.0;
         run.path_m = rover.distanceM();
+        run.final_dist_m = std::hypot(t.e1 - rover.pose().position_enu.x(), t.n1 - rover.pose().position_enu.y());
         run.time_s = ticks * kDt;
         return run;
     }
@@ -324,6 +325,7 @@ int benchControl(const Args& args) {
                 .add("path_m", r.path_m)
                 .add("time_s", r.time_s)
                 .add("reached", r.reached)
+                .add("final_dist_m", r.final_dist_m)
                 .add("straight_m", std::hypot(list[static_cast<size_t>(i)].e1 - list[static_cast<size_t>(i)].e0,
                                               list[static_cast<size_t>(i)].n1 - list[static_cast<size_t>(i)].n0))
                 .print();

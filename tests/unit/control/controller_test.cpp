@@ -144,6 +144,20 @@ TEST(Controller, GoalPatienceLetsGoalPursuitWinOverASlope) {
     EXPECT_NEAR(c.excessPathM(), 0.0, 1e-12);
 }
 
+TEST(Controller, SlowsNearTheGoalSoItCannotOrbitIt) {
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
+    msg::DriveCommand cmd;
+    // 5 m from the goal, 90 degrees off: the turning circle at full yaw rate must be at most
+    // half the distance, radius v / w_max <= 2.5 m.
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 0.0, 5.0, nullptr, 0.0, cmd));
+    EXPECT_LE(cmd.speed_mps / c.params().max_yaw_rate_rps, 2.5 + 1e-9);
+    EXPECT_GE(cmd.speed_mps, c.params().min_speed_mps);
+    // Far away: cruise speed.
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, nullptr, 0.0, cmd));
+    EXPECT_NEAR(cmd.speed_mps, c.params().cruise_speed_mps, 1e-9);
+}
+
 TEST(Controller, NoHeapAllocationPerTick) {
     Controller c;
     ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
