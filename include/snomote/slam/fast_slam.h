@@ -91,7 +91,7 @@ struct FastSlamParams {
     // centripetal acceleration v omega (body y): up to 1.5 deg of roll on the simulator's
     // turns, biased to one side for a whole turn. true: the filter removes it with the last
     // predict's commanded speed and yaw rate (the daemon's attitudeFromAccel does not).
-    bool attitude_turn_compensation = true;
+    bool attitude_turn_compensation = false;
     double p_new = 0.05, p_missing = 0.05;
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;

@@ -51,7 +51,7 @@ struct HorizonParams {
     CueParams cues;  // eq. 12-16; cues.sigma_px is set from predicted_sigma_frac
     ExtendParams extend;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
-    double min_confidence = 0.0006;
+    double min_confidence = 0.0004;
 };
 
 // The [horizon] section of the configuration.

@@ -35,6 +35,8 @@ std::string config(bool replay, const std::string& rec) {
     cfg = patchToml(cfg, "slam", "camera_fy_px", "140.0");
     cfg = patchToml(cfg, "slam", "camera_cx_px", "79.5");
     cfg = patchToml(cfg, "slam", "camera_cy_px", "59.5");
+    // The localizer with the camera path, whatever the shipped default.
+    cfg = patchToml(cfg, "features", "enabled", "true");
     if (replay) {
         cfg = patchToml(cfg, "sim", "enabled", "false");
         cfg = patchToml(cfg, "record", "dir", "\"" + rec + "\"");
@@ -111,6 +113,14 @@ TEST_F(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
     // adc.rate_hz = 2 over 40 s.
     EXPECT_NEAR(static_cast<double>(samples), 80.0, 3.0);
 
+    // The frames reached the localizer: corners associated with its landmarks.
+    ASSERT_TRUE(std::regex_search(
+        log, m, std::regex(R"(localizer: (\d+) GPS updates, (\d+) frames, last frame (\d+) corners, (\d+) associated)")))
+        << log;
+    EXPECT_GE(std::stoll(m[2]), 30);
+    EXPECT_GT(std::stoll(m[3]), 20);
+    EXPECT_GT(std::stoll(m[4]), 5);
+
     // Truth poses by time.
     std::map<long long, std::pair<double, double>> poses;
     for (const std::vector<std::string>& f : csvRows(ds + "/truth/poses.csv"))
@@ -153,8 +163,10 @@ TEST_F(ReplayRunTest, ReplayedDatasetGivesPositionsWithinTheLocalizerError) {
     const double rmse = std::sqrt(err2 / positioned);
     std::printf("replay: %d positioned rows, RMSE %.2f m against the truth, %d outside 3 sigma\n",
                 positioned, rmse, outside);
-    // The simulator's GPS: 4.1 m per axis. The localizer fuses it with the recorded commands.
-    EXPECT_LT(rmse, 5.0);
+    // The simulator's GPS: 4.1 m per axis. The localizer fuses it with the recorded commands
+    // and the frames (1.7 m measured; 3.3 m, with 28 of 79 rows outside 3 sigma, when the
+    // start's uncertainty lived in the particle spread that each frame's resampling collapsed).
+    EXPECT_LT(rmse, 3.0);
     EXPECT_LE(outside, positioned / 20) << "more than 5% of the rows outside their own 3 sigma";
 }
 
