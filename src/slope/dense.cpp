@@ -11,6 +11,10 @@
 namespace snomote::slope {
 namespace {
 
+// std::lround's rounding (half away from zero) for the window sums' fixed point, inline: the
+// libm call was 30 % of a frame's instructions.
+inline int64_t roundHalfAway(double v) { return static_cast<int64_t>(v >= 0.0 ? v + 0.5 : v - 0.5); }
+
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 // Wraps an orientation (period 180 degrees) into (-90, 90].
@@ -289,10 +293,9 @@ bool DenseSlopeEstimator::estimateImpl(const cv::Mat& gray, const cv::Mat& groun
                     // (|g| <= 510).
                     const double k = norm == 1 ? 510.0 / std::sqrt(static_cast<double>(e))
                                                : 260100.0 / static_cast<double>(e);
-                    rowGxy += static_cast<uint64_t>(static_cast<int64_t>(std::lround(k * gx * gy)));
-                    rowVy += static_cast<uint64_t>(
-                        static_cast<int64_t>(std::lround(k * (gx * gx - gy * gy))));
-                    rowW += static_cast<uint64_t>(std::lround(k * e));
+                    rowGxy += static_cast<uint64_t>(roundHalfAway(k * gx * gy));
+                    rowVy += static_cast<uint64_t>(roundHalfAway(k * (gx * gx - gy * gy)));
+                    rowW += static_cast<uint64_t>(roundHalfAway(k * e));
                 }
             }
             if (curW) curW[x + 1] = aboveW[x + 1] + rowW;
