@@ -8,6 +8,20 @@
 
 namespace snomote::control {
 
+CameraGeometry cameraGeometryFromConfig(const core::Config& cfg) {
+    CameraGeometry cam;
+    cam.width = static_cast<int>(cfg.slam.camera_width_px);
+    cam.height = static_cast<int>(cfg.slam.camera_height_px);
+    cam.fx = cfg.slam.camera_fx_px;
+    cam.fy = cfg.slam.camera_fy_px;
+    cam.cx = cfg.slam.camera_cx_px;
+    cam.cy = cfg.slam.camera_cy_px;
+    cam.height_m = cfg.slam.camera_up_m;
+    cam.forward_m = cfg.slam.camera_forward_m;
+    cam.tilt_down_deg = cfg.slam.camera_pitch_down_deg;
+    return cam;
+}
+
 ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     const auto& c = cfg.control;
     ControllerParams p;

@@ -30,20 +30,6 @@ double yawOf(const Eigen::Quaterniond& q) {
                       1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
 }
 
-control::CameraGeometry cameraFromConfig(const core::Config& cfg) {
-    control::CameraGeometry cam;
-    cam.width = static_cast<int>(cfg.slam.camera_width_px);
-    cam.height = static_cast<int>(cfg.slam.camera_height_px);
-    cam.fx = cfg.slam.camera_fx_px;
-    cam.fy = cfg.slam.camera_fy_px;
-    cam.cx = cfg.slam.camera_cx_px;
-    cam.cy = cfg.slam.camera_cy_px;
-    cam.height_m = cfg.slam.camera_up_m;
-    cam.forward_m = cfg.slam.camera_forward_m;
-    cam.tilt_down_deg = cfg.slam.camera_pitch_down_deg;
-    return cam;
-}
-
 // The route in ENU: the waypoints, then the goal.
 bool routeFromConfig(const core::Config& cfg, const GeographicLib::LocalCartesian& enu,
                      std::vector<Eigen::Vector3d>& route, std::string& error) {
@@ -129,7 +115,7 @@ std::unique_ptr<Pipeline> Pipeline::create(const core::Config& cfg, SensorSource
     if (!p->vision_) return nullptr;
 
     p->controller_ = std::make_unique<control::Controller>();
-    if (!p->controller_->init(cameraFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
+    if (!p->controller_->init(control::cameraGeometryFromConfig(cfg), control::controllerParamsFromConfig(cfg))) {
         error = cfg.source_path + ": [control] and [slam] camera keys give no usable controller";
         return nullptr;
     }

@@ -407,16 +407,7 @@ int benchControlTick(const Args& args) {
         return 2;
     }
     if (!model.empty()) cfg.control.slope_model = model;
-    control::CameraGeometry cam;
-    cam.width = static_cast<int>(cfg.slam.camera_width_px);
-    cam.height = static_cast<int>(cfg.slam.camera_height_px);
-    cam.fx = cfg.slam.camera_fx_px;
-    cam.fy = cfg.slam.camera_fy_px;
-    cam.cx = cfg.slam.camera_cx_px;
-    cam.cy = cfg.slam.camera_cy_px;
-    cam.height_m = cfg.slam.camera_up_m;
-    cam.forward_m = cfg.slam.camera_forward_m;
-    cam.tilt_down_deg = cfg.slam.camera_pitch_down_deg;
+    const control::CameraGeometry cam = control::cameraGeometryFromConfig(cfg);
     control::Controller ctl;
     if (!ctl.init(cam, control::controllerParamsFromConfig(cfg))) return 1;
     slope::SlopeGrid grid;

@@ -34,6 +34,8 @@ struct ControllerParams {
     VehicleParams vehicle;
 };
 ControllerParams controllerParamsFromConfig(const core::Config& cfg);
+// The rover's camera as the controller projects arcs into it: the [slam] camera keys.
+CameraGeometry cameraGeometryFromConfig(const core::Config& cfg);
 
 class Controller {
 public:
