@@ -48,6 +48,14 @@ std::vector<int8_t> makePattern() {
     return pattern;
 }
 
+// Offset of the vertex of the parabola through (-1, a), (0, b), (1, c) from 0, within half a
+// pixel; 0 where b is not a strict maximum of the three (a plateau).
+float peakOffset(float a, float b, float c) {
+    const float curvature = a - 2.0f * b + c;
+    if (!(curvature < 0.0f)) return 0.0f;
+    return std::clamp(0.5f * (a - c) / curvature, -0.5f, 0.5f);
+}
+
 }  // namespace
 
 CornerParams cornerParamsFromConfig(const core::Config& cfg) {
@@ -57,6 +65,7 @@ CornerParams cornerParamsFromConfig(const core::Config& cfg) {
     p.grid_rows = static_cast<int>(cfg.features.grid_rows);
     p.quality = cfg.features.quality;
     p.min_distance_px = cfg.features.min_distance_px;
+    p.smoothing_sigma_px = cfg.features.smoothing_sigma_px;
     return p;
 }
 
@@ -83,6 +92,62 @@ CornerExtractor::CornerExtractor(const CornerParams& params, cv::Size frame_size
     kept_.reserve(static_cast<size_t>(p_.capacity));
     per_cell_.assign(static_cast<size_t>(p_.grid_cols * p_.grid_rows), 0);
     pattern_ = makePattern();
+    if (p_.smoothing_sigma_px > 0.0) {
+        // Taps out to 3 sigma in 8-bit fixed point; the centre takes the rounding remainder so
+        // the sum is exactly 256 (a flat frame stays flat).
+        const double sigma = p_.smoothing_sigma_px;
+        const int radius = std::max(1, static_cast<int>(std::ceil(3.0 * sigma)));
+        std::vector<double> g(static_cast<size_t>(2 * radius + 1));
+        double sum = 0.0;
+        for (int i = -radius; i <= radius; ++i)
+            sum += g[static_cast<size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
+        kernel_.resize(g.size());
+        int total = 0;
+        for (size_t i = 0; i < g.size(); ++i) {
+            kernel_[i] = static_cast<uint32_t>(std::lround(256.0 * g[i] / sum));
+            total += kernel_[i];
+        }
+        kernel_[static_cast<size_t>(radius)] = static_cast<uint32_t>(kernel_[static_cast<size_t>(radius)] + 256 - total);
+        rows_.assign(w * h, 0);
+        acc_.assign(w, 0);
+        smoothed_.create(size_, CV_8UC1);
+    }
+}
+
+void CornerExtractor::smooth(const cv::Mat& image) {
+    const int w = size_.width, h = size_.height;
+    const int radius = static_cast<int>(kernel_.size() / 2);
+    const uint32_t* k = kernel_.data() + radius;  // symmetric: k[0 .. radius]
+    uint32_t* acc = acc_.data();
+    // Horizontal pass into 16 bits (255 x 256 fits), edges replicated. Tap-outer loops over
+    // whole rows, so the compiler can vectorise them.
+    for (int y = 0; y < h; ++y) {
+        const uint8_t* src = image.ptr<uint8_t>(y);
+        uint16_t* dst = rows_.data() + static_cast<size_t>(y) * static_cast<size_t>(w);
+        for (int x = 0; x < w; ++x) acc[x] = k[0] * src[x];
+        for (int i = 1; i <= radius; ++i) {
+            const uint32_t ki = k[i];
+            for (int x = 0; x < i; ++x) acc[x] += ki * (src[0] + src[x + i]);
+            for (int x = i; x < w - i; ++x) acc[x] += ki * (static_cast<uint32_t>(src[x - i]) + src[x + i]);
+            for (int x = std::max(i, w - i); x < w; ++x) acc[x] += ki * (src[x - i] + src[w - 1]);
+        }
+        for (int x = 0; x < w; ++x) dst[x] = static_cast<uint16_t>(acc[x]);
+    }
+    // Vertical pass, rounded back to 8 bits.
+    const size_t stride = static_cast<size_t>(w);
+    auto row = [&](int y) { return rows_.data() + static_cast<size_t>(std::clamp(y, 0, h - 1)) * stride; };
+    for (int y = 0; y < h; ++y) {
+        const uint16_t* mid = row(y);
+        for (int x = 0; x < w; ++x) acc[x] = k[0] * mid[x];
+        for (int i = 1; i <= radius; ++i) {
+            const uint16_t* up = row(y - i);
+            const uint16_t* down = row(y + i);
+            const uint32_t ki = k[i];
+            for (int x = 0; x < w; ++x) acc[x] += ki * (static_cast<uint32_t>(up[x]) + down[x]);
+        }
+        uint8_t* dst = smoothed_.ptr<uint8_t>(y);
+        for (int x = 0; x < w; ++x) dst[x] = static_cast<uint8_t>((acc[x] + 32768u) >> 16);
+    }
 }
 
 void CornerExtractor::responses(const cv::Mat& image, const cv::Mat& mask) {
@@ -184,7 +249,12 @@ size_t CornerExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
     const size_t cap = std::min(static_cast<size_t>(p_.capacity), out.size());
     if (cap == 0) return 0;
 
-    responses(image, mask);
+    if (kernel_.empty()) {
+        responses(image, mask);
+    } else {
+        smooth(image);
+        responses(smoothed_, mask);
+    }
     if (!(max_response_ > 0.0f)) return 0;
     const float threshold = static_cast<float>(p_.quality) * max_response_;
     // 3x3 local maxima above the threshold (ties kept, as OpenCV's dilate-and-compare does).
@@ -243,8 +313,13 @@ size_t CornerExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
     integrate(image);
     for (size_t i = 0; i < kept_.size(); ++i) {
         const Candidate& c = accepted_[static_cast<size_t>(kept_[i])];
-        out[i].u_px = static_cast<float>(c.x);
-        out[i].v_px = static_cast<float>(c.y);
+        // Sub-pixel position: the vertex of a parabola through the response and its two
+        // neighbours along each axis (the RANSAC inlier test is 1 px; whole pixels spend half
+        // of it on quantisation).
+        const float* r = response_.data() + static_cast<size_t>(c.y) * static_cast<size_t>(w) +
+                         static_cast<size_t>(c.x);
+        out[i].u_px = static_cast<float>(c.x) + peakOffset(r[-1], r[0], r[1]);
+        out[i].v_px = static_cast<float>(c.y) + peakOffset(r[-w], r[0], r[w]);
         describe(c.x, c.y, out[i].descriptor);
     }
     return kept_.size();

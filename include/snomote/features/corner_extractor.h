@@ -32,8 +32,12 @@ struct CornerParams {
     int grid_rows = 6;
     int oversample = 4;            // candidates considered for bucketing: capacity * oversample
     double quality = 0.001;        // response threshold relative to the frame's best
-    double min_distance_px = 5.0;  // between kept corners
+    double min_distance_px = 3.0;  // between kept corners
     double harris_k = 0.04;
+    // Gaussian smoothing of the frame before the Sobel derivatives (Harris' derivative scale;
+    // 0 = none, the plain 3x3 Sobel of OpenCV's recipe). The descriptor reads the unsmoothed
+    // frame. On low-contrast snow, pixel noise moves single-pixel corners between frames.
+    double smoothing_sigma_px = 1.0;
 };
 
 // [features] keys.
@@ -65,6 +69,7 @@ private:
         float response;
         int x, y;
     };
+    void smooth(const cv::Mat& image);
     void responses(const cv::Mat& image, const cv::Mat& mask);
     void integrate(const cv::Mat& image);
     void describe(int x, int y, slam::Descriptor& d) const;
@@ -81,6 +86,10 @@ private:
     std::vector<int> order_, kept_, per_cell_;
     std::vector<uint8_t> taken_;
     std::vector<int8_t> pattern_;          // 256 tests x (ax, ay, bx, by)
+    std::vector<uint32_t> kernel_;         // smoothing taps, fixed point (sum 256); empty = off
+    std::vector<uint16_t> rows_;           // W x H, the horizontal smoothing pass
+    std::vector<uint32_t> acc_;            // W, one row's sums
+    cv::Mat smoothed_;                     // CV_8UC1, the frame the responses see
     float max_response_ = 0.0f;
     bool overflowed_ = false;
 };

@@ -43,14 +43,16 @@ TEST(CornerExtractor, FindsTheCornersOfSquares) {
     }
 }
 
-TEST(CornerExtractor, AgreesWithOpenCvsHarrisCorners) {
-    // Same recipe as cv::goodFeaturesToTrack with the Harris measure (3x3 block and Sobel,
-    // k = 0.04, relative quality, minimum distance): nearly every corner coincides.
+// Same recipe as cv::goodFeaturesToTrack with the Harris measure (3x3 block and Sobel,
+// k = 0.04, relative quality, minimum distance), on the frame smoothed as cv::GaussianBlur
+// does: nearly every corner coincides.
+void expectOpenCvsHarrisCorners(double smoothing_sigma_px) {
     const cv::Mat img = blobTexture(320, 240);
     CornerParams p;
     p.capacity = 400;
     p.oversample = 1;
     p.grid_cols = p.grid_rows = 1;  // no bucketing: the strongest, as OpenCV returns them
+    p.smoothing_sigma_px = smoothing_sigma_px;
     CornerExtractor cx(p, img.size());
     std::vector<slam::Observation> out(400);
     const size_t n = cx.extract(img, cv::Mat(), out);
@@ -58,8 +60,10 @@ TEST(CornerExtractor, AgreesWithOpenCvsHarrisCorners) {
     cv::Mat interior(img.size(), CV_8U, cv::Scalar(0));
     const int b = CornerExtractor::kBorderPx;
     interior(cv::Rect(b, b, img.cols - 2 * b, img.rows - 2 * b)).setTo(255);
+    cv::Mat seen = img;
+    if (smoothing_sigma_px > 0.0) cv::GaussianBlur(img, seen, cv::Size(0, 0), smoothing_sigma_px);
     std::vector<cv::Point2f> cv_corners;
-    cv::goodFeaturesToTrack(img, cv_corners, static_cast<int>(n), p.quality, p.min_distance_px,
+    cv::goodFeaturesToTrack(seen, cv_corners, static_cast<int>(n), p.quality, p.min_distance_px,
                             interior, 3, 3, true, p.harris_k);
     int close = 0;
     for (size_t i = 0; i < n; ++i) {
@@ -71,6 +75,83 @@ TEST(CornerExtractor, AgreesWithOpenCvsHarrisCorners) {
         }
     }
     EXPECT_GE(close, static_cast<int>(0.9 * static_cast<double>(n))) << close << " of " << n;
+}
+
+TEST(CornerExtractor, AgreesWithOpenCvsHarrisCorners) { expectOpenCvsHarrisCorners(0.0); }
+
+TEST(CornerExtractor, AgreesWithOpenCvsHarrisCornersOnTheSmoothedFrame) {
+    expectOpenCvsHarrisCorners(1.0);
+}
+
+TEST(CornerExtractor, PositionsAreSubPixel) {
+    // The same texture resampled at two sub-pixel offsets, (0.1, 0.2) and (0.5, -0.1): each
+    // corner moves by (0.4, -0.3). Whole-pixel positions would be 0.3-0.6 px off on every one.
+    const cv::Mat texture = blobTexture(320, 240);
+    auto shifted = [&](double dx, double dy) {
+        const cv::Matx23d m(1, 0, dx, 0, 1, dy);
+        cv::Mat out;
+        cv::warpAffine(texture, out, m, texture.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+        return out;
+    };
+    const cv::Mat a = shifted(0.1, 0.2), b = shifted(0.5, -0.1);
+    CornerParams p;
+    CornerExtractor cx(p, a.size());
+    std::vector<slam::Observation> oa(300), ob(300);
+    const size_t na = cx.extract(a, cv::Mat(), oa), nb = cx.extract(b, cv::Mat(), ob);
+    ASSERT_GT(na, 100u);
+    double error_sum = 0.0;
+    int pairs = 0;
+    for (size_t i = 0; i < na; ++i) {
+        for (size_t j = 0; j < nb; ++j) {
+            const double du = static_cast<double>(ob[j].u_px - oa[i].u_px);
+            const double dv = static_cast<double>(ob[j].v_px - oa[i].v_px);
+            if (std::hypot(du - 0.4, dv + 0.3) <= 1.0) {
+                error_sum += std::hypot(du - 0.4, dv + 0.3);
+                ++pairs;
+                break;
+            }
+        }
+    }
+    ASSERT_GT(pairs, static_cast<int>(na) / 2);
+    EXPECT_LT(error_sum / pairs, 0.2) << pairs << " pairs";
+}
+
+TEST(CornerExtractor, SmoothingKeepsNoisyLowContrastCornersInPlace) {
+    // Whiteout-like snow: a faint texture (a tenth of the blob texture's contrast) under
+    // independent pixel noise in two frames, the second shifted by (4, 3) px. A corner repeats
+    // when the second frame has one within 1 px of its shifted position; pixel noise moves
+    // single-pixel maxima, the derivative scale of the smoothing keeps them.
+    const cv::Mat texture = blobTexture(360, 280, 11);
+    cv::Mat faint;
+    texture.convertTo(faint, CV_32F, 0.1, 115.0);
+    cv::RNG rng(5);
+    auto frame = [&](int dx, int dy) {
+        cv::Mat noise(240, 320, CV_32F);
+        rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.5);
+        cv::Mat f = faint(cv::Rect(20 - dx, 20 - dy, 320, 240)) + noise, out;
+        f.convertTo(out, CV_8U);
+        return out;
+    };
+    const cv::Mat a = frame(0, 0), b = frame(4, 3);
+    auto repeatability = [&](double sigma) {
+        CornerParams p;
+        p.smoothing_sigma_px = sigma;
+        CornerExtractor cx(p, a.size());
+        std::vector<slam::Observation> oa(300), ob(300);
+        const size_t na = cx.extract(a, cv::Mat(), oa), nb = cx.extract(b, cv::Mat(), ob);
+        int repeated = 0;
+        for (size_t i = 0; i < na; ++i) {
+            for (size_t j = 0; j < nb; ++j) {
+                if (std::hypot(ob[j].u_px - oa[i].u_px - 4.0f, ob[j].v_px - oa[i].v_px - 3.0f) <= 1.0f) {
+                    ++repeated;
+                    break;
+                }
+            }
+        }
+        return na ? static_cast<double>(repeated) / static_cast<double>(na) : 0.0;
+    };
+    const double raw = repeatability(0.0), smoothed = repeatability(1.0);
+    EXPECT_GT(smoothed, 1.3 * raw) << "raw " << raw << ", smoothed " << smoothed;
 }
 
 TEST(CornerExtractor, KeepsCapacityMaskAndSpread) {
