@@ -43,7 +43,7 @@ bool detectorFromName(std::string_view name, Detector& out);
 bool binaryDescriptor(Detector d);
 
 struct ExtractorParams {
-    Detector detector = Detector::Harris;  // snomote-bench features: src/features/README.md
+    Detector detector = Detector::HarrisBrief;  // the loop's; snomote-bench features: src/features/README.md
     int capacity = 300;        // features per frame, at most
     int grid_cols = 8;         // bucketing grid
     int grid_rows = 6;
