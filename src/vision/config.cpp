@@ -30,6 +30,15 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.sky_band_frac = h.sky_band_frac;
     p.predicted_sigma_frac = h.predicted_sigma_frac;
     p.below_sigma_frac = h.below_sigma_frac;
+    p.cues.texture_band_px = static_cast<int>(h.texture_band_px);
+    p.cues.texture_eps = h.texture_eps;
+    p.cues.texture_exponent = h.texture_exponent;
+    p.path_extension = h.extension == "path";
+    p.path.step_cost = h.path_step_cost;
+    p.path.texture_cost = h.path_texture_cost;
+    p.path.texture_halfwidth_px = static_cast<int>(h.path_texture_halfwidth_px);
+    p.path.support_gain = h.path_support_gain;
+    p.path.corridor_px = static_cast<int>(h.path_corridor_px);
     p.extend.jump_penalty = h.jump_penalty;
     p.extend.support_gain = h.support_gain;
     p.extend.max_slope = h.max_segment_slope;

@@ -81,7 +81,12 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     rdp_stack_.reserve(area);
     const auto max_seg = static_cast<size_t>(std::max(1, params.max_segments));
     segments_.reserve(max_seg);
-    path_.reserve(2 * max_seg + 8);
+    path_.reserve(std::max(2 * max_seg, static_cast<size_t>(work_size_.width)) + 8);
+    params_.path.max_step_px =
+        std::max(1, static_cast<int>(std::ceil(params.max_segment_slope - 1e-9)));
+    if (params_.path_extension) path_dp_ = std::make_unique<HorizonPath>(work_size_);
+    path_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
+    prior_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     used_.reserve(max_seg);
     result_.rows.assign(static_cast<size_t>(size_.width), 0.0F);
     result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
@@ -168,12 +173,45 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
         fillRowsFromLine(predicted);
     } else {
         result_.fallback = false;
-        result_.joined =
-            extendHorizon(segments_, best, work_size_.width, params_.extend, path_, used_);
+        extend(best);
         fillRows(path_);
     }
     fillMask();
     return true;
+}
+
+bool HorizonDetector::extend(int seed) {
+    const int greedy_joined =
+        extendHorizon(segments_, seed, work_size_.width, params_.extend, path_, used_);
+    if (path_dp_) {
+        const std::vector<float>* prior = nullptr;
+        if (params_.path.corridor_px > 0) {
+            // The greedy path's row at every working column: the corridor's centre.
+            size_t k = 0;
+            for (int x = 0; x < work_size_.width; ++x) {
+                const auto xf = static_cast<float>(x);
+                while (k + 2 < path_.size() && path_[k + 1].x < xf) ++k;
+                const cv::Point2f& p = path_[k];
+                const cv::Point2f& q = path_[std::min(k + 1, path_.size() - 1)];
+                const float dx = q.x - p.x;
+                const float t = dx > 1e-6F ? std::clamp((xf - p.x) / dx, 0.0F, 1.0F) : 1.0F;
+                prior_rows_[static_cast<size_t>(x)] = p.y + t * (q.y - p.y);
+            }
+            prior = &prior_rows_;
+        }
+        const int joined =
+            path_dp_->solve(segments_, seed, *scorer_, params_.path, path_rows_, used_, prior);
+        if (joined >= 0) {
+            result_.joined = joined;
+            path_.clear();
+            for (size_t x = 0; x < path_rows_.size(); ++x)
+                path_.emplace_back(static_cast<float>(x), path_rows_[x]);
+            return true;
+        }
+    }
+    // The thesis' greedy search (also when the path has no feasible solution).
+    result_.joined = greedy_joined;
+    return false;
 }
 
 void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {

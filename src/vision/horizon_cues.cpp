@@ -533,3 +533,193 @@ int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
 }
 
 }  // namespace snomote::vision
+
+namespace snomote::vision {
+
+HorizonPath::HorizonPath(cv::Size size)
+    : size_(size),
+      box_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
+      support_(size.width, size.height, CV_32F, cv::Scalar(0)),
+      owner_(size.width, size.height, CV_32S, cv::Scalar(-1)),
+      back_(size.width, size.height, CV_8S, cv::Scalar(0)),
+      cost_prev_(static_cast<size_t>(size.height), 0.0F),
+      cost_cur_(static_cast<size_t>(size.height), 0.0F) {}
+
+void HorizonPath::computeTexture(const SegmentScorer& scorer, const PathParams& p) {
+    const int w = size_.width;
+    const int h = size_.height;
+    if (!scorer.hasEdges()) return;
+    // The edge prefix summed over a window of columns, so that a band's count is two lookups
+    // and the density does not hinge on the few edge pixels of a single column.
+    const int r = std::max(0, p.texture_halfwidth_px);
+    const cv::Mat& pre = scorer.edgePrefix();
+    for (int y = 0; y <= h; ++y) {
+        const int32_t* src = pre.ptr<int32_t>(y);
+        int32_t* dst = box_.ptr<int32_t>(y);
+        int32_t run = 0;
+        for (int x = 0; x < std::min(r, w); ++x) run += src[x];
+        for (int x = 0; x < w; ++x) {
+            if (x + r < w) run += src[x + r];
+            if (x - r - 1 >= 0) run -= src[x - r - 1];
+            dst[x] = run;
+        }
+    }
+}
+
+float HorizonPath::ratioAt(const SegmentScorer& scorer, const PathParams& p, int x, int y) const {
+    // No texture table: a constant, which leaves the path to support and smoothness.
+    if (!scorer.hasEdges()) return 0.5F;
+    const int w = size_.width;
+    const int h = size_.height;
+    const int r = std::max(0, p.texture_halfwidth_px);
+    const CueParams& c = scorer.params();
+    const int gap = c.band_gap_px;
+    const int hb = std::max(1, c.texture_band_px);
+    // The bands of weightTexture for a segment through row y.
+    const int a1 = std::clamp(y - gap + 1, 0, h);
+    const int a0 = std::clamp(y - gap - hb + 1, 0, h);
+    const int b0 = std::clamp(y + gap, 0, h);
+    const int b1 = std::clamp(y + gap + hb, 0, h);
+    // No band on one side (the first and last rows): as inside texture, so that the image
+    // border is no cheap way round (a cut band still counts, as in the cue).
+    if (a1 == a0 || b1 == b0) return 0.0F;
+    const int ncols = std::min(w - 1, x + r) - std::max(0, x - r) + 1;
+    const float ra = static_cast<float>(box_.ptr<int32_t>(a1)[x] - box_.ptr<int32_t>(a0)[x]) /
+                     static_cast<float>((a1 - a0) * ncols);
+    const float rb = static_cast<float>(box_.ptr<int32_t>(b1)[x] - box_.ptr<int32_t>(b0)[x]) /
+                     static_cast<float>((b1 - b0) * ncols);
+    const auto eps = static_cast<float>(c.texture_eps);
+    return (std::abs(ra - rb) + eps) / (ra + rb + 2.0F * eps);
+}
+
+int HorizonPath::solve(const std::vector<Segment>& cands, int seed, const SegmentScorer& scorer,
+                       const PathParams& p, std::vector<float>& rows, std::vector<uint8_t>& used,
+                       const std::vector<float>* prior) {
+    const int w = size_.width;
+    const int h = size_.height;
+    if (seed < 0 || static_cast<size_t>(seed) >= cands.size() || w < 2 || h < 1 ||
+        rows.size() < static_cast<size_t>(w) || p.max_step_px < 1)
+        return -1;
+    used.assign(cands.size(), 0);
+    computeTexture(scorer, p);
+
+    // Every candidate's pixels, with its weight relative to the seed's.
+    std::fill(support_.ptr<float>(0), support_.ptr<float>(0) + support_.total(), 0.0F);
+    std::fill(owner_.ptr<int32_t>(0), owner_.ptr<int32_t>(0) + owner_.total(), -1);
+    const Segment& s = cands[static_cast<size_t>(seed)];
+    const float w_seed = std::max(s.weight, 1e-12F);
+    for (size_t i = 0; i < cands.size(); ++i) {
+        const Segment& c = cands[i];
+        const float rel = std::min(1.0F, c.weight / w_seed);
+        if (!(rel > 0.0F)) continue;
+        const int x0 = std::max(0, static_cast<int>(std::ceil(c.a.x)));
+        const int x1 = std::min(w - 1, static_cast<int>(std::floor(c.b.x)));
+        for (int x = x0; x <= x1; ++x) {
+            const int y = static_cast<int>(std::lround(c.rowAt(static_cast<float>(x))));
+            if (y < 0 || y >= h) continue;
+            float& sup = support_.ptr<float>(x)[y];
+            if (rel > sup) {
+                sup = rel;
+                owner_.ptr<int32_t>(x)[y] = static_cast<int32_t>(i);
+            }
+        }
+    }
+    // The seed's columns hold the seed's rows.
+    const int sx0 = std::clamp(static_cast<int>(std::ceil(s.a.x)), 0, w - 1);
+    const int sx1 = std::clamp(static_cast<int>(std::floor(s.b.x)), sx0, w - 1);
+    auto seedRow = [&](int x) {
+        return std::clamp(static_cast<int>(std::lround(s.rowAt(static_cast<float>(x)))), 0, h - 1);
+    };
+
+    constexpr float kInf = 1e30F;
+    const auto tex = static_cast<float>(p.texture_cost);
+    const auto gain = static_cast<float>(p.support_gain);
+    const auto lambda = static_cast<float>(p.step_cost);
+    const int k = p.max_step_px;
+    // Only texture on both sides is charged (r < 0.5, a crest or the inside of the clouds):
+    // a texture boundary and a smooth stretch (a faint whiteout horizon, r = 0.5) are free, so
+    // the path is not pulled from a smooth horizon down to where the snow's relief begins.
+    auto unary = [&](int x, int y) {
+        const float r = ratioAt(scorer, p, x, y);
+        return tex * std::max(0.0F, 1.0F - 2.0F * r) - gain * support_.ptr<float>(x)[y];
+    };
+    // The rows [lo, hi] a column may take: the seed's row on the seed's columns, the corridor
+    // around the prior elsewhere (or the whole column). Only these are evaluated, which keeps
+    // the corridor's cost at about 2 corridor_px + 1 rows per column.
+    const bool corridor =
+        prior != nullptr && p.corridor_px > 0 && prior->size() >= static_cast<size_t>(w);
+    auto window = [&](int x, int& lo, int& hi) {
+        if (x >= sx0 && x <= sx1) {
+            lo = hi = seedRow(x);
+        } else if (corridor) {
+            const float c =
+                std::clamp((*prior)[static_cast<size_t>(x)], -1.0F, static_cast<float>(h));
+            lo = std::clamp(static_cast<int>(std::floor(c)) - p.corridor_px, 0, h - 1);
+            hi = std::clamp(static_cast<int>(std::ceil(c)) + p.corridor_px, 0, h - 1);
+        } else {
+            lo = 0;
+            hi = h - 1;
+        }
+    };
+    int lo = 0;
+    int hi = 0;
+    window(0, lo, hi);
+    std::fill(cost_prev_.begin(), cost_prev_.end(), kInf);
+    for (int y = lo; y <= hi; ++y) cost_prev_[static_cast<size_t>(y)] = unary(0, y);
+    for (int x = 1; x < w; ++x) {
+        int8_t* back = back_.ptr<int8_t>(x);
+        const float* prev = cost_prev_.data();
+        const int32_t* own = owner_.ptr<int32_t>(x);
+        const int32_t* own_prev = owner_.ptr<int32_t>(x - 1);
+        std::fill(cost_cur_.begin(), cost_cur_.end(), kInf);
+        window(x, lo, hi);
+        for (int y = lo; y <= hi; ++y) {
+            // From row y - d of column x - 1, d in [-k, k]; a step along one candidate is
+            // free (its slope is measured), any other step costs lambda per row.
+            float best = kInf;
+            int best_d = 0;
+            const int d_lo = std::max(-k, y - (h - 1));
+            const int d_hi = std::min(k, y);
+            const int32_t o = own[y];
+            for (int d = d_lo; d <= d_hi; ++d) {
+                const float step = o >= 0 && own_prev[y - d] == o
+                                       ? 0.0F
+                                       : lambda * static_cast<float>(d < 0 ? -d : d);
+                const float c = prev[y - d] + step;
+                if (c < best) {
+                    best = c;
+                    best_d = d;
+                }
+            }
+            back[y] = static_cast<int8_t>(best_d);
+            if (best < kInf) cost_cur_[static_cast<size_t>(y)] = best + unary(x, y);
+        }
+        std::swap(cost_prev_, cost_cur_);
+    }
+    int y = 0;
+    for (int yy = 1; yy < h; ++yy)
+        if (cost_prev_[static_cast<size_t>(yy)] < cost_prev_[static_cast<size_t>(y)]) y = yy;
+    if (cost_prev_[static_cast<size_t>(y)] >= 0.5F * kInf) return -1;  // no feasible path
+
+    used[static_cast<size_t>(seed)] = 1;
+    int joined = 0;
+    for (int x = w - 1; x >= 0; --x) {
+        float row = static_cast<float>(y);
+        const int o = owner_.ptr<int32_t>(x)[y];
+        if (x >= sx0 && x <= sx1) {
+            row = s.rowAt(static_cast<float>(x));
+        } else if (o >= 0) {
+            // On a candidate: its sub-pixel row, not the pixel grid's.
+            row = cands[static_cast<size_t>(o)].rowAt(static_cast<float>(x));
+            if (used[static_cast<size_t>(o)] == 0) {
+                used[static_cast<size_t>(o)] = 1;
+                ++joined;
+            }
+        }
+        rows[static_cast<size_t>(x)] = row;
+        if (x > 0) y -= back_.ptr<int8_t>(x)[y];
+    }
+    return joined;
+}
+
+}  // namespace snomote::vision

@@ -50,6 +50,10 @@ struct HorizonParams {
     double sky_band_frac = 0.2;
     CueParams cues;  // eq. 12-16; cues.sigma_px is set from predicted_sigma_frac
     ExtendParams extend;
+    // The extension from the seed: the shortest path of HorizonPath (true) or the thesis'
+    // greedy search (extendHorizon). The path's max_step_px follows max_segment_slope.
+    bool path_extension = false;
+    PathParams path;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
     double min_confidence = 0.0004;
 };
@@ -109,6 +113,7 @@ class HorizonDetector {
   private:
     void buildSegments();
     void fillRows(const std::vector<cv::Point2f>& path_work);
+    bool extend(int seed);
     void fillRowsFromLine(const HorizonLine& line);
     void fillMask();
 
@@ -131,6 +136,9 @@ class HorizonDetector {
     std::vector<std::pair<int, int>> rdp_stack_;
     std::vector<Segment> segments_;
     std::vector<cv::Point2f> path_;
+    std::unique_ptr<HorizonPath> path_dp_;
+    std::vector<float> path_rows_;
+    std::vector<float> prior_rows_;
     std::vector<uint8_t> used_;
     std::vector<int> first_ground_;
     HorizonResult result_;

@@ -133,6 +133,12 @@ class SegmentScorer {
     void setEdges(const cv::Mat& edges);
     // Whether gray level g is classed sky-like (false: ground-like) by the last models.
     bool skyLike(int g) const { return sky_lut_[static_cast<size_t>(g & 255)] != 0; }
+    // Whether setEdges ran for this frame, and its prefix sum: CV_32S (rows+1) x cols, entry
+    // (y, x) = edge pixels of column x in rows 0..y-1 (the texture cue's table, reused by
+    // HorizonPath).
+    bool hasEdges() const { return edges_; }
+    const cv::Mat& edgePrefix() const { return edge_above_; }
+    const CueParams& params() const { return params_; }
 
     // Fills the weights of `s` (eq. 11-16, the split and the texture cue) and their product. `predicted` is the horizon predicted
     // from the camera pose. Hot path.
@@ -181,5 +187,64 @@ struct ExtendParams {
 int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
                   const ExtendParams& params, std::vector<cv::Point2f>& path,
                   std::vector<uint8_t>& used);
+
+struct PathParams {
+    // Cost per row of vertical step between neighbouring columns (total variation of y(x)),
+    // except along one candidate (its slope is measured, not inferred).
+    double step_cost = 0.5;
+    // Cost per column of max(0, 1 - 2 r) with r the texture contrast ratio at the pixel,
+    // (|rho_A - rho_B| + eps) / (rho_A + rho_B + 2 eps) over bands of texture_band_px rows
+    // above and below, 2 texture_halfwidth_px + 1 columns wide (W_texture's bands, without
+    // its exponent): 1 on a texture boundary, 0.5 between smooth bands, near 0 inside texture.
+    double texture_cost = 1.0;
+    int texture_halfwidth_px = 4;
+    // Reward per column on a candidate, times its weight relative to the seed's (at most 1).
+    double support_gain = 1.0;
+    // Largest step in rows between neighbouring columns (ceil of the largest slope).
+    int max_step_px = 2;
+    // With a prior path (the greedy search's), rows farther than this from it are excluded
+    // (a refinement around it); 0 = the whole column.
+    int corridor_px = 10;
+};
+
+// The extension as a shortest path (a column-wise Viterbi over the rows of the working image),
+// one global decision instead of the greedy search's local ones, within corridor_px rows of
+// the greedy path when one is given. The path is a row y(x) per column, |y(x) - y(x-1)| <=
+// max_step_px, held on the seed segment over the seed's columns; its cost is the sum over
+// columns of texture_cost * max(0, 1 - 2 r(x, y)) - support_gain * rel(x, y) (rel = the
+// relative weight of the heaviest candidate through that pixel, 0 off candidates) plus step_cost * |y(x) - y(x-1)| (0 along one candidate). Unlike the greedy search, a weak
+// candidate collinear with the trajectory cannot steer the path, and an unsupported stretch
+// costs where it runs through texture (a crest, the clouds), not along a texture boundary or
+// a smooth stretch. Owns its buffers; no allocation after the constructor.
+class HorizonPath {
+  public:
+    explicit HorizonPath(cv::Size size);
+
+    // Hot path. `scorer` supplies the texture table (setEdges; without it the texture term is
+    // constant) and its band parameters. rows[x] receives the path's row at every column x
+    // (the candidate's sub-pixel row where the path runs on one, else the pixel row); `used`
+    // (scratch, capacity candidates.size()) marks the candidates the path runs on. Returns the
+    // number of candidates used besides the seed; -1 (rows untouched) on bad input.
+    // `prior` (optional, a row per column, e.g. the greedy path): the corridor's centre.
+    int solve(const std::vector<Segment>& candidates, int seed, const SegmentScorer& scorer,
+              const PathParams& params, std::vector<float>& rows, std::vector<uint8_t>& used,
+              const std::vector<float>* prior = nullptr);
+
+    // The texture contrast ratio r(x, y) from the table of the last solve() (the same
+    // `scorer` and `params`).
+    float ratioAt(const SegmentScorer& scorer, const PathParams& params, int x, int y) const;
+
+  private:
+    void computeTexture(const SegmentScorer& scorer, const PathParams& params);
+
+    cv::Size size_;
+    cv::Mat box_;      // CV_32S (rows+1) x cols: edgePrefix summed over the column window
+    cv::Mat support_;  // CV_32F cols x rows (a Mat row per image column): relative weight of
+                       // the heaviest candidate
+    cv::Mat owner_;    // CV_32S cols x rows: that candidate's index, -1 = none
+    cv::Mat back_;     // CV_8S cols x rows: the step taken into (x, y)
+    std::vector<float> cost_prev_;
+    std::vector<float> cost_cur_;
+};
 
 }  // namespace snomote::vision

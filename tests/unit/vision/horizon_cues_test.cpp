@@ -378,5 +378,132 @@ TEST(Extend, AWeakAdjacentCandidateBendingAwayCannotRedirect) {
     EXPECT_GT(path.back().y, 100.0F);
 }
 
+// The shortest-path extension on constructed candidate sets. Without a texture table the
+// texture term is constant, so only support and smoothness decide.
+class PathTest : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        img_ = cv::Mat(size_, CV_8UC1, cv::Scalar(128));
+        ASSERT_TRUE(scorer_.setFrame(img_, Quartiles{128, 128, 128}, CueParams{}));
+        rows_.assign(320, -1.0F);
+    }
+    cv::Size size_{320, 240};
+    cv::Mat img_;
+    SegmentScorer scorer_{size_};
+    HorizonPath path_{size_};
+    std::vector<float> rows_;
+    std::vector<uint8_t> used_;
+};
+
+TEST_F(PathTest, HoldsTheSeedAndRunsLevelWithoutSupport) {
+    std::vector<Segment> c = {weighted(100, 50.4F, 200, 60.4F, 1.0F)};
+    EXPECT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_), 0);
+    // On the seed its own sub-pixel rows; beyond it level at the seed's end rows (any step
+    // costs, nothing pays for it).
+    EXPECT_FLOAT_EQ(rows_[150], 55.4F);
+    for (int x : {0, 50, 99}) EXPECT_FLOAT_EQ(rows_[static_cast<size_t>(x)], 50.0F) << x;
+    for (int x : {201, 260, 319}) EXPECT_FLOAT_EQ(rows_[static_cast<size_t>(x)], 60.0F) << x;
+    EXPECT_EQ(used_[0], 1);
+}
+
+TEST_F(PathTest, AStrongBendWinsOverAWeakCollinearCandidate) {
+    // Where the horizon bends up (a strong candidate rising 29 rows) and a weak edge carries
+    // the trajectory on into the terrain, the path follows the bend: 96 columns at 0.8
+    // against 0.05, for one row of step at 0.5 (steps along a candidate are free).
+    std::vector<Segment> c = {weighted(100, 50, 200, 50, 1.0F), weighted(203, 49, 300, 20, 0.8F),
+                              weighted(203, 51, 319, 75, 0.05F)};
+    EXPECT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_), 1);
+    EXPECT_EQ(used_[1], 1);
+    EXPECT_EQ(used_[2], 0);
+    EXPECT_NEAR(rows_[250], c[1].rowAt(250), 1e-4);
+    EXPECT_NEAR(rows_[300], 20.0F, 1e-4);
+    EXPECT_FLOAT_EQ(rows_[319], 20.0F);  // level after the last support
+    // Without the reward for support the bend does not pay and the path stays level.
+    PathParams no_gain;
+    no_gain.support_gain = 0.0;
+    EXPECT_EQ(path_.solve(c, 0, scorer_, no_gain, rows_, used_), 0);
+    EXPECT_FLOAT_EQ(rows_[300], 50.0F);
+}
+
+TEST_F(PathTest, AWeakFarOffCandidateDoesNotPullThePath) {
+    // 70 rows down (35 at 0.5 per row) for 80 columns at 0.05 (4): not worth it; at 0.9
+    // (72) it is.
+    std::vector<Segment> c = {weighted(100, 50, 200, 50, 1.0F),
+                              weighted(240, 120, 319, 120, 0.05F)};
+    EXPECT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_), 0);
+    EXPECT_FLOAT_EQ(rows_[280], 50.0F);
+    c[1].weight = 0.9F;
+    EXPECT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_), 1);
+    EXPECT_FLOAT_EQ(rows_[280], 120.0F);
+    EXPECT_FLOAT_EQ(rows_[319], 120.0F);
+    // A corridor of 10 rows around a level prior at row 50 keeps it out of reach.
+    std::vector<float> prior(320, 50.0F);
+    EXPECT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_, &prior), 0);
+    EXPECT_FLOAT_EQ(rows_[280], 50.0F);
+}
+
+TEST_F(PathTest, SteeperSeedThanTheStepLimitIsRejected) {
+    std::vector<Segment> c = {weighted(100, 50, 150, 130, 1.0F)};  // slope 1.6, steps of 2
+    PathParams p;
+    p.max_step_px = 1;
+    EXPECT_EQ(path_.solve(c, 0, scorer_, p, rows_, used_), -1);
+    EXPECT_FLOAT_EQ(rows_[0], -1.0F);  // untouched
+    EXPECT_EQ(path_.solve(c, 5, scorer_, PathParams{}, rows_, used_), -1);  // no such seed
+    p.max_step_px = 2;
+    EXPECT_EQ(path_.solve(c, 0, scorer_, p, rows_, used_), 0);
+}
+
+// A texture table by hand: edges in every pixel of rows 110..239 from column 160 on.
+TEST_F(PathTest, TextureRatioUsesTheSegmentCuesBandsOverAColumnWindow) {
+    CueParams cp;  // bands of 12 rows, 2 rows off, eps 0.01
+    ASSERT_TRUE(scorer_.setFrame(img_, Quartiles{128, 128, 128}, cp));
+    cv::Mat edges(size_, CV_8UC1, cv::Scalar(0));
+    edges(cv::Rect(160, 110, 160, 130)).setTo(255);
+    scorer_.setEdges(edges);
+    std::vector<Segment> c = {weighted(10, 20, 40, 20, 1.0F)};
+    PathParams p;  // window of 9 columns
+    ASSERT_EQ(path_.solve(c, 0, scorer_, p, rows_, used_), 0);
+    // Row 100 at column 200: above (rows 87..98) bare, below (102..113) 4 of 12 rows edges.
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 200, 100), (4.0 / 12.0 + 0.01) / (4.0 / 12.0 + 0.02),
+                1e-5);
+    // Column 158: 3 of the 9 columns 154..162 are edges.
+    const double rb = 4.0 * 3.0 / (12.0 * 9.0);
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 158, 100), (rb + 0.01) / (rb + 0.02), 1e-5);
+    // Inside the texture both bands are full: 0.01 / 2.02; on the bare side 0.5.
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 250, 180), 0.01 / 2.02, 1e-5);
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 60, 180), 0.5, 1e-5);
+    // The image edge (column 319): the window is cut to 315..319, all edges.
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 319, 100), (4.0 / 12.0 + 0.01) / (4.0 / 12.0 + 0.02),
+                1e-5);
+    // A band cut at the image counts what is left (row 236: rows 238..239 below, edges); no
+    // band at all (the first and the last rows) costs as much as texture.
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 250, 236), 0.01 / 2.02, 1e-5);
+    EXPECT_NEAR(path_.ratioAt(scorer_, p, 250, 3), 0.5, 1e-5);  // rows 0..1 above, bare
+    EXPECT_FLOAT_EQ(path_.ratioAt(scorer_, p, 250, 1), 0.0F);
+    EXPECT_FLOAT_EQ(path_.ratioAt(scorer_, p, 250, 238), 0.0F);
+}
+
+TEST_F(PathTest, AnUnsupportedStretchFollowsTheTextureBoundary) {
+    // Textured terrain below a boundary at row 100 that rises from column 200 with slope -0.5
+    // (row 41 at column 319), bare sky above; no candidate but the seed on the level part.
+    // Free are the rows from 2 above the boundary to 5 below it (r >= 0.5: the band above
+    // still holds at most 4 of 12 textured rows); deeper the texture on both sides costs.
+    cv::Mat edges(size_, CV_8UC1, cv::Scalar(0));
+    auto boundary = [](int x) { return x < 200 ? 100 : 100 - (x - 200) / 2; };
+    for (int x = 0; x < 320; ++x) edges(cv::Rect(x, boundary(x), 1, 240 - boundary(x))).setTo(255);
+    scorer_.setEdges(edges);
+    std::vector<Segment> c = {weighted(100, 100, 190, 100, 1.0F)};
+    ASSERT_EQ(path_.solve(c, 0, scorer_, PathParams{}, rows_, used_), 0);
+    for (int x : {220, 260, 300, 319}) {
+        EXPECT_GE(rows_[static_cast<size_t>(x)], boundary(x) - 2) << x;
+        EXPECT_LE(rows_[static_cast<size_t>(x)], boundary(x) + 6) << x;
+    }
+    // Without the texture term it runs on level into the terrain.
+    PathParams flat;
+    flat.texture_cost = 0.0;
+    ASSERT_EQ(path_.solve(c, 0, scorer_, flat, rows_, used_), 0);
+    EXPECT_FLOAT_EQ(rows_[300], 100.0F);
+}
+
 }  // namespace
 }  // namespace snomote::vision

@@ -86,6 +86,37 @@ TEST(HorizonDetector, FollowsABentHorizon) {
     EXPECT_GE(det.result().joined, 1);
 }
 
+TEST(HorizonDetector, PathExtensionFindsTheSyntheticHorizons) {
+    // The shortest-path extension (horizon.extension = "path") on the straight, the bent and
+    // the whiteout scene: as close as the greedy search, and it runs on the bent one's second
+    // candidate.
+    HorizonParams params;
+    params.path_extension = true;
+    struct Case {
+        std::function<double(double)> truth;
+        cv::Mat img;
+        double max_mean;
+    };
+    auto straight = [](double x) { return 95.0 + 0.15 * x; };
+    auto bent = [](double x) { return x < 150 ? 90.0 : 90.0 + 0.45 * (x - 150); };
+    auto faint = [](double x) { return 110.0 - 0.05 * x; };
+    const Case cases[] = {{straight, test::scene(kSize, straight, 200, 2, 120, 8), 2.0},
+                          {bent, test::scene(kSize, bent, 205, 2, 110, 8, 3), 2.5},
+                          {faint, test::scene(kSize, faint, 222, 1.5, 210, 3, 5), 2.5}};
+    HorizonDetector det(params, kSize);
+    for (size_t i = 0; i < std::size(cases); ++i) {
+        ASSERT_TRUE(det.detect(cases[i].img, levelPrediction(kSize)));
+        EXPECT_FALSE(det.result().fallback) << i;
+        double mean = 0, worst = 0;
+        rowError(det.result(), cases[i].truth, mean, worst);
+        EXPECT_LT(mean, cases[i].max_mean) << i;
+        EXPECT_LT(worst, 6.0) << i;
+        if (i == 1) {
+            EXPECT_GE(det.result().joined, 1);
+        }
+    }
+}
+
 TEST(HorizonDetector, FindsALowContrastWhiteoutHorizon) {
     // Overcast sky and snow only 12 gray levels apart.
     auto truth = [](double x) { return 110.0 - 0.05 * x; };
@@ -224,6 +255,24 @@ TEST(HorizonDetector, ParamsComeFromConfig) {
     EXPECT_DOUBLE_EQ(d.canny_high, s.canny_high);
     EXPECT_DOUBLE_EQ(d.min_confidence, s.min_confidence);
     EXPECT_DOUBLE_EQ(d.seed_top_frac, s.seed_top_frac);
+    EXPECT_EQ(d.cues.texture_band_px, s.cues.texture_band_px);
+    EXPECT_DOUBLE_EQ(d.cues.texture_eps, s.cues.texture_eps);
+    EXPECT_DOUBLE_EQ(d.cues.texture_exponent, s.cues.texture_exponent);
+    EXPECT_EQ(d.path_extension, s.path_extension);
+    EXPECT_DOUBLE_EQ(d.path.step_cost, s.path.step_cost);
+    EXPECT_DOUBLE_EQ(d.path.texture_cost, s.path.texture_cost);
+    EXPECT_EQ(d.path.texture_halfwidth_px, s.path.texture_halfwidth_px);
+    EXPECT_DOUBLE_EQ(d.path.support_gain, s.path.support_gain);
+    EXPECT_EQ(d.path.corridor_px, s.path.corridor_px);
+    // The new keys reach the parameters.
+    ASSERT_TRUE(core::parseConfig("[horizon]\nextension = \"path\"\npath_corridor_px = 0\n"
+                                  "texture_exponent = 1.0\n",
+                                  "t.toml", cfg, err))
+        << err.message;
+    const HorizonParams q = horizonParamsFromConfig(cfg);
+    EXPECT_TRUE(q.path_extension);
+    EXPECT_EQ(q.path.corridor_px, 0);
+    EXPECT_DOUBLE_EQ(q.cues.texture_exponent, 1.0);
 }
 
 // A handful of real labelled frames (every 48th of the sorted Horizon-UAV set, not chosen by
