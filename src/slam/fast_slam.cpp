@@ -186,6 +186,8 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.proposal_iterations = static_cast<int>(s.proposal_iterations);
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
+    p.frame_log_likelihood_divisor = s.frame_log_likelihood_divisor;
+    p.proposal_min_step_mahalanobis2 = s.proposal_min_step_mahalanobis2;
     p.attitude_sigma_rad = s.accel_attitude_sigma_deg * kDegToRad;
     p.attitude_turn_compensation = s.accel_turn_compensation;
     p.p_new = s.p_new;
@@ -242,6 +244,8 @@ FastSlam::FastSlam(const FastSlamParams& params)
     increments_.assign(n, 0.0);
     weights_.assign(n, 1.0 / static_cast<double>(n));
     ancestors_.assign(n, 0);
+    twin_.assign(n, -1);
+    lm_status_.assign(m, 0);
     const size_t k = static_cast<size_t>(params_.max_observations);
     obs_.resize(k);
     cell_items_.resize(k);
@@ -308,7 +312,13 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         log_w_[n] = 0.0;
     }
     last_ess_ = params_.particles;
+    clearTwins();
     initialised_ = true;
+}
+
+void FastSlam::clearTwins() {
+    std::fill(twin_.begin(), twin_.end(), -1);
+    share_owner_ = -1;
 }
 
 bool FastSlam::predict(const Control& u, double dt) {
@@ -317,6 +327,8 @@ bool FastSlam::predict(const Control& u, double dt) {
         return false;
     last_control_ = u;
     const double sq = std::sqrt(dt);
+    // Per-particle draws: copies stop being copies.
+    if (!params_.optimal_proposal || params_.speed_scale_sigma_per_sqrt_s > 0.0) clearTwins();
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
     if (params_.optimal_proposal) {
@@ -446,9 +458,21 @@ bool FastSlam::observe(std::span<const Observation> features) {
     count = valid;
     last_observations_ = count;
     buildGrid(count);
+    share_owner_ = -1;
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
+    // Every particle drew its own pose sample.
+    clearTwins();
+    // Tempering: the frame's ~50 associations share the pose and map errors, so their joint
+    // likelihood counts far fewer independent measurements than terms; dividing its log by
+    // that number keeps one frame from selecting like a sure measurement.
+    if (params_.frame_log_likelihood_divisor > 1.0) {
+        const double inv = 1.0 / params_.frame_log_likelihood_divisor;
+        for (int n = 0; n < params_.particles; ++n) increments_[n] *= inv;
+    }
     ++counters_.frames;
+    const uint64_t resamples = counters_.resamples;
     finishUpdate(params_.max_frame_log_weight_drop);
+    counters_.frame_resamples += counters_.resamples - resamples;
     return true;
 }
 
@@ -460,37 +484,24 @@ void FastSlam::removeLandmark(int n, int index) {
     --p.count;
 }
 
-void FastSlam::observeParticle(int n, int count) {
+int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
+                        const Eigen::Vector3d& cull_point, uint32_t stamp, double& logl) {
     Particle& p = particles_[cur_][n];
     SlotRef* refs = slots(cur_, n);
     const CameraModel& cam = params_.camera;
     const bool proposal = params_.optimal_proposal;
-    Eigen::Matrix3d r_wb = p.pose.orientation.toRotationMatrix();
-    Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
-    Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
-    const Eigen::Vector3d view = r_wc.col(2);
-    const Eigen::Vector3d cull_point = x_c - params_.cull_behind_m * view;  // algorithm 2
-    PoseView pv = poseView(cam, r_wb, p.pose.position_m);
-
-    if (++taken_stamp_ == 0) {  // wrapped: clear the marks once every 2^32 particle updates
-        std::fill(taken_.begin(), taken_.end(), 0u);
-        taken_stamp_ = 1;
-    }
-    const uint32_t stamp = taken_stamp_;
     const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
     const double g = params_.gate_sigma;
     const double g2 = g * g;
     const double log_missing = std::log(params_.p_missing);
-    const double log_new = std::log(params_.p_new);
     const double log_2pi = std::log(2.0 * std::numbers::pi);
-    double logl = 0.0;
-    int assoc = 0;
     const GateView gv = gateView(cam, pv, proposal ? &p.pending : nullptr);
-
+    int assoc = 0;
     // Association at the predicted pose. Removals are marked and done afterwards, so the
     // indices of the association list stay valid through the pose step.
     for (int i = p.count - 1; i >= 0; --i) {
         drop_[i] = 0;
+        lm_status_[i] = 0;
         const Landmark& lm = pool_[refs[i].slot];
         // Algorithm 2: a plane cull_behind_m behind the camera; points at infinity by their
         // direction alone.
@@ -500,6 +511,7 @@ void FastSlam::observeParticle(int n, int count) {
                                  : m.dot(view);
         if (ahead < 0.0) {
             drop_[i] = 1;
+            lm_status_[i] = 1;
             continue;
         }
         // Pixel and innovation covariance: landmark + pixel, and the pose's pending uncertainty
@@ -537,20 +549,75 @@ void FastSlam::observeParticle(int n, int count) {
             }
         }
         if (best < 0) {
+            lm_status_[i] = 2;
             logl += log_missing;
             if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames)) drop_[i] = 1;
             continue;
         }
         taken_[static_cast<size_t>(best)] = stamp;
+        lm_status_[i] = 3;
         refs[i].missed = 0;
         assoc_lm_[assoc] = i;
         assoc_obs_[assoc] = best;
         ++assoc;
         if (!proposal) logl += -0.5 * best_d2 - log_2pi - 0.5 * std::log(det);  // eq. 47
     }
+    return assoc;
+}
+
+void FastSlam::observeParticle(int n, int count) {
+    Particle& p = particles_[cur_][n];
+    SlotRef* refs = slots(cur_, n);
+    const CameraModel& cam = params_.camera;
+    const bool proposal = params_.optimal_proposal;
+    Eigen::Matrix3d r_wb = p.pose.orientation.toRotationMatrix();
+    Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
+    Eigen::Vector3d x_c = p.pose.position_m + r_wb * cam.t_body_m;
+    const Eigen::Vector3d view = r_wc.col(2);
+    const Eigen::Vector3d cull_point = x_c - params_.cull_behind_m * view;  // algorithm 2
+    PoseView pv = poseView(cam, r_wb, p.pose.position_m);
+
+    if (++taken_stamp_ == 0) {  // wrapped: clear the marks once every 2^32 particle updates
+        std::fill(taken_.begin(), taken_.end(), 0u);
+        taken_stamp_ = 1;
+    }
+    const uint32_t stamp = taken_stamp_;
+    const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
+    const double g2 = params_.gate_sigma * params_.gate_sigma;
+    const double log_new = std::log(params_.p_new);
+    double logl = 0.0;
+    int assoc = 0;
+    // An exact copy of the particle processed just before: same pose, pending covariance and
+    // landmark slots (unchanged: the owner's updates copied them first), so the same
+    // associations and the same pose solution; replay them.
+    const bool twin = params_.share_duplicate_work && share_owner_ >= 0 && twin_[n] == share_owner_;
+    if (twin) {
+        ++counters_.shared_particle_updates;
+        assoc = share_assoc_;
+        logl = share_logl_;
+        for (int i = p.count - 1; i >= 0; --i) {
+            drop_[i] = 0;
+            switch (lm_status_[i]) {
+                case 1: drop_[i] = 1; break;
+                case 2:
+                    if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames))
+                        drop_[i] = 1;
+                    break;
+                case 3: refs[i].missed = 0; break;
+                default: break;
+            }
+        }
+        for (int j = 0; j < assoc; ++j) taken_[static_cast<size_t>(assoc_obs_[j])] = stamp;
+    } else {
+        assoc = associate(n, pv, view, cull_point, stamp, logl);
+        share_owner_ = n;
+        share_assoc_ = assoc;
+        share_logl_ = logl;
+    }
 
     if (proposal) {
-        logl += proposePose(n, assoc);
+        if (!twin) solvePose(n, assoc, share_solution_);
+        logl += samplePose(n, share_solution_);
         r_wb = p.pose.orientation.toRotationMatrix();
         r_wc = r_wb * cam.r_body_cam;
         x_c = p.pose.position_m + r_wb * cam.t_body_m;
@@ -630,8 +697,8 @@ void FastSlam::observeParticle(int n, int count) {
     increments_[n] = logl;
 }
 
-double FastSlam::proposePose(int n, int assoc) {
-    Particle& p = particles_[cur_][n];
+void FastSlam::solvePose(int n, int assoc, PoseSolution& out) {
+    const Particle& p = particles_[cur_][n];
     const SlotRef* refs = slots(cur_, n);
     const CameraModel& cam = params_.camera;
     const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
@@ -641,14 +708,15 @@ double FastSlam::proposePose(int n, int assoc) {
     prior.diagonal().array() += kPriorFloor;
     const Eigen::LDLT<Mat6> prior_ldlt(prior);
     const Mat6 prior_inv = prior_ldlt.solve(Mat6::Identity());
-    const Pose start = p.pose;
+    const Pose& start = p.pose;
     Vec6 delta = Vec6::Zero();
     Mat6 a = prior_inv;
     double cost = 0.0, log_det_s = 0.0;
     // No pending noise (the pose was set, e.g. the bench's oracle): the pose is known, the
     // measurements only weight it.
-    const bool fixed = !(p.pending.trace() > 0.0);
-    const int iterations = assoc > 0 ? (fixed ? 1 : std::max(params_.proposal_iterations, 1)) : 0;
+    out.fixed = !(p.pending.trace() > 0.0);
+    const int iterations = assoc > 0 ? (out.fixed ? 1 : std::max(params_.proposal_iterations, 1)) : 0;
+    out.iterations = 0;
     for (int it = 0; it < iterations; ++it) {
         // Gauss-Newton (an iterated EKF in information form) on the pose error: prior
         // N(0, pending), each association a 2-D measurement with the landmark's covariance
@@ -661,6 +729,7 @@ double FastSlam::proposePose(int n, int assoc) {
         Vec6 grad = -prior_inv * delta;
         cost = 0.5 * delta.dot(prior_inv * delta);
         log_det_s = 0.0;
+        ++out.iterations;
         for (int j = 0; j < assoc; ++j) {
             const Landmark& lm = pool_[refs[assoc_lm_[j]].slot];
             Eigen::Vector2d uv;
@@ -668,12 +737,23 @@ double FastSlam::proposePose(int n, int assoc) {
             Eigen::Matrix<double, 2, 6> hx;
             if (!predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx))
                 continue;
-            Eigen::Matrix2d s, s_inv;
-            double det = 0.0;
-            if (!innovationCovariance(h, lm.covariance, hx, nullptr, var_px, s, det, s_inv))
-                continue;
+            // S = h P h^T + var I = C C^T (2x2 Cholesky): the whitened Jacobian u = C^-1 hx
+            // and residual w = C^-1 r give hx^T S^-1 hx = u^T u, a rank-2 update of the lower
+            // triangle (the only one LDLT / LLT read), and hx^T S^-1 r = u^T w.
+            const Eigen::Matrix<double, 2, 3> hp = h * lm.covariance;
+            const double s00 = hp.row(0).dot(h.row(0)) + var_px;
+            const double s01 = hp.row(0).dot(h.row(1));
+            const double s11 = hp.row(1).dot(h.row(1)) + var_px;
+            if (!(s00 > 0.0)) continue;
+            const double c00 = std::sqrt(s00), c10 = s01 / c00;
+            const double c11sq = s11 - c10 * c10;
+            if (!(c11sq > 0.0)) continue;
+            const double c11 = std::sqrt(c11sq);
             const Eigen::Vector2d r = pixel(obs_[static_cast<size_t>(assoc_obs_[j])]) - uv;
-            const double d2 = r.dot(s_inv * r);
+            const double w0 = r.x() / c00, w1 = (r.y() - c10 * w0) / c11;
+            Vec6 u0 = hx.row(0).transpose() / c00;
+            Vec6 u1 = (hx.row(1).transpose() - c10 * u0) / c11;
+            const double d2 = w0 * w0 + w1 * w1;
             double wgt = 1.0;
             if (d2 <= k_h * k_h) {
                 cost += 0.5 * d2;
@@ -681,42 +761,60 @@ double FastSlam::proposePose(int n, int assoc) {
                 const double d = std::sqrt(d2);
                 wgt = k_h / d;
                 cost += k_h * d - 0.5 * k_h * k_h;
+                const double sw = std::sqrt(wgt);
+                u0 *= sw;
+                u1 *= sw;
             }
-            const Eigen::Matrix<double, 6, 2> hts = hx.transpose() * s_inv;
-            a.noalias() += wgt * hts * hx;
-            grad.noalias() += wgt * hts * r;
-            log_det_s += log_2pi + 0.5 * std::log(det);
+            for (int c = 0; c < 6; ++c)
+                for (int rr = c; rr < 6; ++rr) a(rr, c) += u0[rr] * u0[c] + u1[rr] * u1[c];
+            const double sw2 = d2 <= k_h * k_h ? 1.0 : std::sqrt(wgt);
+            grad.noalias() += sw2 * (u0 * w0 + u1 * w1);
+            log_det_s += log_2pi + std::log(c00 * c11);
         }
-        if (fixed) break;
+        if (out.fixed) break;
         const Vec6 step = a.ldlt().solve(grad);
         if (!step.allFinite()) break;
         delta += step;
         // The quadratic model's value at the new point: the cost at the mode, without
         // another projection pass.
-        cost -= 0.5 * grad.dot(step);
+        const double decrease = grad.dot(step);  // = step^T A step
+        cost -= 0.5 * decrease;
+        if (decrease < params_.proposal_min_step_mahalanobis2) break;
     }
-    if (fixed) return -cost - log_det_s;
-    // Sample the pose from N(delta, A^-1): with A = L L^T, x = delta + L^-T xi.
+    counters_.proposal_iterations += static_cast<uint64_t>(out.iterations);
+    out.delta = delta;
+    out.cost = cost;
+    out.log_det_s = log_det_s;
+    out.log_det_pa = 0.0;
+    out.factor_ok = false;
+    if (out.fixed) return;
     const Eigen::LLT<Mat6> llt(a);
-    Vec6 xi;
-    for (int i = 0; i < 6; ++i) xi[i] = normal_(rng_);
-    Vec6 sample = delta;
-    double log_det_pa = 0.0;
     if (llt.info() == Eigen::Success) {
-        sample += llt.matrixU().solve(xi);
+        out.factor_ok = true;
+        out.upper = llt.matrixU();
         // log det(P A) = log det P + log det A (Laplace approximation of the normaliser).
         const Eigen::Matrix<double, 6, 1> d = prior_ldlt.vectorD();
-        for (int i = 0; i < 6; ++i) log_det_pa += std::log(std::max(d[i], 1e-300));
-        const Mat6 l = llt.matrixL();
-        for (int i = 0; i < 6; ++i) log_det_pa += 2.0 * std::log(l(i, i));
+        for (int i = 0; i < 6; ++i) out.log_det_pa += std::log(std::max(d[i], 1e-300));
+        for (int i = 0; i < 6; ++i) out.log_det_pa += 2.0 * std::log(out.upper(i, i));
     }
+}
+
+double FastSlam::samplePose(int n, const PoseSolution& sol) {
+    if (sol.fixed) return -sol.cost - sol.log_det_s;
+    Particle& p = particles_[cur_][n];
+    // Sample the pose from N(delta, A^-1): with A = U^T U, x = delta + U^-1 xi.
+    Vec6 xi;
+    for (int i = 0; i < 6; ++i) xi[i] = normal_(rng_);
+    Vec6 sample = sol.delta;
+    if (sol.factor_ok) sample += sol.upper.triangularView<Eigen::Upper>().solve(xi);
     if (!sample.allFinite()) sample.setZero();
+    const Pose start = p.pose;
     p.pose.position_m = start.position_m + sample.head<3>();
     p.pose.orientation = (start.orientation * smallRotation(sample.tail<3>())).normalized();
     p.pending.setZero();
     // Marginal likelihood of the frame's associations (the proposal's normaliser): the cost
     // at the mode (measurements + prior), the Gaussians' normalisers, the volume ratio.
-    return -cost - log_det_s - 0.5 * log_det_pa;
+    return -sol.cost - sol.log_det_s - 0.5 * sol.log_det_pa;
 }
 
 void FastSlam::finishUpdate(double max_log_weight_drop) {
@@ -747,6 +845,11 @@ void FastSlam::resample() {
         particles_[cur_][n].count = 0;
     }
     cur_ = nxt;
+    // Copies of one ancestor are adjacent (the ancestors come out sorted): each points at the
+    // first, whose frame work it can reuse until something is drawn for it.
+    for (int j = 0; j < params_.particles; ++j)
+        twin_[j] = j > 0 && ancestors_[j] == ancestors_[j - 1] ? (twin_[j - 1] >= 0 ? twin_[j - 1] : j - 1) : -1;
+    share_owner_ = -1;
     std::fill(log_w_.begin(), log_w_.end(), 0.0);
     std::fill(weights_.begin(), weights_.end(), 1.0 / params_.particles);
     ++counters_.resamples;
@@ -841,6 +944,7 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
         Eigen::Matrix3d r = Eigen::Vector3d(sigma.x() * sigma.x(), sigma.y() * sigma.y(),
                                             use_up ? sigma.z() * sigma.z() : 1e12)
                                 .asDiagonal();
+        clearTwins();  // each particle draws its own sample
         for (int n = 0; n < params_.particles; ++n) {
             Particle& p = particles_[cur_][n];
             const Eigen::Vector3d nu = z - p.pose.position_m;
@@ -1049,6 +1153,7 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
 }
 
 void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
+    clearTwins();
     particles_[cur_][n].pose = pose;
     particles_[cur_][n].pending.setZero();
     particles_[cur_][n].frame.setZero();
@@ -1060,6 +1165,7 @@ void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
 }
 
 bool FastSlam::addLandmark(int n, const Landmark& landmark) {
+    clearTwins();
     Particle& p = particles_[cur_][n];
     if (p.count >= params_.max_active_landmarks) return false;
     const uint32_t slot = pool_.allocate();

@@ -216,6 +216,7 @@ int benchSlam(const Args& args) {
     long gps_n = 0;
     double slam_s = 0, feat_s = 0;
     long updates = 0, assoc_sum = 0, feat_sum = 0;
+    double frame_ess_sum = 0.0;
     int max_active = 0;
     const double start_distance = world->rover().distanceM();
     int steps = 0;
@@ -282,6 +283,7 @@ int benchSlam(const Args& args) {
             feat_sum += static_cast<long>(n);
             const slam::Health h = filter.health();
             assoc_sum += h.associations;
+            frame_ess_sum += h.ess;
             max_active = std::max(max_active, h.active_landmarks);
         }
         if (world->gpsEmitted()) {
@@ -357,6 +359,18 @@ int benchSlam(const Args& args) {
         .add("associations_per_frame", updates ? static_cast<double>(assoc_sum) / updates : 0.0)
         .add("max_active_landmarks", max_active)
         .add("resamples", static_cast<double>(h.resamples))
+        .add("frame_resamples", static_cast<double>(h.frame_resamples))
+        .add("mean_frame_ess", updates ? frame_ess_sum / updates : 0.0)
+        .add("shared_frac", h.frames ? static_cast<double>(h.shared_particle_updates) /
+                                           (static_cast<double>(h.frames) * particles)
+                                     : 0.0)
+        .add("gn_iterations_per_solve",
+             h.frames ? static_cast<double>(h.proposal_iterations) /
+                            std::max(1.0, static_cast<double>(h.frames) * particles -
+                                              static_cast<double>(h.shared_particle_updates))
+                      : 0.0)
+        .add("frame_log_likelihood_divisor", slam_params.frame_log_likelihood_divisor)
+        .add("proposal_min_step_mahalanobis2", slam_params.proposal_min_step_mahalanobis2)
         .add("attitude_updates", static_cast<double>(accel_updates))
         .add("seed", static_cast<double>(cfg.slam.seed))
         .add("legs", legs)

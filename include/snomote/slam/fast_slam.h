@@ -38,6 +38,8 @@ class LocalCartesian;
 
 namespace snomote::slam {
 
+struct PoseView;
+
 // The [slam] keys in the units the filter uses (radians, variances per second).
 struct FastSlamParams {
     int particles = 100;
@@ -55,6 +57,10 @@ struct FastSlamParams {
     // associations are exact (fast_slam_test), so the default stays 40 until tempering is
     // done properly. Not a config key yet (snomote-bench slam --frame-weight-cap sets it).
     double max_frame_log_weight_drop = 40.0;
+    // A frame's log likelihood (every particle's) is divided by this: the effective number of
+    // independent measurements its associations are worth (they share the pose and map
+    // errors). 1 = the plain product of the terms.
+    double frame_log_likelihood_divisor = 1.0;
     // FastSLAM 2.0 proposal (Montemerlo et al.): predict() moves particles by the commanded
     // motion only and accumulates the motion noise as each particle's pose covariance; a frame
     // or fix first updates the pose with its measurements (Gauss-Newton on the associated
@@ -63,6 +69,17 @@ struct FastSlamParams {
     // the thesis' FastSLAM 1.0 (pose sampled from the motion model, weighted by eq. 47).
     bool optimal_proposal = true;
     int proposal_iterations = 2;
+    // Gauss-Newton stops after a step whose squared length in the posterior's own metric
+    // (step^T A step, free from the solve) is under this: the relinearisation at the new
+    // point would move the mode by a small fraction of the posterior's sigma (the pixel
+    // residuals are nearly linear in the pose over such a step), at the cost of another
+    // projection pass over the associations. 0 = always proposal_iterations.
+    double proposal_min_step_mahalanobis2 = 0.0;
+    // Particles that are exact copies (the same ancestor at the last resampling, nothing drawn
+    // since) share one association pass and one Gauss-Newton solve per frame; each still
+    // samples its own pose and updates its own landmarks. Results are identical either way;
+    // false is for tests that check exactly that.
+    bool share_duplicate_work = true;
     // Mahalanobis radius beyond which an association's cost grows linearly (Huber), so a
     // wrong match inside the gate pulls the pose and the weight less than a Gaussian would.
     double huber_sigma = 2.0;
@@ -225,9 +242,27 @@ private:
         return &slot_refs_[buffer][static_cast<size_t>(n) * params_.max_active_landmarks];
     }
     void observeParticle(int n, int count);
+    // Association pass of particle n at its predicted pose (4.3.6): fills assoc_lm_,
+    // assoc_obs_, drop_, lm_status_ and the missed counters, marks the taken features, adds
+    // the missing (and without the proposal, eq. 47) terms to logl; returns the count.
+    int associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
+                  const Eigen::Vector3d& cull_point, uint32_t stamp, double& logl);
     // FastSLAM 2.0 pose step of particle n over its `assoc` associations (assoc_lm_,
-    // assoc_obs_): moves and samples the pose, returns the log marginal likelihood.
-    double proposePose(int n, int assoc);
+    // assoc_obs_), in two parts: solvePose is the deterministic one (the Gauss-Newton mode,
+    // the posterior's information factor, the marginal likelihood's terms: what duplicates
+    // share), samplePose moves particle n to a sample of it and returns the log marginal
+    // likelihood.
+    struct PoseSolution {
+        Eigen::Matrix<double, 6, 1> delta = Eigen::Matrix<double, 6, 1>::Zero();
+        Eigen::Matrix<double, 6, 6> upper = Eigen::Matrix<double, 6, 6>::Zero();  // A = U^T U
+        bool factor_ok = false;
+        bool fixed = false;     // no pending noise: the measurements only weight the pose
+        double cost = 0.0, log_det_s = 0.0, log_det_pa = 0.0;
+        int iterations = 0;
+    };
+    void solvePose(int n, int assoc, PoseSolution& out);
+    double samplePose(int n, const PoseSolution& sol);
+    void clearTwins();
     void removeLandmark(int n, int index);
     void finishUpdate(double max_log_weight_drop);
     // The map frame's yaw is a small-angle state (offset += psi J d): a start heading less
@@ -256,6 +291,18 @@ private:
     LandmarkPool pool_;
     std::vector<double> log_w_, increments_, weights_;
     std::vector<uint32_t> ancestors_;
+    // twin_[n] = m < n when particle n is an exact copy of particle m (resampled from the same
+    // ancestor, nothing drawn since), else -1; cleared by every draw (a frame's pose sample, a
+    // fix's without the map frame, a random-walk speed scale) and by setParticle/addLandmark.
+    std::vector<int> twin_;
+    // What the last fully processed particle (share_owner_) found this frame, for its twins:
+    // per landmark index 0 in view not expected, 1 culled, 2 missed, 3 associated; the
+    // association pass' log likelihood and count (assoc_lm_, assoc_obs_ keep its lists) and
+    // its pose solution.
+    std::vector<uint8_t> lm_status_;
+    int share_owner_ = -1, share_assoc_ = 0;
+    double share_logl_ = 0.0;
+    PoseSolution share_solution_;
     // Per-frame feature grid (counting sort of features into cells) and per-particle marks.
     std::vector<Observation> obs_;
     std::vector<uint32_t> cell_start_, cell_items_, taken_;

@@ -58,6 +58,9 @@ struct Health {
     uint64_t gps_rejected = 0;        // fixes without a usable position
     uint64_t attitude_updates = 0;    // accelerometer roll/pitch measurements
     uint64_t resamples = 0;
+    uint64_t frame_resamples = 0;     // resamples caused by a camera frame
+    uint64_t shared_particle_updates = 0;  // particle frame updates that reused a twin's association
+    uint64_t proposal_iterations = 0; // Gauss-Newton passes, all particles and frames
     uint64_t guarded_updates = 0;     // updates whose likelihood would have annihilated particles
     uint64_t pool_exhausted = 0;      // new landmarks not created for lack of slots
     uint64_t observations_dropped = 0;  // features beyond max_observations

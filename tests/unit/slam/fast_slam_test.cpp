@@ -302,14 +302,17 @@ FastSlamParams proposalParams(int particles, bool proposal) {
 
 // Every particle's map exact (the frame obs seen from the truth at the origin), every pose
 // 0.3 m / 1 deg (1-sigma) off the truth.
-void offsetParticlesWithExactMaps(FastSlam& f, int particles, std::vector<Observation>& obs) {
+void offsetParticlesWithExactMaps(FastSlam& f, int particles, std::vector<Observation>& obs,
+                                  double scale = 1.0) {
     f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
     std::vector<Observation> unused;
     for (int n = 0; n < particles; ++n) seedExactLandmarks(f, n, n == 0 ? obs : unused);
     std::mt19937_64 rng(3);
     std::normal_distribution<double> n01(0.0, 1.0);
     for (int n = 0; n < particles; ++n)
-        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+        f.setParticle(n, poseAt(scale * 0.3 * n01(rng), scale * 0.3 * n01(rng),
+                                scale * 1.0 * kPi / 180 * n01(rng)),
+                      0.0);
 }
 
 // FastSLAM 2.0's proposal: particles a known pose error off the truth, whose (exact) maps see
@@ -656,6 +659,102 @@ TEST(FastSlam, SyntheticClosedLoopBeatsGps) {
     EXPECT_GT(r.mean_associations, 20.0);
     ExportedLandmark out[200];
     EXPECT_GT(f.exportConverged(out), 10u);
+}
+
+// Copies of one ancestor share the association pass and the Gauss-Newton solve of a frame;
+// that must not change anything: the same run with and without the sharing ends with the same
+// particles and weights, bit for bit (every draw happens in the same order).
+TEST(FastSlam, SharedWorkOfResampledCopiesChangesNothing) {
+    FastSlamParams p = smallParams(20);
+    p.map_offset_sigma_m_per_sqrt_s = 0.05;  // fixes then draw nothing: copies stay copies
+    p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
+    FastSlamParams q = p;
+    q.share_duplicate_work = false;
+    FastSlam shared(p), plain(q);
+    runClosedLoop(shared, 12.0, nullptr, true);
+    runClosedLoop(plain, 12.0, nullptr, true);
+    const Health hs = shared.health(), hp = plain.health();
+    EXPECT_GT(hs.frame_resamples, 0u);
+    EXPECT_GT(hs.shared_particle_updates, 0u);
+    EXPECT_EQ(hp.shared_particle_updates, 0u);
+    EXPECT_EQ(hs.resamples, hp.resamples);
+    EXPECT_LT(hs.proposal_iterations, hp.proposal_iterations);  // copies reused the solve
+    for (int n = 0; n < p.particles; ++n) {
+        EXPECT_EQ(shared.particlePose(n).position_m, plain.particlePose(n).position_m) << n;
+        EXPECT_EQ(shared.particlePose(n).orientation.coeffs(), plain.particlePose(n).orientation.coeffs()) << n;
+        EXPECT_EQ(shared.logWeight(n), plain.logWeight(n)) << n;
+        EXPECT_EQ(shared.landmarkCount(n), plain.landmarkCount(n)) << n;
+    }
+}
+
+// One Gauss-Newton iteration when the first step is short: on the constructed frame (exact
+// maps, poses 1 cm / 0.03 deg off, the pixel residuals linear over such a step) the pose after
+// one iteration is the one after two within a fraction of a millimetre, and only one
+// projection pass ran per particle.
+TEST(FastSlam, SingleIterationShortcutGivesTheTwoIterationPose) {
+    const int kN = 20;
+    FastSlamParams p = proposalParams(kN, true);
+    p.proposal_iterations = 2;
+    FastSlamParams q = p;
+    q.proposal_min_step_mahalanobis2 = 1e6;  // every first step counts as short
+    FastSlam two(p), one(q);
+    std::vector<Observation> obs, obs1;
+    offsetParticlesWithExactMaps(two, kN, obs, 0.03);
+    offsetParticlesWithExactMaps(one, kN, obs1, 0.03);
+    ASSERT_TRUE(two.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(one.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(two.observe(obs));
+    ASSERT_TRUE(one.observe(obs1));
+    EXPECT_EQ(two.health().proposal_iterations, 2u * kN);
+    EXPECT_EQ(one.health().proposal_iterations, 1u * kN);
+    // The same draws: the difference is the mode's and the factor's.
+    double max_dp = 0.0, max_dyaw = 0.0, max_dlw = 0.0;
+    for (int n = 0; n < kN; ++n) {
+        max_dp = std::max(max_dp, (two.particlePose(n).position_m - one.particlePose(n).position_m).norm());
+        max_dyaw = std::max(max_dyaw, two.particlePose(n).orientation.angularDistance(one.particlePose(n).orientation));
+        max_dlw = std::max(max_dlw, std::abs(two.logWeight(n) - one.logWeight(n)));
+    }
+    std::printf("one vs two iterations: %.2g m, %.2g deg, %.2g nats\n", max_dp, max_dyaw * 180 / kPi, max_dlw);
+    EXPECT_LT(max_dp, 1e-3);
+    EXPECT_LT(max_dyaw * 180 / kPi, 2e-3);
+    EXPECT_LT(max_dlw, 0.05);
+    // Poses 0.3 m / 1 deg off are not linear over the step: there the second iteration moves
+    // the pose by centimetres, which is why the shortcut is off by default (src/slam/README.md).
+    FastSlam two_far(p), one_far(q);
+    offsetParticlesWithExactMaps(two_far, kN, obs);
+    offsetParticlesWithExactMaps(one_far, kN, obs1);
+    ASSERT_TRUE(two_far.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(one_far.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(two_far.observe(obs));
+    ASSERT_TRUE(one_far.observe(obs1));
+    double far_dp = 0.0;
+    for (int n = 0; n < kN; ++n)
+        far_dp = std::max(far_dp, (two_far.particlePose(n).position_m - one_far.particlePose(n).position_m).norm());
+    EXPECT_GT(far_dp, 0.01);
+}
+
+// Tempering divides every particle's frame log likelihood, so the log-weight spread a frame
+// causes shrinks by the divisor (same draws, no guard reached).
+TEST(FastSlam, FrameTemperingScalesTheWeightSpread) {
+    const int kN = 20;
+    FastSlamParams p = proposalParams(kN, false);  // FastSLAM 1.0: a wide spread (test above)
+    p.resample_ess_frac = 0.0;                     // keep the weights to compare them
+    p.max_frame_log_weight_drop = 1000.0;
+    FastSlamParams q = p;
+    q.frame_log_likelihood_divisor = 8.0;
+    FastSlam plain(p), tempered(q);
+    std::vector<Observation> obs, obs1;
+    offsetParticlesWithExactMaps(plain, kN, obs);
+    offsetParticlesWithExactMaps(tempered, kN, obs1);
+    ASSERT_TRUE(plain.observe(obs));
+    ASSERT_TRUE(tempered.observe(obs1));
+    double spread = 0.0;
+    for (int n = 0; n < kN; ++n) {
+        spread = std::max(spread, -plain.logWeight(n));
+        EXPECT_NEAR(tempered.logWeight(n), plain.logWeight(n) / 8.0, 1e-9 * (1.0 + spread)) << n;
+    }
+    EXPECT_GT(spread, 8.0);
+    EXPECT_GT(tempered.health().ess, plain.health().ess);
 }
 
 TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
