@@ -683,7 +683,7 @@ void FastSlam::observeParticle(int n, int count) {
         Landmark& lm = pool_[slot];
         lm.anchor_m = x_c;
         lm.y = init.y;
-        lm.ray = rayBasis(lm.y[0], lm.y[1]);
+        lm.ray = init.ray;
         lm.covariance = init.covariance;
         lm.descriptor = obs_[k].descriptor;
         lm.id = next_id_++;

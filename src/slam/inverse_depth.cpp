@@ -144,6 +144,17 @@ LandmarkInit initialiseInverseDepth(const CameraModel& camera, const Eigen::Matr
     const double r2 = d.x() * d.x() + d.y() * d.y();
     const double r = std::sqrt(r2);
     const double n2 = d.squaredNorm();
+    // The ray basis from the direction: cos theta = r / |d|, sin theta = d_z / |d|,
+    // (cos phi, sin phi) = (d_x, d_y) / r; the sin/cos of the angles only where r vanishes.
+    if (r > 1e-12 * std::sqrt(n2)) {
+        const double in = 1.0 / std::sqrt(n2), ir = 1.0 / r;
+        const double ct = r * in, st = d.z() * in, cp = d.x() * ir, sp = d.y() * ir;
+        out.ray << -st * cp, -ct * sp, ct * cp,  //
+            -st * sp, ct * cp, ct * sp,          //
+            ct, 0.0, st;
+    } else {
+        out.ray = rayBasis(angles[0], angles[1]);
+    }
     Eigen::Matrix<double, 2, 3> da;
     da << -d.z() * d.x() / (r * n2), -d.z() * d.y() / (r * n2), r / n2,  //
         -d.y() / r2, d.x() / r2, 0.0;

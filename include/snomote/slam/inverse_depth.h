@@ -61,6 +61,8 @@ bool predictInverseDepthFromView(const CameraModel& camera, const PoseView& view
 struct LandmarkInit {
     Eigen::Vector3d y = Eigen::Vector3d::Zero();
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+    // rayBasis(y[0], y[1]), from the ray's direction (no sin/cos).
+    Eigen::Matrix3d ray = Eigen::Matrix3d::Identity();
     bool at_infinity = false;
 };
 

@@ -153,6 +153,26 @@ TEST(InverseDepth, AboveTheHorizonInitialisesAtInfinity) {
     EXPECT_NEAR(1.0 / near.y[2], std::hypot(20.0, 1.0), 1e-9);
 }
 
+// The new landmark's ray basis comes from the ray's direction without sin/cos: it must equal
+// rayBasis of the initialised angles, over the whole image and a straight-up ray.
+TEST(InverseDepth, InitialisedRayBasisEqualsTheAnglesBasis) {
+    const Rig rig;
+    LandmarkInitParams p;
+    for (double u = 0; u <= 640; u += 80) {
+        for (double v = 0; v <= 480; v += 60) {
+            const LandmarkInit init = initialiseInverseDepth(rig.cam, rig.r_wc, rig.x_c, Eigen::Vector2d(u, v),
+                                                             Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), p);
+            EXPECT_TRUE(init.ray.isApprox(rayBasis(init.y[0], init.y[1]), 1e-12)) << u << " " << v;
+        }
+    }
+    // Looking straight up: the azimuth is arbitrary, the basis is the angles' one.
+    const CameraModel up_cam = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0, 1.0, -kPi / 2);
+    const LandmarkInit up = initialiseInverseDepth(up_cam, up_cam.r_body_cam, Eigen::Vector3d(0, 0, 1),
+                                                   Eigen::Vector2d(320, 240), Eigen::Vector3d::Zero(),
+                                                   Eigen::Vector3d::UnitZ(), p);
+    EXPECT_TRUE(up.ray.isApprox(rayBasis(up.y[0], up.y[1]), 1e-12));
+}
+
 // The proposal's pose Jacobian: d(uv)/d(dp world, dtheta body) against finite differences of
 // the projection from the perturbed pose, for a finite and an infinite landmark.
 TEST(InverseDepth, PoseJacobianMatchesFiniteDifferences) {
