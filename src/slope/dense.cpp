@@ -126,6 +126,10 @@ DenseParams denseParamsFromConfig(const core::Config& cfg) {
     p.gradient_norm = static_cast<int>(cfg.slope.gradient_norm);
     p.min_depression_deg = cfg.slope.min_depression_deg;
     p.min_coherence = cfg.slope.min_coherence;
+    p.window_ground_m = cfg.slope.window_ground_m;
+    p.min_window_px = static_cast<int>(cfg.slope.min_window_px);
+    p.horizon_clearance = cfg.slope.horizon_clearance;
+    p.camera.height_m = cfg.slam.camera_up_m;
     p.calibration.gain = cfg.slope.calib_gain;
     p.calibration.offset_deg = cfg.slope.calib_offset_deg;
     p.camera.fx = cfg.slam.camera_fx_px;
@@ -141,7 +145,10 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
     width_ = 0;
     height_ = 0;
     if (width < 3 || height < 3 || params.spacing_px < 2 || params.neighbourhood_px < 3 ||
-        params.neighbourhood_px > 161 || params.gradient_norm < 0 || params.gradient_norm > 2)
+        params.neighbourhood_px > 321 || params.gradient_norm < 0 || params.gradient_norm > 2 ||
+        params.window_ground_m < 0.0 || params.horizon_clearance < 0.0 ||
+        (params.window_ground_m > 0.0 &&
+         (params.min_window_px < 3 || params.min_window_px > params.neighbourhood_px)))
         return false;
     params_ = params;
     width_ = width;
@@ -155,6 +162,10 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
     geomA_.clear();
     geomB_.clear();
     depressionSin_.clear();
+    halfW_.clear();
+    halfH_.clear();
+    topRow_.assign(params.horizon_clearance > 0.0 ? static_cast<size_t>(width) : 0, 0);
+    topBlock_.assign(params.horizon_clearance > 0.0 ? static_cast<size_t>(width / params.spacing_px + 1) : 0, 0);
     haveCamera_ = false;
     const SlopeCamera& cam = params.camera;
     if (cam.fx > 0.0 && cam.fy > 0.0 && cam.width > 0) {
@@ -167,6 +178,10 @@ bool DenseSlopeEstimator::init(int width, int height, const DenseParams& params)
         geomA_.resize(2 * static_cast<size_t>(rows) * static_cast<size_t>(cols));
         geomB_.resize(geomA_.size());
         depressionSin_.resize(geomA_.size() / 2);
+        if (params.window_ground_m > 0.0 && cam.height_m > 0.0) {
+            halfW_.resize(depressionSin_.size());
+            halfH_.resize(depressionSin_.size());
+        }
         const double tilt = cam.tilt_deg / kRadToDeg;
         haveCamera_ = true;
         fx_ = fx;
@@ -201,7 +216,34 @@ void DenseSlopeEstimator::computeGeometry(double roll_rad, double pitch_rad) {
             geomA_[i + 1] = static_cast<float>(a.y);
             geomB_[i] = static_cast<float>(b.x);
             geomB_[i + 1] = static_cast<float>(b.y);
+            if (!halfW_.empty()) windowFor(r, c);
         }
+}
+
+void DenseSlopeEstimator::windowFor(int r, int c) {
+    const size_t k = static_cast<size_t>(r) * static_cast<size_t>(width_ / params_.spacing_px) +
+                     static_cast<size_t>(c);
+    // A patch of window_ground_m at slant distance height / sin(depression) spans
+    // fx window_ground_m sin(depression) / height pixels.
+    const double dep = std::max(0.0, static_cast<double>(depressionSin_[k]));
+    const double want = fx_ * params_.window_ground_m * dep / params_.camera.height_m;
+    const int side = std::clamp(static_cast<int>(want), params_.min_window_px, params_.neighbourhood_px);
+
+    // Near the top or bottom border the window is shifted inside the image, by at most
+    // min_window_px / 2: its centre stays near the cell's.
+    const int v = params_.spacing_px / 2 + r * params_.spacing_px;
+    const int room = std::min(v, height_ - 1 - v);
+    const int hh = std::max(params_.min_window_px, std::min(side, 2 * room + params_.min_window_px)) / 2;
+    const int hw = hh;
+    halfW_[k] = static_cast<int16_t>(hw);
+    halfH_[k] = static_cast<int16_t>(hh);
+}
+
+int DenseSlopeEstimator::windowSidePx(int row, int col) const {
+    const int cols = params_.spacing_px > 0 ? width_ / params_.spacing_px : 0;
+    if (halfH_.empty() || row < 0 || col < 0 || col >= cols || row >= height_ / params_.spacing_px)
+        return 2 * (params_.neighbourhood_px / 2) + 1;
+    return 2 * halfH_[static_cast<size_t>(row) * static_cast<size_t>(cols) + static_cast<size_t>(col)] + 1;
 }
 
 void DenseSlopeEstimator::setTuning(const DenseParams& params) {
@@ -209,6 +251,7 @@ void DenseSlopeEstimator::setTuning(const DenseParams& params) {
     params_.min_gradient_energy = params.min_gradient_energy;
     params_.min_coherence = params.min_coherence;
     params_.min_depression_deg = params.min_depression_deg;
+    if (!topRow_.empty()) params_.horizon_clearance = params.horizon_clearance;
     params_.calibration = params.calibration;
 }
 
@@ -306,6 +349,22 @@ bool DenseSlopeEstimator::estimateImpl(const cv::Mat& gray, const cv::Mat& groun
         }
     }
 
+    // The ground mask's top per column and its largest per block of grid columns: the
+    // horizon line, a crest's when the terrain rises ahead.
+    const bool clearance = !topRow_.empty() && params_.horizon_clearance > 0.0 && useMask;
+    if (clearance) {
+        const int sp = params_.spacing_px;
+        std::fill(topBlock_.begin(), topBlock_.end(), 0);
+        for (int x = 0; x < W; ++x) {
+            int y = 0;
+            while (y < H && !ground.ptr<uint8_t>(y)[x]) ++y;
+            topRow_[static_cast<size_t>(x)] = y;
+            int& b = topBlock_[static_cast<size_t>(x / sp)];
+            b = std::max(b, y);
+        }
+    }
+    const bool perCell = !halfW_.empty();
+
     // Pass 2: one orientation per grid point from its window sums.
     const int half = params_.neighbourhood_px / 2;
     const bool shiftBorder = params_.shift_border_windows;
@@ -325,13 +384,13 @@ bool DenseSlopeEstimator::estimateImpl(const cv::Mat& gray, const cv::Mat& groun
         // Windows that would cross the image border are shifted inside it (when the image
         // is large enough) rather than clipped: a clipped window has fewer texture elements and
         // a noisier orientation, the bottom rows' estimates most.
-        int y0 = cy - half, y1 = cy + half + 1;
+        int ry0 = cy - half, ry1 = cy + half + 1;
         if (shiftBorder) {
-            if (y0 < 0) { y1 = std::min(H, y1 - y0); y0 = 0; }
-            if (y1 > H) { y0 = std::max(0, y0 - (y1 - H)); y1 = H; }
+            if (ry0 < 0) { ry1 = std::min(H, ry1 - ry0); ry0 = 0; }
+            if (ry1 > H) { ry0 = std::max(0, ry0 - (ry1 - H)); ry1 = H; }
         }
-        y0 = std::max(0, y0);
-        y1 = std::min(H, y1);
+        ry0 = std::max(0, ry0);
+        ry1 = std::min(H, ry1);
         float* orient = out.orientation_deg.ptr<float>(r);
         float* slope = out.slope_deg.ptr<float>(r);
         float* conf = out.confidence.ptr<float>(r);
@@ -347,13 +406,34 @@ bool DenseSlopeEstimator::estimateImpl(const cv::Mat& gray, const cv::Mat& groun
                 depressionSin_[static_cast<size_t>(r) * static_cast<size_t>(out.cols) +
                                static_cast<size_t>(c)] < minDepressionSin)
                 continue;
-            int x0 = cx - half, x1 = cx + half + 1;
+            const size_t cell = static_cast<size_t>(r) * static_cast<size_t>(out.cols) + static_cast<size_t>(c);
+            const int hw = perCell ? halfW_[cell] : half;
+            int y0 = ry0, y1 = ry1;
+            if (perCell) {
+                const int hh = halfH_[cell];
+                y0 = cy - hh;
+                y1 = cy + hh + 1;
+                if (shiftBorder) {
+                    if (y0 < 0) { y1 = std::min(H, y1 - y0); y0 = 0; }
+                    if (y1 > H) { y0 = std::max(0, y0 - (y1 - H)); y1 = H; }
+                }
+                y0 = std::max(0, y0);
+                y1 = std::min(H, y1);
+            }
+            int x0 = cx - hw, x1 = cx + hw + 1;
             if (shiftBorder) {
                 if (x0 < 0) { x1 = std::min(W, x1 - x0); x0 = 0; }
                 if (x1 > W) { x0 = std::max(0, x0 - (x1 - W)); x1 = W; }
             }
             x0 = std::max(0, x0);
             x1 = std::min(W, x1);
+            if (clearance) {
+                // The lowest horizon point over the window's columns (blocks of spacing_px).
+                const int sp = params_.spacing_px;
+                int top = 0;
+                for (int b = x0 / sp; b <= (x1 - 1) / sp; ++b) top = std::max(top, topBlock_[static_cast<size_t>(b)]);
+                if (cy - top < params_.horizon_clearance * half) continue;
+            }
             const uint64_t count = windowSum(satCount_, x0, y0, x1, y1);
             const double area = static_cast<double>((x1 - x0) * (y1 - y0));
             if (count == 0 || static_cast<double>(count) < params_.min_ground_fraction * area)

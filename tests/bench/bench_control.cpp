@@ -79,6 +79,8 @@ public:
         // The window is given in pixels of the camera's frames: half of it at half the size.
         dense_params_.neighbourhood_px =
             std::max(3, dense_params_.neighbourhood_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1;
+        dense_params_.min_window_px = std::min(dense_params_.neighbourhood_px,
+            std::max(3, dense_params_.min_window_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1);
         if (!dense_.init(k_.width, k_.height, dense_params_)) {
             err = "bad [slope] parameters";
             return false;
@@ -261,6 +263,7 @@ int benchControl(const Args& args) {
     double trialsArg = 0.0;
     double goalVar = -1.0, pitchW = -1.0, patience = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
+    double onlyTrial = 0.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
         !optionDouble(args, "--slope-weight", -1.0, slopeWeight) ||
@@ -271,6 +274,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--pitch-weight", -1.0, pitchW) ||
         !optionDouble(args, "--patience-m", -1.0, patience) ||
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
+        !optionDouble(args, "--only-trial", 0.0, onlyTrial) ||
         !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
         !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
@@ -313,6 +317,8 @@ int benchControl(const Args& args) {
     bool allReached = true;
     const double knobDefault = cfg.control.roll_free_deg;
     for (int i = 0; i < trials; ++i) {
+        // --only-trial N: that trial of the set alone (exploring; the summary covers it only).
+        if (onlyTrial >= 1.0 && i + 1 != static_cast<int>(onlyTrial)) continue;
         for (Mode m : {Mode::Direct, Mode::True, Mode::Visual}) {
             if (modes.find(modeName(m)) == std::string::npos) continue;
             std::fprintf(stderr, "control: trial %d %s...\n", i + 1, modeName(m));

@@ -59,6 +59,53 @@ Stats errorStats(const Samples& s) {
 }
 
 bool g_shiftBorder = true;  // --no-shift: clip border windows (before issue 6's second pass)
+// --dump-windows FILE --windows LIST: every dense estimate at several window sizes per frame
+// (the same frames and cells), plus the cell's pixels below the ground mask's top in its
+// column, for offline choices of a window schedule (src/slope/README.md).
+std::FILE* g_windowDump = nullptr;
+std::vector<int> g_windows;
+
+void windowDump(const std::string& name, int frame, const sim::CameraIntrinsics& k, const slope::DenseParams& dp,
+                const cv::Mat& enhanced, const sim::GroundTruth& truth, double rollDeg, double pitchDeg) {
+    static std::vector<slope::DenseSlopeEstimator> ests;
+    static std::vector<slope::SlopeGrid> grids;
+    if (ests.size() != g_windows.size()) {
+        ests.resize(g_windows.size());
+        grids.resize(g_windows.size());
+        for (size_t i = 0; i < g_windows.size(); ++i) {
+            slope::DenseParams p = dp;
+            p.neighbourhood_px = g_windows[i];
+            p.min_depression_deg = 0.0;
+            ests[i].init(k.width, k.height, p);
+        }
+    }
+    for (size_t i = 0; i < ests.size(); ++i) ests[i].estimate(enhanced, truth.terrain_mask, rollDeg, pitchDeg, grids[i]);
+    // Top ground row per column.
+    std::vector<int> top(static_cast<size_t>(k.width), k.height);
+    for (int x = 0; x < k.width; ++x)
+        for (int y = 0; y < k.height; ++y)
+            if (truth.terrain_mask.at<uint8_t>(y, x)) { top[static_cast<size_t>(x)] = y; break; }
+    const slope::SlopeGrid& g0 = grids[0];
+    for (int r = 0; r < g0.rows; ++r)
+        for (int c = 0; c < g0.cols; ++c) {
+            const int u = g0.centerX(c), v = g0.centerY(r);
+            const float t = truth.slope_deg.at<float>(v, u);
+            if (!std::isfinite(t) || !truth.terrain_mask.at<uint8_t>(v, u)) continue;
+            // Lowest ground top over the columns +-60 px around the cell.
+            int topMax = 0;
+            for (int x = std::max(0, u - 60); x <= std::min(k.width - 1, u + 60); ++x) topMax = std::max(topMax, top[static_cast<size_t>(x)]);
+            std::fprintf(g_windowDump, "%s,%d,%d,%d,%.3f,%.3f,%.3f,%d,%d", name.c_str(), frame, v, u,
+                         static_cast<double>(truth.range_m.at<float>(v, u)), rollDeg, static_cast<double>(t), v - top[static_cast<size_t>(u)], v - topMax);
+            for (const slope::SlopeGrid& g : grids) {
+                if (g.valid.at<uint8_t>(r, c))
+                    std::fprintf(g_windowDump, ",%.3f,%.4f", static_cast<double>(g.slope_deg.at<float>(r, c)),
+                                 static_cast<double>(g.confidence.at<float>(r, c)));
+                else
+                    std::fprintf(g_windowDump, ",nan,nan");
+            }
+            std::fprintf(g_windowDump, "\n");
+        }
+}
 
 bool runScenario(const std::string& name, core::Config cfg, int frames, bool attitude, Samples& dense,
                  Samples& sparse) {
@@ -111,6 +158,7 @@ bool runScenario(const std::string& name, core::Config cfg, int frames, bool att
         sparse.seconds += std::chrono::duration<double>(t2 - t1).count();
         ++dense.frames;
         ++sparse.frames;
+        if (g_windowDump) windowDump(name, f, k, dp, enhanced, truth, rollDeg, pitchDeg);
         // The truth averaged over each estimate's window (NaN-free terrain pixels only).
         cv::Mat finite = truth.terrain_mask / 255;
         finite.convertTo(finite, CV_32F);
@@ -297,10 +345,16 @@ int benchSlope(const Args& args) {
         return 2;
     }
     // Overrides of [slope] keys for exploring; the figures of record use none.
-    double window = -1.0, norm = -1.0, depression = -1.0;
+    double window = -1.0, norm = -1.0, depression = -1.0, windowGround = -1.0, minWindow = -1.0, clearance = -1.0;
     if (!optionDouble(args, "--norm", -1.0, norm) || !optionDouble(args, "--window", -1.0, window) ||
-        !optionDouble(args, "--min-depression", -1.0, depression))
+        !optionDouble(args, "--min-depression", -1.0, depression) ||
+        !optionDouble(args, "--window-ground", -1.0, windowGround) ||
+        !optionDouble(args, "--min-window", -1.0, minWindow) ||
+        !optionDouble(args, "--clearance", -1.0, clearance))
         return 2;
+    if (windowGround >= 0.0) cfg.slope.window_ground_m = windowGround;
+    if (minWindow > 0.0) cfg.slope.min_window_px = static_cast<int64_t>(minWindow);
+    if (clearance >= 0.0) cfg.slope.horizon_clearance = clearance;
     if (depression >= 0.0) cfg.slope.min_depression_deg = depression;
     if (norm >= 0.0) cfg.slope.gradient_norm = static_cast<int64_t>(norm);
     if (window > 0.0) cfg.slope.neighbourhood_px = static_cast<int64_t>(window);
@@ -317,6 +371,23 @@ int benchSlope(const Args& args) {
     // --no-attitude: level-chassis inversion plus the roll added afterwards (before issue 6's
     // second pass).
     const bool attitude = !hasFlag(args, "--no-attitude");
+    std::string windowDumpPath, windowList;
+    if (!optionString(args, "--dump-windows", "", windowDumpPath) ||
+        !optionString(args, "--windows", "61,81,121,161,201,241", windowList))
+        return 2;
+    if (!windowDumpPath.empty()) {
+        for (size_t pos = 0; pos < windowList.size();) {
+            const size_t comma = windowList.find(',', pos);
+            g_windows.push_back(std::atoi(windowList.substr(pos, comma - pos).c_str()));
+            if (comma == std::string::npos) break;
+            pos = comma + 1;
+        }
+        g_windowDump = std::fopen(windowDumpPath.c_str(), "w");
+        if (!g_windowDump || g_windows.empty()) return 2;
+        std::fprintf(g_windowDump, "scenario,frame,row,col,range_m,roll_deg,truth_deg,below_top_px,below_top_max_px");
+        for (int w : g_windows) std::fprintf(g_windowDump, ",v%d,c%d", w, w);
+        std::fprintf(g_windowDump, "\n");
+    }
     g_shiftBorder = !hasFlag(args, "--no-shift");
     if (!runScenario("rolling-hills", cfg, (frames + 1) / 2, attitude, denseA, sparseA) ||
         !runScenario("crevasse-field", crevasse, frames / 2, attitude, denseB, sparseB))
@@ -360,6 +431,7 @@ int benchSlope(const Args& args) {
         }
         std::fclose(f);
     }
+    if (g_windowDump) std::fclose(g_windowDump);
     report("dense", merged(denseA, denseB));
     report("sparse", merged(sparseA, sparseB));
     // Per scenario (the same estimates split), for the README's table.

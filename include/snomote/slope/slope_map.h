@@ -70,6 +70,7 @@ struct SlopeCamera {
     double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
     int width = 0;            // image width the intrinsics are for (frames are scaled to it)
     double tilt_deg = 0.0;    // optical axis below the chassis' forward axis
+    double height_m = 0.0;    // above the ground (window_ground_m); 0 = unknown
 };
 
 // The inclination alpha across the line of sight that makes isotropic ground texture appear
@@ -103,6 +104,18 @@ struct DenseParams {
     double min_depression_deg = 2.0;
     // Windows crossing the image border are shifted inside it instead of clipped.
     bool shift_border_windows = true;
+    // > 0: each window spans about this much flat ground across (side = fx window_ground_m
+    // sin(depression) / camera height: the same number of texture elements at every range),
+    // between min_window_px and neighbourhood_px, and no more than 2 * (rows to the nearer
+    // of the top and bottom border) + min_window_px (a window shifted inside the image far
+    // from its cell measures other ground). 0: every window is neighbourhood_px square.
+    // Needs a camera with height_m.
+    double window_ground_m = 0.0;
+    int min_window_px = 31;
+    // > 0: no estimate where the cell lies less than horizon_clearance * neighbourhood_px / 2
+    // below the lowest top of the ground mask among the window's columns (a crest's horizon
+    // line: such windows mix the crest with terrain far behind it).
+    double horizon_clearance = 0.0;
     SlopeCalibration calibration;
     SlopeCamera camera;
 };
@@ -139,10 +152,13 @@ public:
     bool estimate(const cv::Mat& gray, const cv::Mat& ground, double roll_deg, double pitch_deg,
                   SlopeGrid& out);
     const DenseParams& params() const { return params_; }
+    // The window side (pixels, 2 half + 1) of grid cell (row, col) under the current attitude.
+    int windowSidePx(int row, int col) const;
 
 private:
     bool estimateImpl(const cv::Mat& gray, const cv::Mat& ground, SlopeGrid& out);
     void computeGeometry(double roll_rad, double pitch_rad);
+    void windowFor(int r, int c);  // halfW_, halfH_ of one cell from its depression
     bool haveCamera_ = false;
     double fx_ = 0.0, fy_ = 0.0, cx_ = 0.0, cy_ = 0.0, tilt_rad_ = 0.0;
     double geom_roll_rad_ = 0.0, geom_pitch_rad_ = 0.0;
@@ -154,6 +170,11 @@ private:
     std::vector<float> geomA_, geomB_;
     // Per grid cell: sine of the centre ray's depression below the horizon.
     std::vector<float> depressionSin_;
+    // Per grid cell (window_ground_m > 0): the window's half width and half height, pixels.
+    std::vector<int16_t> halfW_, halfH_;
+    // Per image column: first ground row of the mask (height when none); per grid column
+    // block of spacing_px columns: the largest of those (horizon_clearance).
+    std::vector<int> topRow_, topBlock_;
     // Summed-area tables, (height+1) x (width+1): ground count, gx^2+gy^2, gx gy, gx^2-gy^2.
     std::vector<uint64_t> satCount_;
     std::vector<uint64_t> satEnergy_;

@@ -439,6 +439,102 @@ TEST(DenseSlope, NoEstimatesNearTheHorizon) {
     EXPECT_FALSE(grid.valid.at<uint8_t>(9, grid.cols / 2));
 }
 
+TEST(DenseSlope, WindowSpansAFixedGroundPatch) {
+    // f = 280, 0.45 m high, tilt 8 deg: side = 280 * 0.5 * sin(depression) / 0.45, clamped to
+    // [21, 61], and near the bottom no more than 2 * rows-to-border + 21.
+    const int w = 320, h = 240;
+    DenseParams p;
+    p.neighbourhood_px = 61;
+    p.min_window_px = 21;
+    p.window_ground_m = 0.5;
+    p.min_depression_deg = 0.0;
+    p.camera = {280.0, 280.0, (w - 1) / 2.0, (h - 1) / 2.0, w, 8.0, 0.45};
+    DenseSlopeEstimator est;
+    ASSERT_TRUE(est.init(w, h, p));
+    const int c = w / p.spacing_px / 2;
+    int last = 0;
+    bool grew = false, capped = false;
+    for (int r = 0; r < h / p.spacing_px; ++r) {
+        const int v = p.spacing_px / 2 + r * p.spacing_px;
+        const double x = (p.spacing_px / 2 + c * p.spacing_px - (w - 1) / 2.0) / 280.0;
+        const double y = (v - (h - 1) / 2.0) / 280.0;
+        // Depression of the ray (x, y, 1) for the level camera tilted 8 degrees down.
+        const double t = 8.0 * kPi / 180.0;
+        const double dep = std::max(0.0, (y * std::cos(t) + std::sin(t)) / std::sqrt(x * x + y * y + 1.0));
+        int side = std::clamp(static_cast<int>(280.0 * 0.5 * dep / 0.45), 21, 61);
+        const int room = std::min(v, h - 1 - v);
+        side = std::max(21, std::min(side, 2 * room + 21));
+        EXPECT_EQ(est.windowSidePx(r, c), 2 * (side / 2) + 1) << r;
+        if (v < 200) {
+            EXPECT_GE(est.windowSidePx(r, c), last) << r;
+            grew = grew || est.windowSidePx(r, c) > last;
+        } else if (est.windowSidePx(r, c) < last) {
+            capped = true;
+        }
+        last = est.windowSidePx(r, c);
+    }
+    EXPECT_TRUE(grew);
+    EXPECT_TRUE(capped);
+    EXPECT_EQ(est.windowSidePx(2, c), 21);  // near the horizon: the smallest window
+    // A smaller window sees a small patch of another orientation the large one outvotes.
+    cv::Mat img = grating(w, h, 0.0, 6.0, 1.0, 5);
+    grating(24, 24, 40.0, 6.0, 1.0, 6).copyTo(img(cv::Rect(148, 100, 24, 24)));
+    SlopeGrid grid;
+    ASSERT_TRUE(est.estimate(img, cv::Mat(), grid));
+    const int rr = 112 / p.spacing_px, cc = 160 / p.spacing_px;
+    ASSERT_TRUE(grid.valid.at<uint8_t>(rr, cc));
+    const double small = std::abs(static_cast<double>(grid.orientation_deg.at<float>(rr, cc)));
+    DenseParams fixed = p;
+    fixed.window_ground_m = 0.0;
+    DenseSlopeEstimator big;
+    ASSERT_TRUE(big.init(w, h, fixed));
+    ASSERT_TRUE(big.estimate(img, cv::Mat(), grid));
+    EXPECT_LT(est.windowSidePx(rr, cc), big.windowSidePx(rr, cc));
+    EXPECT_GT(small, std::abs(static_cast<double>(grid.orientation_deg.at<float>(rr, cc))) + 3.0);
+}
+
+TEST(DenseSlope, HorizonClearanceBelowACrest) {
+    // Sky above row 60 except a crest whose top is row 120 in columns 200-239: with clearance
+    // 1 (15 px for a 31 px window) cells within 15 rows below the lowest top among their
+    // window's columns give no estimate; without, they do.
+    const int w = 320, h = 240;
+    DenseParams p;
+    p.neighbourhood_px = 31;
+    p.min_ground_fraction = 0.3;
+    p.min_depression_deg = 0.0;
+    cv::Mat mask(h, w, CV_8U, cv::Scalar(0));
+    mask.rowRange(60, h).setTo(255);
+    mask(cv::Rect(200, 60, 40, 60)).setTo(0);
+    const cv::Mat img = grating(w, h, 0.0, 6.0, 1.0, 3);
+    SlopeGrid off, on;
+    DenseSlopeEstimator a;
+    ASSERT_TRUE(a.init(w, h, p));
+    ASSERT_TRUE(a.estimate(img, mask, off));
+    p.horizon_clearance = 1.0;
+    DenseSlopeEstimator b;
+    ASSERT_TRUE(b.init(w, h, p));
+    ASSERT_TRUE(b.estimate(img, mask, on));
+    int cut = 0;
+    for (int r = 0; r < on.rows; ++r)
+        for (int c = 0; c < on.cols; ++c) {
+            const int u = on.centerX(c), v = on.centerY(r);
+            const int x0 = std::max(0, u - 15), x1 = std::min(w, u + 16);
+            const int top = (x1 > 200 && x0 < 240) ? 120 : 60;
+            if (v - top < 15) {
+                EXPECT_FALSE(on.valid.at<uint8_t>(r, c)) << r << " " << c;
+                cut += off.valid.at<uint8_t>(r, c) ? 1 : 0;
+            } else {
+                EXPECT_EQ(on.valid.at<uint8_t>(r, c), off.valid.at<uint8_t>(r, c)) << r << " " << c;
+            }
+        }
+    EXPECT_GT(cut, 10);
+    // Reloadable: 0 turns it off.
+    p.horizon_clearance = 0.0;
+    b.setTuning(p);
+    ASSERT_TRUE(b.estimate(img, mask, on));
+    EXPECT_EQ(cv::countNonZero(on.valid != off.valid), 0);
+}
+
 TEST(DenseSlope, GradientNormKeepsAStrongEdgeFromDominating) {
     // A faint grating at 10 degrees plus one bright bar at 40 degrees through the window:
     // energy weighting (0) is pulled towards the bar, one vote per pixel (2) much less.
@@ -482,7 +578,7 @@ TEST(DenseSlope, TexturelessAndBadInput) {
     EXPECT_FALSE(est.estimate(cv::Mat(120, 160, CV_8UC3, cv::Scalar(0)), cv::Mat(), grid));
     EXPECT_FALSE(est.estimate(flat, cv::Mat(120, 100, CV_8U), grid));
     DenseParams bad;
-    bad.neighbourhood_px = 163;
+    bad.neighbourhood_px = 323;
     EXPECT_FALSE(DenseSlopeEstimator().init(160, 120, bad));
 }
 
