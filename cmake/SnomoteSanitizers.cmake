@@ -15,6 +15,8 @@ if(SNOMOTE_SANITIZE)
   # GCC 12's flow warnings at -O1 under instrumentation are false positives here (inside
   # libstdc++'s std::regex, new/free through the allocation counter, snprintf ranges); the
   # native build keeps them all as errors, this build is for the runtime checks.
-  add_compile_options($<$<CONFIG:Debug>:-O1> -Wno-maybe-uninitialized -Wno-mismatched-new-delete
+  # -g1 (line tables only) after Debug's -g: the sanitizers' stack traces keep file:line, and
+  # the build compiles about a quarter faster (it is the longest step of CI).
+  add_compile_options($<$<CONFIG:Debug>:-O1> $<$<CONFIG:Debug>:-g1> -Wno-maybe-uninitialized -Wno-mismatched-new-delete
                       -Wno-format-truncation)
 endif()
