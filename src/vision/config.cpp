@@ -39,6 +39,9 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.path.texture_halfwidth_px = static_cast<int>(h.path_texture_halfwidth_px);
     p.path.support_gain = h.path_support_gain;
     p.path.corridor_px = static_cast<int>(h.path_corridor_px);
+    p.rerank_count = static_cast<int>(h.rerank_count);
+    p.rerank_exponent = h.rerank_exponent;
+    p.rerank_window_px = static_cast<int>(h.rerank_window_px);
     p.extend.jump_penalty = h.jump_penalty;
     p.extend.support_gain = h.support_gain;
     p.extend.max_slope = h.max_segment_slope;

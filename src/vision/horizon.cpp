@@ -88,6 +88,8 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     path_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     prior_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     used_.reserve(max_seg);
+    order_.reserve(max_seg);
+    trial_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     result_.rows.assign(static_cast<size_t>(size_.width), 0.0F);
     result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
     first_ground_.assign(static_cast<size_t>(size_.width), 0);
@@ -173,6 +175,7 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
         fillRowsFromLine(predicted);
     } else {
         result_.fallback = false;
+        best = rerank(best);
         extend(best);
         fillRows(path_);
     }
@@ -212,6 +215,39 @@ bool HorizonDetector::extend(int seed) {
     // The thesis' greedy search (also when the path has no feasible solution).
     result_.joined = greedy_joined;
     return false;
+}
+
+int HorizonDetector::rerank(int best) {
+    // The thesis seeds the extension with the heaviest segment, whose weight says nothing of
+    // the line it leads to; here each of the few heaviest is extended and the whole line's
+    // texture contrast (a horizon separates two textures over its whole width, a crest or a
+    // cloud edge only where it was found) re-weighs them.
+    const int k = std::min(params_.rerank_count, static_cast<int>(segments_.size()));
+    if (k <= 1 || !scorer_->hasEdges()) return best;
+    order_.clear();
+    for (size_t i = 0; i < segments_.size(); ++i) order_.push_back(static_cast<int>(i));
+    std::partial_sort(order_.begin(), order_.begin() + k, order_.end(), [&](int a, int b) {
+        return segments_[static_cast<size_t>(a)].weight > segments_[static_cast<size_t>(b)].weight;
+    });
+    double best_score = -1.0;
+    int chosen = best;
+    for (int j = 0; j < k; ++j) {
+        const int i = order_[static_cast<size_t>(j)];
+        const double w = segments_[static_cast<size_t>(i)].weight;
+        if (w < params_.min_confidence) break;
+        extendHorizon(segments_, i, work_size_.width, params_.extend, path_, used_);
+        pathRows(path_, trial_rows_);
+        const CueParams& c = params_.cues;
+        const double cov = pathTextureContrast(trial_rows_, scorer_->edgePrefix(), c.band_gap_px,
+                                               c.texture_band_px, c.texture_eps,
+                                               params_.rerank_window_px);
+        const double score = w * std::pow(cov, params_.rerank_exponent);
+        if (score > best_score) {
+            best_score = score;
+            chosen = i;
+        }
+    }
+    return chosen;
 }
 
 void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {

@@ -532,6 +532,52 @@ int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
     return joined;
 }
 
+void pathRows(const std::vector<cv::Point2f>& path, std::vector<float>& rows) {
+    if (path.empty()) {
+        std::fill(rows.begin(), rows.end(), 0.0F);
+        return;
+    }
+    size_t k = 0;
+    for (size_t x = 0; x < rows.size(); ++x) {
+        const auto xf = static_cast<float>(x);
+        while (k + 2 < path.size() && path[k + 1].x < xf) ++k;
+        const cv::Point2f& p = path[k];
+        const cv::Point2f& q = path[std::min(k + 1, path.size() - 1)];
+        const float dx = q.x - p.x;
+        const float t = dx > 1e-6F ? std::clamp((xf - p.x) / dx, 0.0F, 1.0F) : (xf < p.x ? 0.0F : 1.0F);
+        rows[x] = p.y + t * (q.y - p.y);
+    }
+}
+
+float pathTextureContrast(const std::vector<float>& rows, const cv::Mat& edge_prefix, int gap_px,
+                          int band_px, double eps, int window_px) {
+    if (rows.empty() || edge_prefix.type() != CV_32S || edge_prefix.rows < 2) return 0.0F;
+    const int h = edge_prefix.rows - 1;
+    const int w = std::min(edge_prefix.cols, static_cast<int>(rows.size()));
+    const int win = std::max(1, window_px);
+    double sum = 0.0;
+    int n_win = 0;
+    for (int x0 = 0; x0 < w; x0 += win) {
+        int64_t ea = 0, na = 0, eb = 0, nb = 0;
+        for (int x = x0; x < std::min(w, x0 + win); ++x) {
+            const int r = static_cast<int>(std::floor(rows[static_cast<size_t>(x)]));
+            const int a1 = std::clamp(r - gap_px + 1, 0, h);
+            const int a0 = std::clamp(r - gap_px - band_px + 1, 0, h);
+            const int b0 = std::clamp(r + gap_px, 0, h);
+            const int b1 = std::clamp(r + gap_px + band_px, 0, h);
+            ea += edge_prefix.ptr<int32_t>(a1)[x] - edge_prefix.ptr<int32_t>(a0)[x];
+            na += a1 - a0;
+            eb += edge_prefix.ptr<int32_t>(b1)[x] - edge_prefix.ptr<int32_t>(b0)[x];
+            nb += b1 - b0;
+        }
+        const double ra = na > 0 ? static_cast<double>(ea) / static_cast<double>(na) : 0.0;
+        const double rb = nb > 0 ? static_cast<double>(eb) / static_cast<double>(nb) : 0.0;
+        sum += (std::abs(ra - rb) + eps) / (ra + rb + 2.0 * eps);
+        ++n_win;
+    }
+    return static_cast<float>(sum / n_win);
+}
+
 }  // namespace snomote::vision
 
 namespace snomote::vision {

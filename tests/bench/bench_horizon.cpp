@@ -367,10 +367,17 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 if (seg.hl->result().fallback) ++s.fallbacks;
                 hl_conf_sum += seg.hl->result().confidence;
             }
-            if (per_frame)
-                std::fprintf(stderr, "frame %s %s %s %.2f%s\n", dataset.c_str(), f.name.c_str(),
-                             m.c_str(), s.errors.back(),
+            if (per_frame) {
+                // The error split: ground predicted on the true sky (the line too high) and
+                // sky predicted on the true ground (too low).
+                cv::Mat high;
+                cv::compare(*pred, f.truth, high, cv::CMP_GT);
+                const double high_pct = 100.0 * cv::countNonZero(high) / static_cast<double>(f.truth.total());
+                std::fprintf(stderr, "frame %s %s %s %.2f (high %.2f low %.2f)%s\n", dataset.c_str(),
+                             f.name.c_str(), m.c_str(), s.errors.back(), high_pct,
+                             s.errors.back() - high_pct,
                              m == "HL" && seg.hl->result().fallback ? " fallback" : "");
+            }
             if (per_frame && m == "HL") {
                 // Candidates on the true boundary (within 2 working pixels over their length).
                 const double sc = seg.hl->workScale();

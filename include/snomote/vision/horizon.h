@@ -54,6 +54,14 @@ struct HorizonParams {
     // greedy search (extendHorizon). The path's max_step_px follows max_segment_slope.
     bool path_extension = false;
     PathParams path;
+    // Re-ranking of the seed by its whole line: the rerank_count heaviest candidates (0 or 1 =
+    // off, the thesis' choice of the heaviest) are each extended (greedy search), and the one
+    // with the largest weight x C^rerank_exponent seeds the result, C = pathTextureContrast of
+    // its extended horizon over windows of rerank_window_px columns (W_texture's bands). Needs
+    // the texture cue's edge table (texture_exponent > 0).
+    int rerank_count = 0;
+    double rerank_exponent = 2.0;
+    int rerank_window_px = 16;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
     double min_confidence = 0.0004;
 };
@@ -114,6 +122,7 @@ class HorizonDetector {
     void buildSegments();
     void fillRows(const std::vector<cv::Point2f>& path_work);
     bool extend(int seed);
+    int rerank(int best);
     void fillRowsFromLine(const HorizonLine& line);
     void fillMask();
 
@@ -136,6 +145,8 @@ class HorizonDetector {
     std::vector<std::pair<int, int>> rdp_stack_;
     std::vector<Segment> segments_;
     std::vector<cv::Point2f> path_;
+    std::vector<int> order_;
+    std::vector<float> trial_rows_;
     std::unique_ptr<HorizonPath> path_dp_;
     std::vector<float> path_rows_;
     std::vector<float> prior_rows_;

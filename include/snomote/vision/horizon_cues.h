@@ -188,6 +188,20 @@ int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
                   const ExtendParams& params, std::vector<cv::Point2f>& path,
                   std::vector<uint8_t>& used);
 
+// The rows of the polyline `path` (non-decreasing x, e.g. extendHorizon's output) at the
+// integer columns 0..rows.size()-1, interpolated linearly and held constant beyond its ends.
+void pathRows(const std::vector<cv::Point2f>& path, std::vector<float>& rows);
+
+// Texture contrast of a whole horizon: W_texture's ratio (|rho_A - rho_B| + eps) /
+// (rho_A + rho_B + 2 eps) for the bands of band_px rows above and below rows[x] (gap_px off it)
+// over consecutive windows of window_px columns, averaged over the windows: 1 where the line
+// separates a bare side from a textured one over its whole width, 0.5 between smooth sides,
+// near 0 inside texture. `edge_prefix`: SegmentScorer::edgePrefix() (CV_32S (height+1) x
+// width, entry (y, x) = edge pixels of column x in rows 0..y-1); bands are clipped to the
+// image (a row outside it has empty bands, ratio 0.5). 0 when rows or the table is empty.
+float pathTextureContrast(const std::vector<float>& rows, const cv::Mat& edge_prefix, int gap_px,
+                          int band_px, double eps, int window_px);
+
 struct PathParams {
     // Cost per row of vertical step between neighbouring columns (total variation of y(x)),
     // except along one candidate (its slope is measured, not inferred).

@@ -24,7 +24,9 @@ class AllocTest : public ::testing::Test {
 // HL's per-frame call allocates nothing: its front end (area reduction, Gaussian, Canny) is
 // hand-written into buffers the constructor allocates; so is everything after it.
 TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
-    for (const bool path : {false, true})
+    // The greedy search, the shortest path after it, and the greedy search with the seed
+    // re-ranking (five trial extensions per frame).
+    for (const int mode : {0, 1, 2})
     for (const cv::Size size : {cv::Size(640, 480), cv::Size(480, 480), cv::Size(320, 240)}) {
         const cv::Mat a = test::scene(
             size, [&](double x) { return 0.42 * size.height + 0.1 * x; }, 200, 2, 120, 8, 1);
@@ -32,7 +34,8 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
             size, [&](double x) { return 0.38 * size.height - 0.2 * x; }, 210, 2, 110, 9, 2);
         const cv::Mat white(size, CV_8UC1, cv::Scalar(214));  // the fallback path
         HorizonParams params;
-        params.path_extension = path;  // the greedy search, and the shortest path after it
+        params.path_extension = mode == 1;
+        params.rerank_count = mode == 2 ? 5 : 0;
         HorizonDetector det(params, size);
         const HorizonLine pred{0.5 * size.height, 0.0};
         det.detect(b, pred);
@@ -43,7 +46,7 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
         ASSERT_TRUE(det.detect(b, pred));
         ASSERT_TRUE(det.detect(white, pred));
         const uint64_t n = counter.count();
-        EXPECT_EQ(n, 0u) << size << (path ? " path" : " greedy") << ": largest "
+        EXPECT_EQ(n, 0u) << size << (mode == 1 ? " path" : mode == 2 ? " rerank" : " greedy") << ": largest "
                          << counter.largest() << " bytes";
         EXPECT_TRUE(det.result().fallback);
         std::printf("HorizonDetector::detect %dx%d: %llu allocations in 3 frames (malloc %s)\n",

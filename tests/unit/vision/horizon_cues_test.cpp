@@ -505,5 +505,59 @@ TEST_F(PathTest, AnUnsupportedStretchFollowsTheTextureBoundary) {
     EXPECT_FLOAT_EQ(rows_[300], 100.0F);
 }
 
+TEST(PathRows, InterpolatesThePolylineAndHoldsItsEnds) {
+    const std::vector<cv::Point2f> path = {{2, 10}, {6, 14}, {6, 20}, {8, 20}};
+    std::vector<float> rows(11, -1.0F);
+    pathRows(path, rows);
+    EXPECT_FLOAT_EQ(rows[0], 10.0F);  // held before the first point
+    EXPECT_FLOAT_EQ(rows[2], 10.0F);
+    EXPECT_FLOAT_EQ(rows[4], 12.0F);
+    EXPECT_FLOAT_EQ(rows[5], 13.0F);
+    EXPECT_FLOAT_EQ(rows[7], 20.0F);  // after the vertical step at x = 6
+    EXPECT_FLOAT_EQ(rows[10], 20.0F);  // held after the last point
+    std::vector<float> empty_path_rows(3, 5.0F);
+    pathRows({}, empty_path_rows);
+    EXPECT_FLOAT_EQ(empty_path_rows[1], 0.0F);
+}
+
+TEST(PathTextureContrast, IsTheTextureRatioOfTheWholeLineOverColumnWindows) {
+    // Edges on every other column of rows 20..39 (density 0.5 there), bare rows 0..19.
+    const cv::Size size(40, 40);
+    cv::Mat gray(size, CV_8UC1, cv::Scalar(128));
+    SegmentScorer scorer(size);
+    CueParams cp;
+    ASSERT_TRUE(scorer.setFrame(gray, Quartiles{128, 128, 128}, cp));
+    cv::Mat edges(size, CV_8UC1, cv::Scalar(0));
+    for (int x = 0; x < 40; x += 2) edges(cv::Rect(x, 20, 1, 20)).setTo(255);
+    scorer.setEdges(edges);
+    ASSERT_TRUE(scorer.hasEdges());
+    const cv::Mat& pre = scorer.edgePrefix();
+    const double eps = 0.01;
+    // gap 2, bands of 4 rows. Row 18: above rows 13..16 bare, below 20..23 at 0.5.
+    std::vector<float> rows(40, 18.0F);
+    const double boundary = (0.5 + eps) / (0.5 + 2 * eps);
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 20), boundary, 1e-6);
+    // Row 30, inside the texture: both bands at 0.5.
+    std::fill(rows.begin(), rows.end(), 30.0F);
+    const double inside = eps / (1.0 + 2 * eps);
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 20), inside, 1e-6);
+    // Row 8, smooth on both sides: 0.5.
+    std::fill(rows.begin(), rows.end(), 8.0F);
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 20), 0.5, 1e-6);
+    // Half on the boundary, half inside: the mean of the two windows of 20 columns.
+    for (int x = 0; x < 40; ++x) rows[static_cast<size_t>(x)] = x < 20 ? 18.0F : 30.0F;
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 20), 0.5 * (boundary + inside), 1e-6);
+    // One window over both halves pools the counts: above 0 + 0.5, below 0.5 + 0.5 (per pixel
+    // 0.25 and 0.5).
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 40),
+                (0.25 + eps) / (0.75 + 2 * eps), 1e-6);
+    // Above the image: both bands clipped away, as smooth.
+    std::fill(rows.begin(), rows.end(), -10.0F);
+    EXPECT_NEAR(pathTextureContrast(rows, pre, 2, 4, eps, 20), 0.5, 1e-6);
+    // No rows, no table.
+    EXPECT_FLOAT_EQ(pathTextureContrast({}, pre, 2, 4, eps, 20), 0.0F);
+    EXPECT_FLOAT_EQ(pathTextureContrast(rows, cv::Mat(), 2, 4, eps, 20), 0.0F);
+}
+
 }  // namespace
 }  // namespace snomote::vision

@@ -117,6 +117,38 @@ TEST(HorizonDetector, PathExtensionFindsTheSyntheticHorizons) {
     }
 }
 
+TEST(HorizonDetector, RerankingPrefersTheLineThatSeparatesTwoTexturesOverItsWholeWidth) {
+    // A low-contrast horizon at row 100 over strongly textured ground, broken by 3-row jogs
+    // every 64 columns so that no single candidate is long, under a smooth sky that holds a
+    // dark, smooth cloud (rows 40..60, columns 135..184). The cloud's bottom edge differs more
+    // from the seed above it (eq. 13) and is longer than any horizon piece, so it is the
+    // heaviest candidate (0.009 against 0.005); extended, it runs through the smooth sky,
+    // smooth on both sides over most of the width, while the horizon's pieces extended form a
+    // line with bare sky above and texture below everywhere.
+    auto truth = [](double x) { return 100.0 + 3.0 * (static_cast<int>(x) / 64 % 2); };
+    cv::Mat img = test::scene(kSize, truth, 130, 1, 110, 30, 7);
+    img(cv::Rect(135, 40, 50, 21)).setTo(70);
+    const HorizonLine pred = levelPrediction(kSize);
+    HorizonDetector greedy(HorizonParams{}, kSize);
+    ASSERT_TRUE(greedy.detect(img, pred));
+    double mean = 0, worst = 0;
+    rowError(greedy.result(), truth, mean, worst);
+    // The construction: the thesis' heaviest seed is the cloud edge.
+    ASSERT_GT(mean, 20.0);
+    HorizonParams p;
+    p.rerank_count = 5;
+    HorizonDetector rerank(p, kSize);
+    ASSERT_TRUE(rerank.detect(img, pred));
+    EXPECT_FALSE(rerank.result().fallback);
+    rowError(rerank.result(), truth, mean, worst);
+    EXPECT_LT(mean, 3.0);
+    // rerank_count 1 is the heaviest seed again.
+    p.rerank_count = 1;
+    HorizonDetector one(p, kSize);
+    ASSERT_TRUE(one.detect(img, pred));
+    EXPECT_EQ(one.result().rows, greedy.result().rows);
+}
+
 TEST(HorizonDetector, FindsALowContrastWhiteoutHorizon) {
     // Overcast sky and snow only 12 gray levels apart.
     auto truth = [](double x) { return 110.0 - 0.05 * x; };
@@ -264,6 +296,20 @@ TEST(HorizonDetector, ParamsComeFromConfig) {
     EXPECT_EQ(d.path.texture_halfwidth_px, s.path.texture_halfwidth_px);
     EXPECT_DOUBLE_EQ(d.path.support_gain, s.path.support_gain);
     EXPECT_EQ(d.path.corridor_px, s.path.corridor_px);
+    EXPECT_EQ(d.rerank_count, s.rerank_count);
+    EXPECT_DOUBLE_EQ(d.rerank_exponent, s.rerank_exponent);
+    EXPECT_EQ(d.rerank_window_px, s.rerank_window_px);
+    {
+        core::Config rc;
+        ASSERT_TRUE(core::parseConfig("[horizon]\nrerank_count = 5\nrerank_exponent = 1.5\n"
+                                      "rerank_window_px = 8\n",
+                                      "t.toml", rc, err))
+            << err.message;
+        const HorizonParams r = horizonParamsFromConfig(rc);
+        EXPECT_EQ(r.rerank_count, 5);
+        EXPECT_DOUBLE_EQ(r.rerank_exponent, 1.5);
+        EXPECT_EQ(r.rerank_window_px, 8);
+    }
     // The new keys reach the parameters.
     ASSERT_TRUE(core::parseConfig("[horizon]\nextension = \"path\"\npath_corridor_px = 0\n"
                                   "texture_exponent = 1.0\n",
