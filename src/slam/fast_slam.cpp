@@ -200,7 +200,10 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.speed_scale_sigma = s.speed_scale_sigma;
     p.map_offset_sigma_m_per_sqrt_s = s.map_offset_sigma_m_per_sqrt_s;
     p.map_offset_rate_sigma_mps_per_sqrt_s = s.map_offset_rate_sigma_mps_per_sqrt_s;
+    p.map_z_rate_sigma_mps_per_sqrt_s = s.map_z_rate_sigma_mps_per_sqrt_s;
     p.speed_scale_sigma_per_sqrt_s = s.speed_scale_sigma_per_sqrt_s;
+    p.frame_speed_scale_sigma = s.frame_speed_scale_sigma;
+    p.frame_speed_scale_sigma_per_sqrt_s = s.frame_speed_scale_sigma_per_sqrt_s;
     p.map_scale_sigma_per_sqrt_s = s.map_scale_sigma_per_sqrt_s;
     p.map_yaw_sigma_rad_per_sqrt_s = s.map_yaw_sigma_deg_per_sqrt_s * kDegToRad;
     p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
@@ -309,9 +312,15 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         }
         if (yaw_in_frame) p.frame_cov(5, 5) = sigma[5] * sigma[5];
         p.speed_scale = n == 0 ? 1.0 : 1.0 + params_.speed_scale_sigma * normal_(rng_);
+        p.speed_scale_var = 0.0;
+        if (frameSpeedScaleOn()) {
+            p.speed_scale = 1.0;
+            p.speed_scale_var = params_.frame_speed_scale_sigma * params_.frame_speed_scale_sigma;
+        }
         log_w_[n] = 0.0;
     }
     last_ess_ = params_.particles;
+    frame_odometry_m_ = 0.0;
     clearTwins();
     initialised_ = true;
 }
@@ -331,6 +340,7 @@ bool FastSlam::predict(const Control& u, double dt) {
     if (!params_.optimal_proposal || params_.speed_scale_sigma_per_sqrt_s > 0.0) clearTwins();
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
+    frame_odometry_m_ += u.speed_mps * dt;
     if (params_.optimal_proposal) {
         // FastSLAM 2.0: the mean motion now, its noise as the pose covariance the next
         // measurement's proposal starts from. Error state (dp world, dtheta body):
@@ -349,6 +359,13 @@ bool FastSlam::predict(const Control& u, double dt) {
         const double qs = params_.map_scale_sigma_per_sqrt_s * params_.map_scale_sigma_per_sqrt_s * dt;
         const double qw = params_.map_yaw_sigma_rad_per_sqrt_s * params_.map_yaw_sigma_rad_per_sqrt_s * dt;
         const Vec6 frame_q = (Vec6() << qo, qo, qr, qr, qs, qw).finished();
+        const double qrz = params_.map_z_rate_sigma_mps_per_sqrt_s < 0.0
+                               ? qr
+                               : params_.map_z_rate_sigma_mps_per_sqrt_s *
+                                     params_.map_z_rate_sigma_mps_per_sqrt_s * dt;
+        const bool scale_on = frameSpeedScaleOn();
+        const double qk = params_.frame_speed_scale_sigma_per_sqrt_s *
+                          params_.frame_speed_scale_sigma_per_sqrt_s * dt;
         for (int n = 0; n < params_.particles; ++n) {
             Particle& p = particles_[cur_][n];
             const Eigen::Matrix3d r = p.pose.orientation.toRotationMatrix();
@@ -357,13 +374,21 @@ bool FastSlam::predict(const Control& u, double dt) {
                 p.speed_scale = std::clamp(
                     p.speed_scale + params_.speed_scale_sigma_per_sqrt_s * sq * normal_(rng_), 0.5, 1.5);
             const double v = u.speed_mps * p.speed_scale;
+            // With the estimated speed ratio the turn rate is scaled like the speed.
+            double wp = w;
+            Eigen::Matrix3d r_step_p = r_step;
+            if (scale_on) {
+                p.speed_scale_var += qk;
+                wp = w * p.speed_scale;
+                r_step_p = Eigen::AngleAxisd(wp * dt, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+            }
             p.pose.position_m += fwd * (v * dt);
             p.pose.orientation =
-                (p.pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(w * dt, Eigen::Vector3d::UnitZ())))
+                (p.pose.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(wp * dt, Eigen::Vector3d::UnitZ())))
                     .normalized();
             Mat6 f = Mat6::Identity();
             f.topRightCorner<3, 3>() = -(v * dt) * r * skew(Eigen::Vector3d::UnitX());
-            f.bottomRightCorner<3, 3>() = r_step.transpose();
+            f.bottomRightCorner<3, 3>() = r_step_p.transpose();
             Mat6 pn = f * p.pending * f.transpose();
             pn.topLeftCorner<3, 3>() += (sv * sv * dt * dt) * fwd * fwd.transpose();
             pn(0, 0) += q_pos;
@@ -392,7 +417,7 @@ bool FastSlam::predict(const Control& u, double dt) {
                 // F = [1 dt; 0 1]
                 const double p00 = oc(0, 0) + dt * (oc(0, 1) + oc(1, 0)) + dt * dt * oc(1, 1);
                 const double p01 = oc(0, 1) + dt * oc(1, 1);
-                oc << p00 + frame_q[0], p01, p01, oc(1, 1) + frame_q[2];
+                oc << p00 + frame_q[0], p01, p01, oc(1, 1) + qrz;
             }
         }
         return true;
@@ -460,6 +485,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
     buildGrid(count);
     share_owner_ = -1;
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
+    frame_odometry_m_ = 0.0;
     // Every particle drew its own pose sample.
     clearTwins();
     // Tempering: the frame's ~50 associations share the pose and map errors, so their joint
@@ -617,6 +643,7 @@ void FastSlam::observeParticle(int n, int count) {
 
     if (proposal) {
         if (!twin) solvePose(n, assoc, share_solution_);
+        if (frameSpeedScaleOn()) updateSpeedScale(n, share_solution_);
         logl += samplePose(n, share_solution_);
         r_wb = p.pose.orientation.toRotationMatrix();
         r_wc = r_wb * cam.r_body_cam;
@@ -797,6 +824,24 @@ void FastSlam::solvePose(int n, int assoc, PoseSolution& out) {
         for (int i = 0; i < 6; ++i) out.log_det_pa += std::log(std::max(d[i], 1e-300));
         for (int i = 0; i < 6; ++i) out.log_det_pa += 2.0 * std::log(out.upper(i, i));
     }
+}
+
+void FastSlam::updateSpeedScale(int n, const PoseSolution& sol) {
+    Particle& p = particles_[cur_][n];
+    // The pose step's along-track part is (k_true - k) D plus the prior's own along-track
+    // noise (speed noise, slip walk, the last sample's error): H = D, R = that variance.
+    const double d = frame_odometry_m_;
+    if (sol.fixed || !sol.factor_ok || sol.iterations == 0 || !(std::abs(d) > 1e-3) ||
+        !sol.delta.allFinite())
+        return;
+    const Eigen::Vector3d fwd = p.pose.orientation * Eigen::Vector3d::UnitX();
+    const double along = fwd.dot(sol.delta.head<3>());
+    constexpr double kAlongFloorM2 = 1e-4;  // (1 cm)^2: the last sample's own error
+    const double r = fwd.dot(p.pending.topLeftCorner<3, 3>() * fwd) + kAlongFloorM2;
+    const double s = d * d * p.speed_scale_var + r;
+    const double k = p.speed_scale_var * d / s;
+    p.speed_scale = std::clamp(p.speed_scale + k * along, 0.5, 1.5);
+    p.speed_scale_var *= 1.0 - k * d;
 }
 
 double FastSlam::samplePose(int n, const PoseSolution& sol) {

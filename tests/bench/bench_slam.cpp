@@ -13,7 +13,10 @@
 // the terrain and the GPS errors are the scenario's, fixed by sim.seed). The accelerometer's
 // roll/pitch (as the daemon computes it from the ADC volts, quantised and noisy, driving
 // accelerations included) goes to FastSlam::observeAttitude at adc.rate_hz when
-// slam.accel_attitude_sigma_deg > 0. --diag FILE: the error time series as CSV (every 0.5 s).
+// slam.accel_attitude_sigma_deg > 0. --diag FILE: the error time series as CSV (every 0.5 s),
+// with the truth, the best particle's map pose and map frame (the map's drift). --no-gps: no
+// fixes reach the filter (vision + odometry + accelerometer dead reckoning: the map's drift).
+// --oracle-odometry: the executed speed and yaw rate instead of the command (error budget).
 #include <time.h>
 
 #include <algorithm>
@@ -53,6 +56,10 @@ int benchSlam(const Args& args) {
     int particles = 100, width = 320;
     double frames_hz = 2.0;
     bool vision = true, oracle = false;  // oracle: particles set to the frame's true pose
+    bool gps_on = true;  // --no-gps: dead reckoning on vision + odometry (+ accelerometer)
+    // --oracle-odometry: the filter gets the executed speed and yaw rate (slip included)
+    // instead of the command: the error budget's "perfect odometry" term, never a result.
+    bool oracle_odometry = false;
     std::string overrides;
     std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
@@ -72,6 +79,8 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--width" && has) width = std::atoi(args[++i].c_str());
         else if (args[i] == "--gps" && has) gps_model = args[++i];
         else if (args[i] == "--no-vision") vision = false;
+        else if (args[i] == "--no-gps") gps_on = false;
+        else if (args[i] == "--oracle-odometry") oracle_odometry = true;
         else if (args[i] == "--oracle-pose") oracle = true;
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
@@ -187,9 +196,12 @@ int benchSlam(const Args& args) {
             return 1;
         }
         std::fprintf(diag, "t_s,wp,ex,ey,ez,sx,sy,sz,droll,dpitch,dyaw,syaw,yaw_rate_dps,ess,"
-                           "assoc,new,active,features,resamples,gps_ex,gps_ey\n");
+                           "assoc,new,active,features,resamples,gps_ex,gps_ey,gps_ez,tx,ty,tz,mx,my,mz,ox,oy,oz,"
+                           "map_scale,map_yaw_deg,true_pitch,true_yaw,accel_droll,accel_dpitch,speed_scale,true_slip\n");
     }
-    Eigen::Vector2d last_gps_err(0, 0);
+    Eigen::Vector3d last_gps_err(0, 0, 0);
+    // The accelerometer's own roll/pitch error against the truth (the error budget).
+    double accel_sr = 0.0, accel_sp = 0.0, last_accel_dr = 0.0, last_accel_dp = 0.0;
     const weather::TransferParams transfer = weather::transferParamsFromConfig(cfg);
     const double accel_period_s = 1.0 / cfg.adc.rate_hz;
     double next_accel_s = 0.0;
@@ -238,7 +250,9 @@ int benchSlam(const Args& args) {
         world->setCommand(duty, steer_deg);
         world->step(static_cast<int64_t>(dt * 1e9));
         const double v_cmd = duty * max_speed;
-        const slam::Control u{v_cmd, v_cmd * std::tan(steer_deg * kPi / 180.0) / wheelbase};
+        const slam::Control u =
+            oracle_odometry ? slam::Control{world->rover().speedMps(), world->rover().yawRateRps()}
+                            : slam::Control{v_cmd, v_cmd * std::tan(steer_deg * kPi / 180.0) / wheelbase};
         auto t0 = std::chrono::steady_clock::now();
         filter.predict(u, dt);
         const double now_s = steps * dt;
@@ -254,6 +268,10 @@ int benchSlam(const Args& args) {
             if (daemon::attitudeFromAccel(a, roll, pitch)) {
                 filter.observeAttitude(roll, pitch, slam_params.attitude_sigma_rad);
                 ++accel_updates;
+                last_accel_dr = wrapDeg(roll - world->pose().roll_rad);
+                last_accel_dp = wrapDeg(pitch - world->pose().pitch_rad);
+                accel_sr += last_accel_dr * last_accel_dr;
+                accel_sp += last_accel_dp * last_accel_dp;
             }
         }
         slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -286,7 +304,7 @@ int benchSlam(const Args& args) {
             frame_ess_sum += h.ess;
             max_active = std::max(max_active, h.active_landmarks);
         }
-        if (world->gpsEmitted()) {
+        if (gps_on && world->gpsEmitted()) {
             const sim::GpsRecord& r = world->lastGps();
             if (r.valid) {
                 msg::GpsFix fix;
@@ -306,7 +324,7 @@ int benchSlam(const Args& args) {
                 filter.observeGps(fix);
                 slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                 gps_se += r.error_enu.squaredNorm();
-                last_gps_err = r.error_enu.head<2>();
+                last_gps_err = r.error_enu;
                 ++gps_n;
             }
         }
@@ -324,13 +342,26 @@ int benchSlam(const Args& args) {
         ++samples;
         if (diag && steps % 5 == 0) {
             const slam::Health hd = filter.health();
-            std::fprintf(diag, "%.1f,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.1f,%d,%d,%d,%ld,%ld,%.2f,%.2f\n",
+            std::fprintf(diag, "%.1f,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.2f,%.2f,%.2f,%.2f,%.2f,%.1f,%d,%d,%d,%ld,%ld,%.2f,%.2f",
                          now_s, wp, pe.x(), pe.y(), pe.z(), std::sqrt(c(0, 0)), std::sqrt(c(1, 1)),
                          std::sqrt(c(2, 2)), wrapDeg(rpy[0] - tp.roll_rad), wrapDeg(rpy[1] - tp.pitch_rad),
                          wrapDeg(rpy[2] - tp.yaw_rad), std::sqrt(std::max(0.0, e.covariance(5, 5))) * 180.0 / kPi,
                          u.yaw_rate_rps * 180.0 / kPi, hd.ess, hd.associations, hd.new_landmarks,
                          hd.active_landmarks, static_cast<long>(hd.observations), static_cast<long>(hd.resamples),
                          last_gps_err.x(), last_gps_err.y());
+            // The best particle's pose in its own map and its map frame against ENU (ENU =
+            // map + offset): truth - map is the map's true drift the frame filter follows.
+            int best = 0;
+            for (int k = 1; k < filter.particleCount(); ++k)
+                if (filter.logWeight(k) > filter.logWeight(best)) best = k;
+            const Eigen::Vector3d mp = filter.particlePose(best).position_m;
+            const Eigen::Vector3d off = filter.particleOffset(best);
+            std::fprintf(diag, ",%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.5f,%.3f,%.3f,%.3f,%.2f,%.2f,%.4f,%.4f\n",
+                         last_gps_err.z(), tp.position_enu.x(), tp.position_enu.y(), tp.position_enu.z(),
+                         mp.x(), mp.y(), mp.z(), off.x(), off.y(), off.z(), filter.particleMapScale(best),
+                         filter.particleMapYaw(best) * 180.0 / kPi, tp.pitch_rad * 180.0 / kPi,
+                         tp.yaw_rad * 180.0 / kPi, last_accel_dr, last_accel_dp,
+                         filter.particleSpeedScale(best), world->rover().slip());
         }
         if (steps % 200 == 0)
             std::fprintf(stderr, "slam t=%.0f s wp %zu err %.2f %.2f %.2f m yaw %.1f deg active %d ess %.0f assoc %d new %d\n",
@@ -372,6 +403,12 @@ int benchSlam(const Args& args) {
         .add("frame_log_likelihood_divisor", slam_params.frame_log_likelihood_divisor)
         .add("proposal_min_step_mahalanobis2", slam_params.proposal_min_step_mahalanobis2)
         .add("attitude_updates", static_cast<double>(accel_updates))
+        .add("accel_roll_rms_deg", accel_updates ? std::sqrt(accel_sr / accel_updates) : 0.0)
+        .add("accel_pitch_rms_deg", accel_updates ? std::sqrt(accel_sp / accel_updates) : 0.0)
+        .add("gps", gps_on)
+        .add("oracle_odometry", oracle_odometry)
+        .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
+        .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)
         .add("seed", static_cast<double>(cfg.slam.seed))
         .add("legs", legs)
         .add("detector", detector_name)

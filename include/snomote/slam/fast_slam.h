@@ -90,6 +90,11 @@ struct FastSlamParams {
     // fixes update: position = pose + offset. Random walks of the offset and of its rate per
     // square root of a second; both 0 = off (fixes then move and weight the pose directly).
     double map_offset_sigma_m_per_sqrt_s = 0.0, map_offset_rate_sigma_mps_per_sqrt_s = 0.0;
+    // The vertical offset's rate walk on its own (negative = the horizontal one): the
+    // vertical drift is the pitch error times the distance, and with the accelerometer's
+    // attitude the pitch is held far better than vision holds scale and heading, so the
+    // vertical may average the fixes (6.2 m, the noisiest axis) longer.
+    double map_z_rate_sigma_mps_per_sqrt_s = -1.0;
     // The same map frame's scale error and rotation about the vertical against ENU (random
     // walks per square root of a second; 0 = not estimated). Vision's translation scale and
     // heading drift together with the map, so the pose's yaw in its own map cannot be
@@ -119,6 +124,15 @@ struct FastSlamParams {
     // random walk with the second (per square root of a second). GPS selects the right one;
     // without it the cloud is far tighter than the drift of a wrong speed (0 = off).
     double speed_scale_sigma = 0.0, speed_scale_sigma_per_sqrt_s = 0.0;
+    // The same ratio estimated from the frames (with the proposal): each frame's pose step
+    // along the track is the executed distance minus the predicted one, i.e. (k_true - k) D
+    // for the frame interval's commanded distance D, a scalar Kalman measurement of each
+    // particle's k (prior 1 +- the first sigma at reset, random walk with the second per
+    // square root of a second, noise = the prior's along-track variance). The estimated k
+    // scales the commanded speed and the commanded yaw rate (the turn rate is the executed
+    // speed over the turn radius: with 5 % slip a commanded 180 degree turn is 9 degrees
+    // short). Deterministic given the shared pose solution, so copies stay copies. 0 = off.
+    double frame_speed_scale_sigma = 0.0, frame_speed_scale_sigma_per_sqrt_s = 0.0;
     double yaw_rate_sigma_rps = 0.035;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
     double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
@@ -196,6 +210,9 @@ public:
         return std::hypot(1.0 + particles_[cur_][n].frame[4], particles_[cur_][n].frame[5]) - 1.0;
     }
     double particleMapYaw(int n) const { return frameYaw(particles_[cur_][n]); }
+    // Particle n's executed/commanded speed ratio (1 unless speed_scale_sigma or
+    // frame_speed_scale_sigma is set).
+    double particleSpeedScale(int n) const { return particles_[cur_][n].speed_scale; }
     double logWeight(int n) const { return log_w_[n]; }
     // Sets particle n's pose (its pending motion covariance cleared) and log weight.
     void setParticle(int n, const Pose& pose, double log_weight);
@@ -219,6 +236,7 @@ private:
         // Motion noise since the last measurement (optimal_proposal): the proposal's prior.
         Eigen::Matrix<double, 6, 6> pending = Eigen::Matrix<double, 6, 6>::Zero();
         double speed_scale = 1.0;  // executed / commanded speed (speed_scale_sigma)
+        double speed_scale_var = 0.0;  // its variance when estimated from the frames
         // Horizontal map frame against ENU (east, north offset, their rates, scale error s,
         // rotation psi: ENU displacement = ((1 + s) R(psi)) map displacement, linearised as
         // (I + s I + psi J)) and its covariance; the vertical offset and rate in z_offset.
@@ -268,6 +286,11 @@ private:
     // The map frame's yaw is a small-angle state (offset += psi J d): a start heading less
     // certain than this stays in the particles' spread.
     static constexpr double kMaxFrameYawSigmaRad = 0.35;
+    bool frameSpeedScaleOn() const {
+        return params_.optimal_proposal && params_.frame_speed_scale_sigma > 0.0;
+    }
+    // Particle n's speed ratio measured by this frame's pose solution (frame_speed_scale_*).
+    void updateSpeedScale(int n, const PoseSolution& sol);
     bool mapOffsetOn() const {
         return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
                                             params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0 ||
@@ -318,6 +341,7 @@ private:
     uint32_t next_id_ = 1;
     double last_ess_ = 0.0;
     Control last_control_;  // the last predict's command (observeAttitude's turn compensation)
+    double frame_odometry_m_ = 0.0;  // commanded distance since the last frame
     int last_observations_ = 0;
     Health counters_;
 };

@@ -757,6 +757,92 @@ TEST(FastSlam, FrameTemperingScalesTheWeightSpread) {
     EXPECT_GT(tempered.health().ess, plain.health().ess);
 }
 
+// The speed ratio from the frames: the rover executes 95 % of the commanded speed and turn
+// rate (slip); each frame's along-track pose step measures the shortfall, so every particle's
+// ratio converges to 0.95, the predicted turn is scaled with it, and the pose error along the
+// track stays smaller than with the plain command. Without the estimate the ratio stays 1.
+struct SlipRun {
+    double mean_scale = 0, min_scale = 10, max_scale = 0, final_error_m = 0, final_yaw_deg = 0;
+};
+
+SlipRun driveWithSlip(const FastSlamParams& params) {
+    FastSlam f(params);
+    test::SyntheticWorld world(13, -20, 120, -40, 40, 0.08, 40);
+    const double dt = 0.1, slip = 0.95;
+    Pose truth = poseAt(0, 0);
+    f.reset(truth, Eigen::Matrix<double, 6, 1>::Zero());
+    std::vector<Observation> obs;
+    obs.reserve(200);
+    for (int k = 1; k <= 400; ++k) {
+        // 30 s straight, then 10 s of a 0.2 rad/s turn (commanded).
+        const Control u{1.0, k > 300 ? 0.2 : 0.0};
+        truth.position_m += truth.orientation.toRotationMatrix().col(0) * slip * u.speed_mps * dt;
+        truth.orientation = (truth.orientation * Eigen::Quaterniond(Eigen::AngleAxisd(
+                                                     slip * u.yaw_rate_rps * dt, Eigen::Vector3d::UnitZ())))
+                                .normalized();
+        f.predict(u, dt);
+        if (k % 2 == 0) {
+            world.observe(f.params().camera, truth, 1.0, 40.0, 80, obs);
+            f.observe(obs);
+        }
+    }
+    SlipRun r;
+    for (int n = 0; n < f.particleCount(); ++n) {
+        const double s = f.particleSpeedScale(n);
+        r.mean_scale += s / f.particleCount();
+        r.min_scale = std::min(r.min_scale, s);
+        r.max_scale = std::max(r.max_scale, s);
+    }
+    const Estimate e = f.estimate();
+    r.final_error_m = (e.mean.position_m - truth.position_m).head<2>().norm();
+    r.final_yaw_deg = std::remainder(rollPitchYaw(e.mean.orientation)[2] - rollPitchYaw(truth.orientation)[2],
+                                     2 * kPi) * 180 / kPi;
+    return r;
+}
+
+TEST(FastSlam, FramesEstimateTheSpeedRatioAndScaleTheTurn) {
+    FastSlamParams p = smallParams(10);
+    p.position_sigma_m_per_sqrt_s = 0.02;
+    p.speed_sigma_frac = 0.05;
+    const SlipRun plain = driveWithSlip(p);
+    EXPECT_NEAR(plain.mean_scale, 1.0, 1e-12);
+    p.frame_speed_scale_sigma = 0.1;
+    p.frame_speed_scale_sigma_per_sqrt_s = 0.002;
+    const SlipRun est = driveWithSlip(p);
+    std::printf("speed ratio %.4f (%.4f-%.4f), error %.3f m / %.2f deg (plain %.3f m / %.2f deg)\n",
+                est.mean_scale, est.min_scale, est.max_scale, est.final_error_m, est.final_yaw_deg,
+                plain.final_error_m, plain.final_yaw_deg);
+    EXPECT_NEAR(est.mean_scale, 0.95, 0.015);
+    EXPECT_GT(est.min_scale, 0.92);
+    EXPECT_LT(est.max_scale, 0.98);
+    EXPECT_LT(est.final_error_m, plain.final_error_m + 0.05);
+    // The predicted turn is the commanded one times the particle's ratio.
+    FastSlam g(p);
+    g.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(g.predict(Control{1.0, 0.5}, 0.1));
+    EXPECT_NEAR(rollPitchYaw(g.particlePose(0).orientation)[2], 0.05 * g.particleSpeedScale(0), 1e-12);
+}
+
+// The vertical offset's rate walk on its own: -1 follows the horizontal one exactly; a smaller
+// one grows the vertical variance slower and leaves the horizontal alone.
+TEST(FastSlam, VerticalOffsetRateHasItsOwnRandomWalk) {
+    auto grown = [](double z_rate) {
+        FastSlamParams p = smallParams(5);
+        p.map_offset_sigma_m_per_sqrt_s = 0.05;
+        p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
+        p.map_z_rate_sigma_mps_per_sqrt_s = z_rate;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        for (int k = 0; k < 300; ++k) f.predict(Control{1.0, 0.0}, 0.1);
+        return f.estimate().covariance;
+    };
+    const Eigen::Matrix<double, 6, 6> same = grown(-1.0), explicit_same = grown(0.01), slow = grown(0.002);
+    EXPECT_EQ(same(2, 2), explicit_same(2, 2));
+    // 30 s: the rate walk adds q t^3 / 3 to the offset's variance, 0.9 m^2 (0.01) or 0.036 m^2.
+    EXPECT_NEAR(same(2, 2) - slow(2, 2), (0.01 * 0.01 - 0.002 * 0.002) * 30 * 30 * 30 / 3.0, 0.01);
+    EXPECT_EQ(same(0, 0), slow(0, 0));
+}
+
 TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     FastSlam f(smallParams(10));
     uint64_t allocs = 99;
@@ -768,6 +854,8 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
     p.map_scale_sigma_per_sqrt_s = 0.004;
     p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
+    p.frame_speed_scale_sigma = 0.1;
+    p.frame_speed_scale_sigma_per_sqrt_s = 0.002;
     FastSlam g(p);
     allocs = 99;
     runClosedLoop(g, 10.0, &allocs, true);
