@@ -132,6 +132,9 @@ struct FastSlamParams {
     // scales the commanded speed and the commanded yaw rate (the turn rate is the executed
     // speed over the turn radius: with 5 % slip a commanded 180 degree turn is 9 degrees
     // short). Deterministic given the shared pose solution, so copies stay copies. 0 = off.
+    // Only where the frames observe the translation scale: on the simulator's rolling terrain
+    // their along-track step is biased short at every ratio and the estimate runs to its 0.5
+    // clamp (src/slam/README.md, branch slam7), so both shipped configs keep it off.
     double frame_speed_scale_sigma = 0.0, frame_speed_scale_sigma_per_sqrt_s = 0.0;
     double yaw_rate_sigma_rps = 0.035;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
