@@ -36,6 +36,7 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.smoothing_sigma_candidates = c.smoothing_sigma_candidates;
     p.goal_radius_m = c.goal_radius_m;
     p.goal_patience_m = c.goal_patience_m;
+    p.horizon_to_goal = c.horizon_to_goal;
     p.goal.gain_per_s = c.goal_gain_per_s;
     p.goal.vote_variance = c.goal_vote_variance;
     p.slope.model = c.slope_model == "plane" ? SlopeModel::Plane : SlopeModel::ArcPixels;
@@ -83,6 +84,7 @@ void Controller::setTuning(const ControllerParams& p) {
     params_.smoothing_sigma_candidates = p.smoothing_sigma_candidates;
     params_.goal_radius_m = p.goal_radius_m;
     params_.goal_patience_m = p.goal_patience_m;
+    params_.horizon_to_goal = p.horizon_to_goal;
     params_.goal = p.goal;
     params_.vehicle.speed_at_full_duty_mps = p.vehicle.speed_at_full_duty_mps;
     params_.vehicle.duty_deadband = p.vehicle.duty_deadband;
@@ -129,6 +131,7 @@ bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_
     goal_.vote(pose, goal_east_m, goal_north_m, arbiter_, arbiter_.votes(goalId_));
     Votes& sv = arbiter_.votes(slopeId_);
     if (grid) {
+        slope_.setDistanceLeftM(params_.horizon_to_goal ? std::max(0.0, dist - params_.goal_radius_m) : -1.0);
         slope_.vote(*grid, slope_offset_deg, sv);
     } else {
         sv.reset(1.0f);  // no information: every candidate equally good

@@ -214,7 +214,8 @@ void SlopeAvoidance::votePlane(const slope::SlopeGrid& grid, double slope_offset
     const double vetoRoll = params_.veto_roll_deg;
     const double vetoPitch = params_.veto_pitch_deg;
     constexpr int kSteps = 12;
-    const double horizon = std::max(0.0, params_.heading_horizon_s);
+    double horizon = std::max(0.0, params_.heading_horizon_s);
+    if (distance_left_m_ >= 0.0) horizon = std::min(horizon, distance_left_m_ / params_.speed_mps);
     for (int i = 0; i < n; ++i) {
         const auto si = static_cast<size_t>(i);
         const double w = yawRates_[si];
@@ -248,14 +249,19 @@ void SlopeAvoidance::voteArcPixels(const slope::SlopeGrid& grid, double slope_of
     const double vetoPitchTan = std::tan(std::min(params_.veto_pitch_deg, 89.9) * kDegToRad);
     double voteSum = 0.0;
     int voted = 0;
+    // The arcs' pixels are in driving order: stop summing at the goal (setDistanceLeftM).
+    const double limitM = distance_left_m_ >= 0.0 ? distance_left_m_ : std::numeric_limits<double>::infinity();
     for (int i = 0; i < n; ++i) {
         const ArcPixel* px = arcPixels(i);
         const int count = arcPixelCount(i);
         double used = 0.0, rollSum = 0.0, rollMax = 0.0, overRoll = 0.0, overPitch = 0.0;
+        double along = 0.0;
         // Consecutive trajectory pixels mostly share a grid cell: reuse its sine and cosine.
         float lastSlope = std::numeric_limits<float>::quiet_NaN();
         double sa = 0.0, ca = 1.0;
         for (int k = 0; k < count; ++k) {
+            if (along >= limitM) break;
+            along += px[k].length_m;
             float s = 0.0f, conf = 0.0f;
             if (!grid.lookup(px[k].u, px[k].v, s, conf) || static_cast<double>(conf) < params_.min_confidence) continue;
             if (s != lastSlope) {
@@ -275,7 +281,7 @@ void SlopeAvoidance::voteArcPixels(const slope::SlopeGrid& grid, double slope_of
             if (std::abs(sa * px[k].sin_rel) > vetoPitchTan * std::abs(ca)) overPitch += len;
         }
         const auto si = static_cast<size_t>(i);
-        const double total = arcLength_[si];
+        const double total = std::min(arcLength_[si], limitM);
         coverage_[si] = total > 0.0 ? static_cast<float>(used / total) : 0.0f;
         maxRoll_[si] = static_cast<float>(rollMax);
         const bool veto = (overRoll > 0.0 && overRoll >= params_.veto_length_m) ||

@@ -120,6 +120,23 @@ public:
             // The rover's inclinometer (the same that gives the roll offset above).
             ctl.setChassisPitch(pose.pitch_rad * kRadToDeg, true);
             const bool driving = ctl.step(p2, t.e1, t.n1, grid, offset, cmd);
+            if (diag_ && grid && ticks % kSlopeEvery == 0) {
+                // --diag: where the rover is and what the votes said (one line per slope frame).
+                const control::SlopeAvoidance& sa = ctl.slopeAvoidance();
+                const control::Arbiter& arb = ctl.arbiter();
+                int goalIdx = 0;
+                for (int i = 1; i < arb.candidates(); ++i)
+                    if (std::abs(arb.yawRate(i) - ctl.goal().desiredYawRate()) <
+                        std::abs(arb.yawRate(goalIdx) - ctl.goal().desiredYawRate()))
+                        goalIdx = i;
+                std::fprintf(stderr,
+                             "diag t %.1f e %.1f n %.1f yaw %.1f dist %.1f err %.1f roll %.1f chosen %d "
+                             "roll_chosen %.2f goal_idx %d roll_goal %.2f excess %.1f\n",
+                             time, p2.east_m, p2.north_m, p2.yaw_rad * kRadToDeg,
+                             std::hypot(t.e1 - p2.east_m, t.n1 - p2.north_m), ctl.goal().errorRad() * kRadToDeg,
+                             pose.roll_rad * kRadToDeg, ctl.decision().index, static_cast<double>(sa.avgRollDeg(ctl.decision().index)),
+                             goalIdx, static_cast<double>(sa.avgRollDeg(goalIdx)), ctl.excessPathM());
+            }
             if (ctl.reached()) {
                 run.reached = true;
                 break;
@@ -156,10 +173,22 @@ private:
         diagSa_.vote(visualGrid_, 0.0, diagVotes_);
         const double vx = diagSa_.planeGradX(), vy = diagSa_.planeGradY();
         const int vc = diagSa_.planeCells();
+        // The same cells weighed by confidence alone, by the variance term alone, and equally.
+        slope::SlopeGrid alt = visualGrid_;
+        alt.variance_deg2 = cv::Mat();
+        diagSa_.vote(alt, 0.0, diagVotes_);
+        const double cy = diagSa_.planeGradY();
+        alt.variance_deg2 = visualGrid_.variance_deg2;
+        alt.confidence = cv::Mat(visualGrid_.confidence.size(), CV_32F, cv::Scalar(1.0));
+        diagSa_.vote(alt, 0.0, diagVotes_);
+        const double vyv = diagSa_.planeGradY();
+        alt.variance_deg2 = cv::Mat();
+        diagSa_.vote(alt, 0.0, diagVotes_);
+        const double uy = diagSa_.planeGradY();
         trueSlopes(pose);
         diagSa_.vote(truthGrid_, 0.0, diagVotes_);
-        std::fprintf(stderr, "diag gx %.4f %.4f gy %.4f %.4f cells %d %d\n", vx, diagSa_.planeGradX(), vy,
-                     diagSa_.planeGradY(), vc, diagSa_.planeCells());
+        std::fprintf(stderr, "diag gx %.4f %.4f gy %.4f %.4f cells %d %d gy_conf %.4f gy_var %.4f gy_equal %.4f\n", vx,
+                     diagSa_.planeGradX(), vy, diagSa_.planeGradY(), vc, diagSa_.planeCells(), cy, vyv, uy);
     }
     bool diagInit_ = false;
     control::SlopeAvoidance diagSa_;
@@ -263,7 +292,7 @@ int benchControl(const Args& args) {
     double trialsArg = 0.0;
     double goalVar = -1.0, pitchW = -1.0, patience = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
-    double onlyTrial = 0.0;
+    double onlyTrial = 0.0, toGoal = -1.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
         !optionDouble(args, "--slope-weight", -1.0, slopeWeight) ||
@@ -275,6 +304,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--patience-m", -1.0, patience) ||
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
         !optionDouble(args, "--only-trial", 0.0, onlyTrial) ||
+        !optionDouble(args, "--horizon-to-goal", -1.0, toGoal) ||
         !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
         !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
@@ -301,6 +331,7 @@ int benchControl(const Args& args) {
     if (pitchW >= 0.0) cfg.control.pitch_weight = pitchW;
     if (patience >= 0.0) cfg.control.goal_patience_m = patience;
     if (!model.empty()) cfg.control.slope_model = model;
+    if (toGoal >= 0.0) cfg.control.horizon_to_goal = toGoal > 0.0;
     if (cfg.control.slope_weight <= 0.0) {
         std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
                      configPath.c_str());

@@ -142,6 +142,13 @@ public:
         pitch_deg_ = pitch_deg;
         pitch_valid_ = valid;
     }
+    // The distance left to drive (to the goal's radius), metres; < 0 = unlimited. Roll beyond
+    // the goal is never driven, so the prediction stops there: the plane model holds each
+    // candidate for min(heading_horizon_s, distance / speed_mps), the arc-pixel model sums its
+    // arcs up to that length. Near the goal every candidate then predicts about today's roll,
+    // and goal pursuit decides the approach (without it a rover passing a goal that lies on a
+    // side slope turns away from it, along the fall line, and orbits it). Set per tick.
+    void setDistanceLeftM(double m) { distance_left_m_ = m; }
     // Plane model: the gradient of the last fit (rover frame) and the cells it used.
     double planeGradX() const { return plane_gx_; }
     double planeGradY() const { return plane_gy_; }
@@ -162,6 +169,7 @@ private:
     double plane_gx_ = 0.0, plane_gy_ = 0.0;
     double pitch_deg_ = 0.0;
     bool pitch_valid_ = false;
+    double distance_left_m_ = -1.0;
     int plane_cells_ = 0;
     double arc_time_s_ = 0.0;
     std::vector<ArcPixel> pixels_;

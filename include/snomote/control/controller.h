@@ -29,6 +29,9 @@ struct ControllerParams {
     // goal_patience_m), excess the distance driven beyond the progress made towards the goal
     // since it was set (0 = off, the thesis' fixed weight).
     double goal_patience_m = 0.0;
+    // Slope avoidance predicts roll only over the distance left to the goal's radius
+    // (SlopeAvoidance::setDistanceLeftM); false = always the full horizon.
+    bool horizon_to_goal = true;
     GoalPursuitParams goal;
     SlopeAvoidanceParams slope;
     VehicleParams vehicle;

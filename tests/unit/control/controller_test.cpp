@@ -158,6 +158,53 @@ TEST(Controller, SlowsNearTheGoalSoItCannotOrbitIt) {
     EXPECT_NEAR(cmd.speed_mps, c.params().cruise_speed_mps, 1e-9);
 }
 
+// The cross-ray slope a plane z = gx x + gy y (rover frame) shows at every pixel of `cam`.
+slope::SlopeGrid planeGrid(const CameraGeometry& cam, double gx, double gy) {
+    slope::SlopeGrid g;
+    g.allocate(cam.width, cam.height, 8);
+    g.valid.setTo(1);
+    g.confidence.setTo(1.0);
+    for (int r = 0; r < g.rows; ++r) {
+        for (int c = 0; c < g.cols; ++c) {
+            const Eigen::Vector3d d = cam.ray(g.centerX(c) + 0.5, g.centerY(r) + 0.5);
+            const double h = std::hypot(d.x(), d.y());
+            g.slope_deg.at<float>(r, c) = static_cast<float>(std::atan(-gx * d.y() / h + gy * d.x() / h) / kDeg);
+        }
+    }
+    return g;
+}
+
+TEST(Controller, PredictsRollOnlyUpToTheGoalSoItTurnsIn) {
+    // Driving up the fall line of a 12 deg slope, the goal 4 m to the left: turning in puts
+    // the rover across the slope, which the full horizon (6 s, 6 m at 1 m/s) predicts as up to
+    // 12 deg of roll, so slope avoidance keeps it going (nearly) straight past the goal. The
+    // goal is only 1 m beyond its radius, and what lies beyond it is never driven.
+    ControllerParams p = defaults();
+    p.slope.model = SlopeModel::Plane;
+    p.slope.plane_range_m = 12.0;
+    p.slope.heading_horizon_s = 6.0;
+    p.slope.roll_free_deg = 0.0;
+    const CameraGeometry cam;
+    const slope::SlopeGrid g = planeGrid(cam, std::tan(12.0 * kDeg), 0.0);
+    msg::DriveCommand cmd;
+    p.horizon_to_goal = false;
+    Controller full;
+    ASSERT_TRUE(full.init(cam, p));
+    ASSERT_TRUE(full.step({0.0, 0.0, 0.0}, 0.0, 4.0, &g, 0.0, cmd));
+    const double past = full.decision().yaw_rate_rps;
+    p.horizon_to_goal = true;
+    Controller toGoal;
+    ASSERT_TRUE(toGoal.init(cam, p));
+    ASSERT_TRUE(toGoal.step({0.0, 0.0, 0.0}, 0.0, 4.0, &g, 0.0, cmd));
+    const double in = toGoal.decision().yaw_rate_rps;
+    EXPECT_LT(past, 0.5 * p.max_yaw_rate_rps);
+    EXPECT_GT(in, 0.8 * p.max_yaw_rate_rps);
+    // Far from the goal both predict the full horizon: the same decision.
+    ASSERT_TRUE(full.step({0.0, 0.0, 0.0}, 0.0, 100.0, &g, 0.0, cmd));
+    ASSERT_TRUE(toGoal.step({0.0, 0.0, 0.0}, 0.0, 100.0, &g, 0.0, cmd));
+    EXPECT_NEAR(toGoal.decision().yaw_rate_rps, full.decision().yaw_rate_rps, 1e-9);
+}
+
 TEST(Controller, NoHeapAllocationPerTick) {
     Controller c;
     ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));

@@ -327,5 +327,64 @@ TEST(SlopeAvoidance, PlaneModelVetoesSteepHeadingsAndAbstainsWithoutCells) {
     for (int i = 0; i < 21; ++i) EXPECT_FLOAT_EQ(v.value[static_cast<size_t>(i)], 1.0f);
 }
 
+TEST(SlopeAvoidance, PredictsRollOnlyUpToTheGoal) {
+    const CameraGeometry cam = testCamera();
+    Arbiter arb;
+    ASSERT_TRUE(arb.init(21, 0.25));
+    SlopeAvoidanceParams p;
+    p.model = SlopeModel::Plane;
+    p.plane_range_m = 12.0;
+    p.heading_horizon_s = 6.0;
+    p.speed_mps = 0.8;
+    p.roll_max_deg = 20.0;
+    p.roll_free_deg = 0.0;
+    // 12 deg rising straight ahead: on the fall line today (no roll); the hard turns end
+    // across the slope.
+    const slope::SlopeGrid grid = planeGrid(cam, std::tan(12.0 * kDeg), 0.0);
+    Votes v;
+    v.value.assign(21, 0.0f);
+    v.veto.assign(21, 0);
+    SlopeAvoidance full;
+    ASSERT_TRUE(full.init(cam, arb, p));
+    full.vote(grid, 0.0, v);
+    ASSERT_GT(full.avgRollDeg(20), 5.0f);
+    ASSERT_LT(full.avgRollDeg(10), 0.1f);
+    // Further to go than the horizon covers (6 s at 0.8 m/s = 4.8 m): nothing changes.
+    SlopeAvoidance sa;
+    ASSERT_TRUE(sa.init(cam, arb, p));
+    sa.setDistanceLeftM(10.0);
+    sa.vote(grid, 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_FLOAT_EQ(sa.avgRollDeg(i), full.avgRollDeg(i)) << i;
+    // 2.4 m left: the prediction is that of a 3 s horizon.
+    p.heading_horizon_s = 3.0;
+    SlopeAvoidance three;
+    ASSERT_TRUE(three.init(cam, arb, p));
+    three.vote(grid, 0.0, v);
+    sa.setDistanceLeftM(2.4);
+    sa.vote(grid, 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_NEAR(sa.avgRollDeg(i), three.avgRollDeg(i), 1e-4) << i;
+    EXPECT_LT(sa.avgRollDeg(20), 0.6f * full.avgRollDeg(20));
+    // At the goal every candidate predicts today's roll: all votes equal.
+    sa.setDistanceLeftM(0.0);
+    sa.vote(grid, 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_FLOAT_EQ(v.value[static_cast<size_t>(i)], v.value[10]) << i;
+    // The arc-pixel model sums each arc only up to the distance left: none at the goal, so
+    // every arc abstains (vote 1); unlimited again (< 0) it votes as before.
+    p.model = SlopeModel::ArcPixels;
+    p.heading_horizon_s = 6.0;
+    SlopeAvoidance arcs;
+    ASSERT_TRUE(arcs.init(cam, arb, p));
+    const slope::SlopeGrid steep = gridOf(8, [](int, int) { return 10.0; });
+    arcs.vote(steep, 0.0, v);
+    const float unlimited = v.value[10];
+    EXPECT_LT(unlimited, 0.9f);
+    arcs.setDistanceLeftM(0.0);
+    arcs.vote(steep, 0.0, v);
+    for (int i = 0; i < 21; ++i) EXPECT_FLOAT_EQ(v.value[static_cast<size_t>(i)], 1.0f) << i;
+    arcs.setDistanceLeftM(-1.0);
+    arcs.vote(steep, 0.0, v);
+    EXPECT_FLOAT_EQ(v.value[10], unlimited);
+}
+
 }  // namespace
 }  // namespace snomote::control
