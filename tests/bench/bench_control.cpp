@@ -92,6 +92,57 @@ public:
 
     const sim::Terrain& terrain() const { return world_->terrain(); }
 
+    // --calibrate N: the dense estimator's linear gain for this benchmark's 320x240 frames (the
+    // thesis fits one linear gain, 3.2.3; config/sim.toml's calib_gain is for the 640x480
+    // camera): N frames at random poses, none on a trial's path (another seed), the least
+    // squares slope of visual on true over every cell both have within the controller's
+    // plane_range_m, gain = 1 / that slope. Returns the fitted slope (0 on failure).
+    double calibrate(int frames, double range_m) {
+        std::mt19937_64 rng(0xca1b);
+        const sim::Terrain& t = world_->terrain();
+        std::uniform_real_distribution<double> ue(t.minEast() + 60.0, t.maxEast() - 60.0);
+        std::uniform_real_distribution<double> un(t.minNorth() + 60.0, t.maxNorth() - 60.0);
+        std::uniform_real_distribution<double> uh(0.0, 360.0);
+        control::Arbiter arb;
+        arb.init(3, 0.1);
+        control::SlopeAvoidanceParams sp;
+        sp.model = control::SlopeModel::Plane;
+        sp.plane_range_m = range_m;
+        control::SlopeAvoidance sa;  // for its per-cell flat-ground range
+        if (!sa.init(cam_, arb, sp)) return 0.0;
+        double st = 0.0, sv = 0.0, stt = 0.0, stv = 0.0;
+        long n = 0;
+        for (int f = 0; f < frames; ++f) {
+            sim::Rover rover(t, sim::RoverParams::fromConfig(cfg_), ue(rng), un(rng), uh(rng));
+            const sim::Pose& pose = rover.pose();
+            if (!visualSlopes(pose, 100000 + f)) continue;
+            trueSlopes(pose);
+            for (int r = 0; r < visualGrid_.rows; ++r) {
+                for (int c = 0; c < visualGrid_.cols; ++c) {
+                    if (!visualGrid_.valid.at<uint8_t>(r, c) || !truthGrid_.valid.at<uint8_t>(r, c)) continue;
+                    if (visualGrid_.confidence.at<float>(r, c) < static_cast<float>(cfg_.control.min_confidence)) continue;
+                    const Eigen::Vector3d d = cam_.ray(visualGrid_.centerX(c) + 0.5, visualGrid_.centerY(r) + 0.5);
+                    if (d.z() > -1e-3 || cam_.height_m / -d.z() * std::hypot(d.x(), d.y()) > range_m) continue;
+                    const double tv = truthGrid_.slope_deg.at<float>(r, c);
+                    const double vv = visualGrid_.slope_deg.at<float>(r, c);
+                    st += tv;
+                    sv += vv;
+                    stt += tv * tv;
+                    stv += tv * vv;
+                    ++n;
+                }
+            }
+        }
+        if (n < 100) return 0.0;
+        const double k = (stv - st * sv / n) / (stt - st * st / n);
+        if (!(k > 0.1)) return 0.0;
+        dense_params_.calibration.gain /= k;
+        if (!dense_.init(k_.width, k_.height, dense_params_)) return 0.0;
+        std::fprintf(stderr, "control: calibration over %d frames, %ld cells: fit slope %.4f, gain %.4f\n", frames, n, k,
+                     dense_params_.calibration.gain);
+        return k;
+    }
+
     Run drive(const Trial& t, Mode mode, double roll_free_deg) {
         control::ControllerParams p = control::controllerParamsFromConfig(cfg_);
         p.slope.roll_free_deg = roll_free_deg;
@@ -292,7 +343,7 @@ int benchControl(const Args& args) {
     double trialsArg = 0.0;
     double goalVar = -1.0, pitchW = -1.0, patience = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
-    double onlyTrial = 0.0, toGoal = -1.0;
+    double onlyTrial = 0.0, toGoal = -1.0, visualGain = -1.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
         !optionDouble(args, "--slope-weight", -1.0, slopeWeight) ||
@@ -305,6 +356,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
         !optionDouble(args, "--only-trial", 0.0, onlyTrial) ||
         !optionDouble(args, "--horizon-to-goal", -1.0, toGoal) ||
+        !optionDouble(args, "--visual-gain", -1.0, visualGain) ||
         !optionString(args, "--slope-model", "", model) ||
         !optionString(args, "--modes", "direct,true,visual", modes) ||
         !optionString(args, "--knobs", "0,1,3,6,10", knobList) ||
@@ -332,6 +384,9 @@ int benchControl(const Args& args) {
     if (patience >= 0.0) cfg.control.goal_patience_m = patience;
     if (!model.empty()) cfg.control.slope_model = model;
     if (toGoal >= 0.0) cfg.control.horizon_to_goal = toGoal > 0.0;
+    // Diagnostic: the visual map's slopes scaled (slope.calib_gain), to test whether its
+    // under-reading of cross slopes explains the visual runs' extra roll.
+    if (visualGain > 0.0) cfg.slope.calib_gain = visualGain;
     if (cfg.control.slope_weight <= 0.0) {
         std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
                      configPath.c_str());
@@ -342,6 +397,17 @@ int benchControl(const Args& args) {
     if (!ex.init(cfg, err)) {
         std::fprintf(stderr, "control: %s\n", err.c_str());
         return 1;
+    }
+    double calFrames = 0.0;
+    if (!optionDouble(args, "--calibrate", 0.0, calFrames)) return 2;
+    if (calFrames >= 1.0) {
+        const double k = ex.calibrate(static_cast<int>(calFrames), cfg.control.plane_range_m);
+        if (k <= 0.0) {
+            std::fprintf(stderr, "control: calibration failed\n");
+            return 1;
+        }
+        JsonLine("control").add("calibration", true).add("frames", static_cast<int>(calFrames))
+            .add("fit_slope", k).add("gain", cfg.slope.calib_gain / k).print();
     }
     const std::vector<Trial> list = makeTrials(ex.terrain(), trials, static_cast<uint64_t>(cfg.sim.seed) + 101u + static_cast<uint64_t>(seedOffset));
     double sumDirect = 0.0, sumTrue = 0.0, sumVisual = 0.0, pathDirect = 0.0, pathVisual = 0.0;
