@@ -61,6 +61,11 @@ std::string findChromium() {
     return {};
 }
 
+// Headless chromium usually needs 2-10 s per page, but next to the sanitized suite on two
+// loaded cores one screenshot took over 25 s (CI, session 7): a generous bound, not a timing
+// check.
+constexpr int kChromiumTimeoutS = 120;
+
 // Runs argv with stdout and stderr to files, in its own process group; kills the group after
 // `timeout_s`. Returns the exit status (-1 when it had to be killed or could not start).
 int run(const std::vector<std::string>& args, const std::string& out, const std::string& err,
@@ -224,7 +229,7 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
         std::vector<std::string> args = chromiumArgs(chromium, tmp_ + "/profile-" + name);
         args.push_back("--dump-dom");
         args.push_back(url);
-        const int rc = run(args, out, tmp_ + "/" + name + ".err", 25);
+        const int rc = run(args, out, tmp_ + "/" + name + ".err", kChromiumTimeoutS);
         EXPECT_EQ(rc, 0) << readFile(tmp_ + "/" + name + ".err");
         return readFile(out);
     };
@@ -262,7 +267,7 @@ TEST_F(OperatorViewE2E, PageShowsTheAnnotatedFrameAndLiveStatus) {
     args.push_back("--window-size=1280,1200");
     args.push_back("--screenshot=" + shot);
     args.push_back(url);
-    EXPECT_EQ(run(args, tmp_ + "/shot.out", tmp_ + "/shot.err", 25), 0)
+    EXPECT_EQ(run(args, tmp_ + "/shot.out", tmp_ + "/shot.err", kChromiumTimeoutS), 0)
         << readFile(tmp_ + "/shot.err");
     const cv::Mat png = cv::imread(shot, cv::IMREAD_COLOR);
     ASSERT_FALSE(png.empty()) << shot;
