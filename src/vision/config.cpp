@@ -33,6 +33,7 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.cues.texture_band_px = static_cast<int>(h.texture_band_px);
     p.cues.texture_eps = h.texture_eps;
     p.cues.texture_exponent = h.texture_exponent;
+    p.cues.rise_levels = h.rise_levels;
     p.path_extension = h.extension == "path";
     p.path.step_cost = h.path_step_cost;
     p.path.texture_cost = h.path_texture_cost;

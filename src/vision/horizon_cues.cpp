@@ -180,7 +180,8 @@ SegmentScorer::SegmentScorer(cv::Size size)
       col_count_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
       sky_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
       ground_below_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
-      edge_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
+      edge_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)),
+      gray_above_(size.height + 1, size.width, CV_32S, cv::Scalar(0)) {}
 
 bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const CueParams& params) {
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
@@ -203,6 +204,18 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
         int32_t* c = col_count_.ptr<int32_t>(y);
         for (int x = 0; x < w; ++x) c[x] = below[x] + static_cast<int32_t>(g[x] > lo && g[x] < hi);
         below = c;
+    }
+    // The rise cue's column sums of gray from the top (255 x 4096 rows fit an int32).
+    rise_ = params.rise_levels > 0.0;
+    if (rise_) {
+        int32_t* above = gray_above_.ptr<int32_t>(0);
+        std::fill(above, above + w, 0);
+        for (int y = 0; y < size_.height; ++y) {
+            const uint8_t* g = gray.ptr<uint8_t>(y);
+            int32_t* c = gray_above_.ptr<int32_t>(y + 1);
+            for (int x = 0; x < w; ++x) c[x] = above[x] + g[x];
+            above = c;
+        }
     }
     return true;
 }
@@ -433,6 +446,44 @@ float SegmentScorer::weightTexture(Segment& s) const {
     return clampWeight(std::pow(ratio, params_.texture_exponent), params_.weight_floor);
 }
 
+float SegmentScorer::weightRise(Segment& s) const {
+    // Eq. 13 asks the band above a segment to differ from the seed, which the gray fogged
+    // terrain above a crest and the dark base of a cloud do more than the overcast sky just
+    // above the horizon, nearly the seed's white (src/vision/README.md, branch horizon8).
+    // What the sky has and those do not: nothing brighter above it. Above a crest the column
+    // goes on up through the terrain into the brighter sky, above a cloud's base into the sky
+    // around the cloud; above the horizon it is sky all the way (which darkens upward or
+    // holds). So the weight falls with how much brighter the whole column above is than the
+    // band A right above the segment; a darker column above (clouds over the horizon, a
+    // darker sky over sunlit snow) costs nothing. Measured on the per-frame candidates, the
+    // true horizon has the lower rise in 76-87 % of the wrongly seeded frames of three
+    // scenarios and 96 % of the real ones.
+    s.rise = 0.0F;
+    if (!rise_) return 1.0F;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
+    const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
+    const int gap = params_.band_gap_px;
+    const int hb = params_.band_height_px;
+    const int h = size_.height;
+    int64_t sum_band = 0, n_band = 0, sum_col = 0, n_col = 0;
+    for (int x = x0; x <= x1; ++x) {
+        const int r = static_cast<int>(std::floor(s.rowAt(static_cast<float>(x))));
+        // Band A: rows [r - gap - hb + 1, r - gap + 1); the column: rows [0, r - gap + 1).
+        const int a1 = std::clamp(r - gap + 1, 0, h);
+        const int a0 = std::clamp(r - gap - hb + 1, 0, h);
+        const int32_t top = gray_above_.ptr<int32_t>(a1)[x];
+        sum_band += top - gray_above_.ptr<int32_t>(a0)[x];
+        n_band += a1 - a0;
+        sum_col += top;
+        n_col += a1;
+    }
+    if (n_band == 0 || n_col == 0) return 1.0F;  // no band above: no evidence either way
+    const double rise = static_cast<double>(sum_col) / static_cast<double>(n_col) -
+                        static_cast<double>(sum_band) / static_cast<double>(n_band);
+    s.rise = static_cast<float>(rise);
+    return clampWeight(std::exp(-std::max(0.0, rise) / params_.rise_levels), params_.weight_floor);
+}
+
 void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
     s.w_len = weightLength(s);
     s.w_below = weightBelow(s);
@@ -441,7 +492,9 @@ void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {
     s.w_dist = weightDistance(s, predicted);
     s.w_region = weightRegion(s);
     s.w_texture = weightTexture(s);
-    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region * s.w_texture;
+    s.w_rise = weightRise(s);
+    s.weight = s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist * s.w_region * s.w_texture *
+               s.w_rise;
 }
 
 namespace {

@@ -322,9 +322,82 @@ class SimSource : public FrameSource {
     sim::GroundTruth truth_;
 };
 
+// --candidates FILE: every HL candidate of every frame with its weights and raw intensity
+// features of the working image around it, one CSV row each, to measure a new cue's
+// separation offline before it becomes a weight.
+void writeCandidates(std::FILE* out, const std::string& dataset, const std::string& name,
+                     double err_pct, const cv::Mat& truth, const vision::HorizonDetector& hl) {
+    const cv::Mat& w = hl.workImage();
+    const double sc = hl.workScale();
+    std::vector<int> top(static_cast<size_t>(w.cols), 0);
+    for (int xw = 0; xw < w.cols; ++xw) {
+        const int xf = std::clamp(static_cast<int>((xw + 0.5) / sc), 0, truth.cols - 1);
+        int yt = 0;
+        while (yt < truth.rows && truth.at<uint8_t>(yt, xf) == 0) ++yt;
+        top[static_cast<size_t>(xw)] = yt;
+    }
+    // Mean gray of rows [yc + d0, yc + d1) over the segment's columns (d < 0: above).
+    auto band = [&](const vision::Segment& c, int d0, int d1) {
+        double sum = 0.0;
+        int n = 0;
+        for (int x = std::max(0, static_cast<int>(std::ceil(c.a.x)));
+             x <= std::min(w.cols - 1, static_cast<int>(c.b.x)); ++x) {
+            const int yc = static_cast<int>(std::lround(c.rowAt(static_cast<float>(x))));
+            for (int y = std::max(0, yc + d0); y < std::min(w.rows, yc + d1); ++y) {
+                sum += w.at<uint8_t>(y, x);
+                ++n;
+            }
+        }
+        return n > 0 ? sum / n : -1.0;
+    };
+    // Mean absolute row-to-row difference in the column from the image top down to the
+    // segment (minus 2 rows), and the share of those columns' rows.
+    auto colAbove = [&](const vision::Segment& c, double& vdiff, double& mean_above) {
+        double sd = 0.0, sm = 0.0;
+        int nd = 0, nm = 0;
+        for (int x = std::max(0, static_cast<int>(std::ceil(c.a.x)));
+             x <= std::min(w.cols - 1, static_cast<int>(c.b.x)); ++x) {
+            const int yc = static_cast<int>(std::lround(c.rowAt(static_cast<float>(x))));
+            for (int y = 0; y < std::min(w.rows, yc - 2); ++y) {
+                sm += w.at<uint8_t>(y, x);
+                ++nm;
+                if (y > 0) {
+                    sd += std::abs(int(w.at<uint8_t>(y, x)) - int(w.at<uint8_t>(y - 1, x)));
+                    ++nd;
+                }
+            }
+        }
+        vdiff = nd > 0 ? sd / nd : -1.0;
+        mean_above = nm > 0 ? sm / nm : -1.0;
+    };
+    const auto& cands = hl.candidates();
+    for (size_t i = 0; i < cands.size(); ++i) {
+        const vision::Segment& c = cands[i];
+        double dev = 0.0;
+        int n = 0;
+        for (int xw = static_cast<int>(std::ceil(c.a.x)); xw <= static_cast<int>(c.b.x); ++xw) {
+            const int xc = std::clamp(xw, 0, w.cols - 1);
+            dev += std::abs(top[static_cast<size_t>(xc)] * sc - static_cast<double>(c.rowAt(static_cast<float>(xw))));
+            ++n;
+        }
+        const bool is_true = n > 0 && dev / n < 2.0;
+        double vdiff = 0.0, mabove = 0.0;
+        colAbove(c, vdiff, mabove);
+        std::fprintf(out,
+                     "%s,%s,%.3f,%zu,%d,%.1f,%.1f,%.1f,%.1f,%.6g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,"
+                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.3f,%.2f\n",
+                     dataset.c_str(), name.c_str(), err_pct, i, is_true ? 1 : 0, double(c.a.x),
+                     double(c.a.y), double(c.b.x), double(c.b.y), double(c.weight), double(c.w_len),
+                     double(c.w_below), double(c.w_above), double(c.w_column), double(c.w_dist),
+                     double(c.w_texture), double(c.rho_above), double(c.rho_below),
+                     band(c, -7, -1), band(c, -19, -7), band(c, -40, -19), band(c, 2, 8),
+                     band(c, -2, -1), band(c, 2, 3), band(c, -4, -3), band(c, 4, 5), vdiff, mabove);
+    }
+}
+
 int runDataset(const std::string& dataset, FrameSource& source,
                const std::vector<std::string>& methods, const std::string& dump_dir,
-               const core::Config& cfg, bool per_frame) {
+               const core::Config& cfg, bool per_frame, std::FILE* cand_out) {
     std::fprintf(stderr, "horizon: %s: %d frames\n", dataset.c_str(), source.count());
     const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
     const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
@@ -431,6 +504,8 @@ int runDataset(const std::string& dataset, FrameSource& source,
                                  double(c[k].w_region), double(c[k].w_texture),
                                  double(c[k].rho_above), double(c[k].rho_below));
             }
+            if (cand_out && m == "HL")
+                writeCandidates(cand_out, dataset, f.name, s.errors.back(), f.truth, *seg.hl);
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
                 writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl);
@@ -556,6 +631,19 @@ int benchHorizon(const Args& args) {
         std::fprintf(stderr, "horizon: overrides:\n%s", overrides.c_str());
     }
     const bool per_frame = hasFlag(args, "--per-frame");
+    std::string cand_path;
+    if (!optionString(args, "--candidates", "", cand_path)) return 2;
+    std::FILE* cand_out = nullptr;
+    if (!cand_path.empty()) {
+        cand_out = std::fopen(cand_path.c_str(), "w");
+        if (!cand_out) {
+            std::fprintf(stderr, "horizon: cannot write %s\n", cand_path.c_str());
+            return 1;
+        }
+        std::fprintf(cand_out,
+                     "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
+                     "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above\n");
+    }
     std::string sim_truth;
     if (!optionString(args, "--sim-truth", "land", sim_truth) ||
         (sim_truth != "land" && sim_truth != "terrain")) {
@@ -573,7 +661,7 @@ int benchHorizon(const Args& args) {
             rc = 1;
             continue;
         }
-        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame);
+        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out);
     }
     for (const Dataset& ds : datasets) {
         int missing = 0;
@@ -590,8 +678,9 @@ int benchHorizon(const Args& args) {
         if (limit > 0 && static_cast<double>(frames.size()) > limit)
             frames.resize(static_cast<size_t>(limit));
         FolderSource src(std::move(frames), force);
-        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame);
+        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out);
     }
+    if (cand_out) std::fclose(cand_out);
     return rc;
 }
 

@@ -116,6 +116,8 @@ class HorizonDetector {
     // The seed region, in frame pixels.
     const Trapezoid& seedRegion() const { return seed_full_; }
     double workScale() const { return scale_; }  // working pixels per frame pixel
+    // The blurred working-resolution image the weights of the last frame read (CV_8UC1).
+    const cv::Mat& workImage() const { return blurred_; }
     const HorizonParams& params() const { return params_; }
 
   private:

@@ -69,6 +69,8 @@ struct Segment {
     float w_texture = 1.0F;  // texture contrast across the segment (edge densities rho_A, rho_B)
     float rho_above = 0.0F;  // edge pixels per pixel in the band above (rho_A)
     float rho_below = 0.0F;  // the same below (rho_B)
+    float w_rise = 1.0F;     // no brighter sky above a darker band (W_rise)
+    float rise = 0.0F;       // mean gray of the column above minus that of band A
     float weight = 0.0F;     // their product
     float length() const;
     float slope() const;            // dy/dx
@@ -112,6 +114,11 @@ struct CueParams {
     int texture_band_px = 12;
     double texture_eps = 0.01;
     double texture_exponent = 0.5;
+    // Rise cue: with m_col the mean gray of the segment's columns from the image top down to
+    // band A (eq. 13's band) and m_A that of band A, W_rise = exp(-max(0, m_col - m_A) /
+    // rise_levels): above a crest lies darker terrain under the brighter sky, above the
+    // horizon the sky itself. rise_levels <= 0 = off (W_rise = 1).
+    double rise_levels = 0.0;
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and
@@ -153,6 +160,8 @@ class SegmentScorer {
     float weightRegion(const Segment& s) const;  // split cue, not in the thesis
     // Texture cue, not in the thesis; also stores rho_A and rho_B in `s`.
     float weightTexture(Segment& s) const;
+    // Rise cue, not in the thesis; also stores m_col - m_A in `s.rise`.
+    float weightRise(Segment& s) const;
     // Quartiles of the band below (below = true) or above the segment; false when the band
     // lies outside the image.
     bool bandQuartiles(const Segment& s, bool below, Quartiles& out) const;
@@ -164,6 +173,8 @@ class SegmentScorer {
     cv::Mat sky_above_;     // CV_32S (rows+1) x cols: sky-like pixels in rows 0..y-1
     cv::Mat ground_below_;  // CV_32S (rows+1) x cols: ground-like pixels in rows y..rows-1
     cv::Mat edge_above_;    // CV_32S (rows+1) x cols: edge pixels in rows 0..y-1
+    cv::Mat gray_above_;    // CV_32S (rows+1) x cols: sum of gray in rows 0..y-1
+    bool rise_ = false;
     bool edges_ = false;
     std::array<uint8_t, 256> sky_lut_{};
     bool regions_ = false;

@@ -24,9 +24,9 @@ class AllocTest : public ::testing::Test {
 // HL's per-frame call allocates nothing: its front end (area reduction, Gaussian, Canny) is
 // hand-written into buffers the constructor allocates; so is everything after it.
 TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
-    // The greedy search, the shortest path after it, and the greedy search with the seed
-    // re-ranking (five trial extensions per frame).
-    for (const int mode : {0, 1, 2})
+    // The greedy search, the shortest path after it, the greedy search with the seed
+    // re-ranking (five trial extensions per frame), and with the rise cue.
+    for (const int mode : {0, 1, 2, 3})
     for (const cv::Size size : {cv::Size(640, 480), cv::Size(480, 480), cv::Size(320, 240)}) {
         const cv::Mat a = test::scene(
             size, [&](double x) { return 0.42 * size.height + 0.1 * x; }, 200, 2, 120, 8, 1);
@@ -36,6 +36,7 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
         HorizonParams params;
         params.path_extension = mode == 1;
         params.rerank_count = mode == 2 ? 5 : 0;
+        params.cues.rise_levels = mode == 3 ? 16.0 : 0.0;
         HorizonDetector det(params, size);
         const HorizonLine pred{0.5 * size.height, 0.0};
         det.detect(b, pred);

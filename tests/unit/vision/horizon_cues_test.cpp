@@ -309,11 +309,66 @@ TEST_F(WeightsTest, TextureIsTheEdgeDensityContrastAcrossTheSegment) {
     EXPECT_FLOAT_EQ(scorer_.weightTexture(crest), 1.0F);
 }
 
+TEST_F(WeightsTest, RiseIsHowMuchBrighterTheColumnAboveIsThanBandA) {
+    // Sky 200 in rows 0..59 over terrain 100 below: a horizon at row 60 and two "crests" in
+    // the terrain, with the brighter sky above their darker band A.
+    cv::Mat img(size_, CV_8UC1, cv::Scalar(100));
+    img.rowRange(0, 60).setTo(200);
+    CueParams p = params_;
+    p.rise_levels = 16.0;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    // Row 100: band A rows 93..98 (100), the column rows 0..98: 60 x 200 + 39 x 100.
+    Segment crest = seg(50, 100, 150, 100);
+    const double rise100 = (60.0 * 200.0 + 39.0 * 100.0) / 99.0 - 100.0;
+    EXPECT_NEAR(scorer_.weightRise(crest), std::exp(-rise100 / 16.0), 1e-5);
+    EXPECT_NEAR(crest.rise, rise100, 1e-4);
+    // Row 70: band A rows 63..68, the column rows 0..68: a larger rise, a lower weight.
+    Segment near = seg(50, 70, 150, 70);
+    const double rise70 = (60.0 * 200.0 + 9.0 * 100.0) / 69.0 - 100.0;
+    // exp(-87 / 16) = 0.0044 is under the floor (0.02).
+    EXPECT_FLOAT_EQ(scorer_.weightRise(near), static_cast<float>(p.weight_floor));
+    EXPECT_NEAR(near.rise, rise70, 1e-4);
+    // The horizon (row 61: band A rows 54..59) and a cloud edge in the sky (row 30): sky all
+    // the way up, no rise.
+    Segment horizon = seg(50, 61, 150, 61);
+    EXPECT_FLOAT_EQ(scorer_.weightRise(horizon), 1.0F);
+    EXPECT_NEAR(horizon.rise, 0.0, 1e-6);
+    Segment cloud = seg(50, 30, 150, 30);
+    EXPECT_FLOAT_EQ(scorer_.weightRise(cloud), 1.0F);
+    // A tilted segment pools its columns: x 0..10 at rows 100..110, band A rows r-7..r-2.
+    Segment tilted = seg(0, 100, 10, 110);
+    double col = 0.0, n_col = 0.0;
+    for (int r = 100; r <= 110; ++r) {
+        col += 60.0 * 200.0 + (r - 1 - 60) * 100.0;
+        n_col += r - 1;
+    }
+    EXPECT_NEAR(scorer_.weightRise(tilted), std::exp(-(col / n_col - 100.0) / 16.0), 1e-5);
+    // A darker column above (clouds over the horizon, a dark sky over bright snow) costs
+    // nothing: the same scene upside down.
+    cv::Mat flipped;
+    cv::flip(img, flipped, 0);  // terrain 100 in rows 0..179, 200 below
+    ASSERT_TRUE(scorer_.setFrame(flipped, seed_, p));
+    Segment dark_above = seg(50, 200, 150, 200);  // band A rows 193..198 (200)
+    EXPECT_FLOAT_EQ(scorer_.weightRise(dark_above), 1.0F);
+    EXPECT_LT(dark_above.rise, -50.0F);
+    // At the top there is no band A: no evidence, neutral.
+    Segment top = seg(50, 0, 150, 0);
+    EXPECT_FLOAT_EQ(scorer_.weightRise(top), 1.0F);
+    // The floor bounds it; rise_levels 0 turns it off.
+    p.rise_levels = 1.0;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    EXPECT_FLOAT_EQ(scorer_.weightRise(crest), static_cast<float>(p.weight_floor));
+    p.rise_levels = 0.0;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    EXPECT_FLOAT_EQ(scorer_.weightRise(crest), 1.0F);
+    EXPECT_FLOAT_EQ(crest.rise, 0.0F);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});
     EXPECT_FLOAT_EQ(s.weight, s.w_len * s.w_below * s.w_above * s.w_column * s.w_dist *
-                                  s.w_region * s.w_texture);
+                                  s.w_region * s.w_texture * s.w_rise);
     Segment sky = seg(40, 50, 200, 50);
     scorer_.score(sky, HorizonLine{99.5, 0.0});
     EXPECT_GT(s.weight, 5.0F * sky.weight);
