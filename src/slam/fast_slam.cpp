@@ -216,6 +216,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
                                     static_cast<int>(s.camera_height_px), s.camera_forward_m,
                                     s.camera_up_m, s.camera_pitch_down_deg * kDegToRad);
     p.init_inverse_depth_sigma_frac = s.init_inverse_depth_sigma_frac;
+    p.init_ground_tilt_sigma_rad = s.init_ground_tilt_sigma_deg * kDegToRad;
     p.infinity_inverse_depth_sigma_per_m = s.infinity_inverse_depth_sigma_per_m;
     p.max_init_depth_m = s.max_init_depth_m;
     p.cull_behind_m = s.cull_behind_m;
@@ -251,6 +252,8 @@ FastSlam::FastSlam(const FastSlamParams& params)
     lm_status_.assign(m, 0);
     const size_t k = static_cast<size_t>(params_.max_observations);
     obs_.resize(k);
+    diag_range_in_.assign(k, std::numeric_limits<float>::quiet_NaN());
+    diag_range_.assign(k, std::numeric_limits<float>::quiet_NaN());
     cell_items_.resize(k);
     taken_.assign(k, 0);
     assoc_lm_.assign(m, 0);
@@ -478,6 +481,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
             ++counters_.observations_dropped;
             continue;
         }
+        if (diag_ranges_set_) diag_range_[static_cast<size_t>(valid)] = diag_range_in_[static_cast<size_t>(k)];
         obs_[valid++] = o;
     }
     count = valid;
@@ -485,6 +489,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
     buildGrid(count);
     share_owner_ = -1;
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
+    diag_ranges_set_ = false;
     frame_odometry_m_ = 0.0;
     // Every particle drew its own pose sample.
     clearTwins();
@@ -500,6 +505,14 @@ bool FastSlam::observe(std::span<const Observation> features) {
     finishUpdate(params_.max_frame_log_weight_drop);
     counters_.frame_resamples += counters_.resamples - resamples;
     return true;
+}
+
+void FastSlam::setDiagnosticTrueRanges(std::span<const float> range_m) {
+    const size_t n = std::min(range_m.size(), diag_range_in_.size());
+    std::copy_n(range_m.begin(), n, diag_range_in_.begin());
+    std::fill(diag_range_in_.begin() + static_cast<std::ptrdiff_t>(n), diag_range_in_.end(),
+              std::numeric_limits<float>::quiet_NaN());
+    diag_ranges_set_ = true;
 }
 
 void FastSlam::removeLandmark(int n, int index) {
@@ -691,6 +704,7 @@ void FastSlam::observeParticle(int n, int count) {
     LandmarkInitParams ip;
     ip.pixel_sigma_px = params_.pixel_sigma_px;
     ip.inverse_depth_sigma_frac = params_.init_inverse_depth_sigma_frac;
+    ip.ground_tilt_sigma_rad = params_.init_ground_tilt_sigma_rad;
     ip.infinity_inverse_depth_sigma_per_m = params_.infinity_inverse_depth_sigma_per_m;
     ip.max_depth_m = params_.max_init_depth_m;
     int created = 0;
@@ -712,6 +726,14 @@ void FastSlam::observeParticle(int n, int count) {
         lm.y = init.y;
         lm.ray = init.ray;
         lm.covariance = init.covariance;
+        if (diag_ranges_set_ && std::isfinite(diag_range_[static_cast<size_t>(k)]) &&
+            diag_range_[static_cast<size_t>(k)] > 0.0f) {
+            // Bench-only diagnostic (setDiagnosticTrueRanges): the true range, 2 % sigma.
+            lm.y[2] = 1.0 / static_cast<double>(diag_range_[static_cast<size_t>(k)]);
+            lm.covariance.row(2).setZero();
+            lm.covariance.col(2).setZero();
+            lm.covariance(2, 2) = std::pow(0.02 * lm.y[2], 2);
+        }
         lm.descriptor = obs_[k].descriptor;
         lm.id = next_id_++;
         refs[p.count].slot = slot;

@@ -174,6 +174,21 @@ LandmarkInit initialiseInverseDepth(const CameraModel& camera, const Eigen::Matr
         out.y[2] = 1.0 / depth;
         const double s = params.inverse_depth_sigma_frac * out.y[2];
         out.covariance(2, 2) = s * s;
+        if (params.ground_tilt_sigma_rad > 0.0) {
+            // rho = -(n . u) / (n . c), u the unit ray, c = x_c - ground point; the normal
+            // tilted by e (a unit vector in the plane) times delta changes rho by
+            // delta (-(e . u) / (n . c) + (n . u)(e . c) / (n . c)^2).
+            const Eigen::Vector3d u = d / std::sqrt(n2);
+            const Eigen::Vector3d c = x_c - ground_point;
+            const double nu = ground_normal.dot(u), nc = ground_normal.dot(c);
+            const Eigen::Vector3d any = std::abs(ground_normal.x()) < 0.9 ? Eigen::Vector3d::UnitX()
+                                                                          : Eigen::Vector3d::UnitY();
+            const Eigen::Vector3d e1 = ground_normal.cross(any).normalized();
+            const Eigen::Vector3d e2 = ground_normal.cross(e1);
+            const double g1 = -e1.dot(u) / nc + nu * e1.dot(c) / (nc * nc);
+            const double g2 = -e2.dot(u) / nc + nu * e2.dot(c) / (nc * nc);
+            out.covariance(2, 2) += (g1 * g1 + g2 * g2) * params.ground_tilt_sigma_rad * params.ground_tilt_sigma_rad;
+        }
     } else {
         out.y[2] = 0.0;
         out.at_infinity = true;

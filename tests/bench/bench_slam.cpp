@@ -17,6 +17,8 @@
 // with the truth, the best particle's map pose and map frame (the map's drift). --no-gps: no
 // fixes reach the filter (vision + odometry + accelerometer dead reckoning: the map's drift).
 // --oracle-odometry: the executed speed and yaw rate instead of the command (error budget).
+// --diag-true-init-depth: new landmarks start at the simulator's true range of their feature
+// (FastSlam::setDiagnosticTrueRanges; isolates the ground-plane initialisation, never a result).
 #include <time.h>
 
 #include <algorithm>
@@ -60,6 +62,7 @@ int benchSlam(const Args& args) {
     // --oracle-odometry: the filter gets the executed speed and yaw rate (slip included)
     // instead of the command: the error budget's "perfect odometry" term, never a result.
     bool oracle_odometry = false;
+    bool true_init_depth = false;  // --diag-true-init-depth (error budget only)
     std::string overrides;
     std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
@@ -81,6 +84,7 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--no-vision") vision = false;
         else if (args[i] == "--no-gps") gps_on = false;
         else if (args[i] == "--oracle-odometry") oracle_odometry = true;
+        else if (args[i] == "--diag-true-init-depth") true_init_depth = true;
         else if (args[i] == "--oracle-pose") oracle = true;
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
@@ -188,6 +192,7 @@ int benchSlam(const Args& args) {
     vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), frame_size);
     features::CornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size);
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
+    std::vector<float> true_range(obs.size());
     std::FILE* diag = nullptr;
     if (!diag_path.empty()) {
         diag = std::fopen(diag_path.c_str(), "w");
@@ -294,6 +299,14 @@ int benchSlam(const Args& args) {
                 tp.position_m = world->framePose().position_enu;
                 tp.orientation = world->framePose().orientation;
                 for (int k = 0; k < filter.particleCount(); ++k) filter.setParticle(k, tp, 0.0);
+            }
+            if (true_init_depth) {
+                for (size_t k = 0; k < n; ++k) {
+                    const int col = std::clamp(static_cast<int>(std::lround(obs[k].u_px)), 0, truth.range_m.cols - 1);
+                    const int row = std::clamp(static_cast<int>(std::lround(obs[k].v_px)), 0, truth.range_m.rows - 1);
+                    true_range[k] = truth.range_m.at<float>(row, col);
+                }
+                filter.setDiagnosticTrueRanges(std::span<const float>(true_range.data(), n));
             }
             if (vision) filter.observe(std::span<const slam::Observation>(obs.data(), n));
             slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -407,6 +420,9 @@ int benchSlam(const Args& args) {
         .add("accel_pitch_rms_deg", accel_updates ? std::sqrt(accel_sp / accel_updates) : 0.0)
         .add("gps", gps_on)
         .add("oracle_odometry", oracle_odometry)
+        .add("true_init_depth", true_init_depth)
+        .add("frames_hz", frames_hz)
+        .add("width_px", width)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)
         .add("seed", static_cast<double>(cfg.slam.seed))

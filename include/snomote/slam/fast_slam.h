@@ -141,6 +141,10 @@ struct FastSlamParams {
     double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
     CameraModel camera;
     double init_inverse_depth_sigma_frac = 0.5;
+    // Terrain ahead tilted against the plane under the rover (rolling ground): a shallow ray's
+    // intersection moves far for a small tilt, so its inverse-depth sigma gets
+    // |d rho / d tilt| * this (LandmarkInitParams::ground_tilt_sigma_rad).
+    double init_ground_tilt_sigma_rad = 0.0;
     double infinity_inverse_depth_sigma_per_m = 0.02;
     double max_init_depth_m = 200.0;
     double cull_behind_m = 3.0;
@@ -192,6 +196,13 @@ public:
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);
+
+    // Bench-only diagnostic, never the daemon's path: the true range (m, camera centre to the
+    // surface point; NaN = unknown) of each feature of the next observe() call, in its order.
+    // New landmarks from those features start at that range with a small inverse-depth sigma
+    // instead of on the ground plane (eq. 42-46), which isolates the initialisation's share of
+    // the map's drift. Consumed by the next observe(); at most max_observations are kept.
+    void setDiagnosticTrueRanges(std::span<const float> range_m);
 
     Estimate estimate() const;
     Health health() const;
@@ -331,6 +342,9 @@ private:
     PoseSolution share_solution_;
     // Per-frame feature grid (counting sort of features into cells) and per-particle marks.
     std::vector<Observation> obs_;
+    // setDiagnosticTrueRanges: per input feature, then per kept feature (obs_ order).
+    std::vector<float> diag_range_in_, diag_range_;
+    bool diag_ranges_set_ = false;
     std::vector<uint32_t> cell_start_, cell_items_, taken_;
     // Per-particle frame scratch: associated (landmark index, feature) pairs, removal marks.
     std::vector<int> assoc_lm_, assoc_obs_;

@@ -69,6 +69,12 @@ struct LandmarkInit {
 struct LandmarkInitParams {
     double pixel_sigma_px = 1.5;
     double inverse_depth_sigma_frac = 0.5;     // ground-plane landmarks
+    // 1-sigma tilt of the true terrain against the ground plane (isotropic, about both axes
+    // in the plane): adds (d rho / d tilt)^2 sigma^2 to the inverse-depth variance, which for a
+    // ray at elevation alpha below the plane is about (cos alpha / h)^2 sigma^2 (h = camera
+    // height over the plane): shallow rays, whose intersection a small tilt moves far, get an
+    // inverse-depth sigma near their value instead of a fixed fraction of it.
+    double ground_tilt_sigma_rad = 0.0;
     double infinity_inverse_depth_sigma_per_m = 0.02;
     double max_depth_m = 200.0;                // farther ground intersections go to infinity
 };

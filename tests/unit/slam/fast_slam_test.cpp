@@ -132,6 +132,34 @@ TEST(FastSlam, LandmarkEkfConvergesFromKnownStraightPath) {
     EXPECT_LT((out[0].position_m - world.points[0]).norm(), 3.0 * out[0].sigma_m + 0.05);
 }
 
+// The bench-only diagnostic: the ranges given for the next frame replace the ground plane's
+// depth of its new landmarks (the point in the 0.3 m dip starts at its true 20.2 m, not the
+// plane's 12.6 m), and only for that frame.
+TEST(FastSlam, DiagnosticTrueRangesReplaceThePlaneDepthForOneFrame) {
+    FastSlamParams p = smallParams(1);
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    test::SyntheticWorld world(3, 0, 0, 0, 0, 0.0, 0);
+    world.add(Eigen::Vector3d(20.0, 3.0, -0.3));
+    std::vector<Observation> obs;
+    const Pose pose = poseAt(0, 0);
+    ASSERT_EQ(world.observe(p.camera, pose, 1.0, 100.0, 10, obs), 1u);
+    const Eigen::Vector3d x_c = p.camera.t_body_m;
+    const float range = static_cast<float>((world.points[0] - x_c).norm());
+    f.setDiagnosticTrueRanges(std::span<const float>(&range, 1));
+    ASSERT_TRUE(f.observe(obs));
+    ASSERT_EQ(f.landmarkCount(0), 1);
+    const Landmark& lm = f.pool()[f.landmarkSlot(0, 0)];
+    EXPECT_NEAR(lm.y[2], 1.0 / static_cast<double>(range), 1e-6);
+    EXPECT_NEAR(std::sqrt(lm.covariance(2, 2)), 0.02 * lm.y[2], 1e-9);
+    EXPECT_LT((landmarkPoint(f, 0, 0) - world.points[0]).norm(), 0.15);  // the pixel's ray, not the point's exact direction
+    // The next frame (a new filter state, same feature seen as new) is back on the plane.
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(f.observe(obs));
+    ASSERT_EQ(f.landmarkCount(0), 1);
+    EXPECT_GT((landmarkPoint(f, 0, 0) - world.points[0]).norm(), 6.0);
+}
+
 TEST(FastSlam, GpsWeightsParticlesByEnuDistanceAndResamples) {
     FastSlam f(smallParams(3));
     f.setParticle(0, poseAt(0, 0), 0.0);

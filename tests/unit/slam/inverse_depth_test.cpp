@@ -132,6 +132,58 @@ TEST(InverseDepth, GroundPlaneInitialisationHandComputed) {
     EXPECT_NEAR(std::sqrt(init.covariance(1, 1)), 1.5 / 500 / std::cos(kPi / 4), 1e-5);
 }
 
+// The ground-tilt term (init_ground_tilt_sigma_deg): 45 degree ray from 1 m up meets the
+// plane at rho = 1 / sqrt(2); a plane tilted by delta about the y axis (normal (sin d, 0, cos d))
+// moves it to (1 - tan delta) / sqrt(2), so d rho / d delta = -1 / sqrt(2), and tilts about the
+// ray's own vertical plane's normal (x axis) do not move it: the added variance is sigma^2 / 2.
+TEST(InverseDepth, GroundTiltSigmaHandComputed) {
+    const CameraModel cam = CameraModel::mounted(500, 500, 320, 240, 640, 480, 0, 1.0, kPi / 4);
+    const Eigen::Vector3d x_c(0, 0, 1);
+    LandmarkInitParams p;
+    p.ground_tilt_sigma_rad = 0.1;
+    const LandmarkInit init = initialiseInverseDepth(cam, cam.r_body_cam, x_c, Eigen::Vector2d(320, 240),
+                                                     Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), p);
+    const double rho = 1.0 / std::sqrt(2.0);
+    EXPECT_NEAR(init.y[2], rho, 1e-12);
+    EXPECT_NEAR(init.covariance(2, 2), std::pow(p.inverse_depth_sigma_frac * rho, 2) + 0.01 / 2.0, 1e-12);
+}
+
+// Against finite differences of the intersection over tilts of the plane's normal about two
+// horizontal axes, for a shallow and a steep ray of a camera 0.45 m up on a rover that is
+// itself pitched: the shallow ray's sigma approaches its value, the steep ray's stays small.
+TEST(InverseDepth, GroundTiltSigmaMatchesFiniteDifferences) {
+    const CameraModel cam = CameraModel::mounted(560, 560, 319.5, 239.5, 640, 480, 0.2, 0.45, 8.0 * kPi / 180);
+    const Eigen::Matrix3d r_wb = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                                 Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Vector3d ground(3, -2, 1), normal = r_wb.col(2);
+    const Eigen::Vector3d x_c = ground + r_wb * cam.t_body_m;
+    const Eigen::Matrix3d r_wc = r_wb * cam.r_body_cam;
+    LandmarkInitParams p0, p;
+    p.ground_tilt_sigma_rad = 0.05;
+    for (const double v : {170.0, 300.0, 470.0}) {
+        const Eigen::Vector2d uv(200, v);
+        const LandmarkInit base = initialiseInverseDepth(cam, r_wc, x_c, uv, ground, normal, p0);
+        const LandmarkInit tilt = initialiseInverseDepth(cam, r_wc, x_c, uv, ground, normal, p);
+        ASSERT_FALSE(base.at_infinity) << v;
+        double var = 0.0;
+        const double eps = 1e-6;
+        for (const Eigen::Vector3d& axis : {Eigen::Vector3d(r_wb.col(0)), Eigen::Vector3d(r_wb.col(1))}) {
+            const Eigen::Vector3d n2 = Eigen::AngleAxisd(eps, axis) * normal;
+            const LandmarkInit moved = initialiseInverseDepth(cam, r_wc, x_c, uv, ground, n2, p0);
+            const double g = (moved.y[2] - base.y[2]) / eps;
+            var += g * g * p.ground_tilt_sigma_rad * p.ground_tilt_sigma_rad;
+        }
+        EXPECT_NEAR(tilt.covariance(2, 2) - base.covariance(2, 2), var, 1e-6 * var) << v;
+        EXPECT_EQ(tilt.y[2], base.y[2]);
+        if (v == 170.0) {
+            EXPECT_GT(std::sqrt(tilt.covariance(2, 2)), 0.8 * tilt.y[2]);
+        }
+        if (v == 470.0) {
+            EXPECT_LT(std::sqrt(var), 0.2 * tilt.y[2]);
+        }
+    }
+}
+
 TEST(InverseDepth, AboveTheHorizonInitialisesAtInfinity) {
     const Rig rig;
     LandmarkInitParams p;
