@@ -184,6 +184,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.max_log_weight_drop = s.max_log_weight_drop;
     p.optimal_proposal = s.optimal_proposal;
     p.proposal_iterations = static_cast<int>(s.proposal_iterations);
+    p.proposal_min_landmark_updates = static_cast<int>(s.proposal_min_landmark_updates);
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
     p.frame_log_likelihood_divisor = s.frame_log_likelihood_divisor;
@@ -694,6 +695,7 @@ void FastSlam::observeParticle(int n, int count) {
         w.ray = rayBasis(w.y[0], w.y[1]);
         w.covariance -= k * s * k.transpose();
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
+        ++w.updates;
     }
     // Culled and long-missed landmarks leave; from the top, so the landmark swapped into a
     // removed index is one already kept.
@@ -736,6 +738,7 @@ void FastSlam::observeParticle(int n, int count) {
         }
         lm.descriptor = obs_[k].descriptor;
         lm.id = next_id_++;
+        lm.updates = 0;
         refs[p.count].slot = slot;
         refs[p.count].missed = 0;
         ++p.count;
@@ -753,6 +756,7 @@ void FastSlam::solvePose(int n, int assoc, PoseSolution& out) {
     const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
     const double k_h = params_.huber_sigma;
     const double log_2pi = std::log(2.0 * std::numbers::pi);
+    const uint32_t min_updates = static_cast<uint32_t>(std::max(params_.proposal_min_landmark_updates, 0));
     Mat6 prior = p.pending;
     prior.diagonal().array() += kPriorFloor;
     const Eigen::LDLT<Mat6> prior_ldlt(prior);
@@ -781,6 +785,7 @@ void FastSlam::solvePose(int n, int assoc, PoseSolution& out) {
         ++out.iterations;
         for (int j = 0; j < assoc; ++j) {
             const Landmark& lm = pool_[refs[assoc_lm_[j]].slot];
+            if (lm.updates < min_updates) continue;
             Eigen::Vector2d uv;
             Eigen::Matrix<double, 2, 3> h;
             Eigen::Matrix<double, 2, 6> hx;

@@ -69,6 +69,11 @@ struct FastSlamParams {
     // the thesis' FastSLAM 1.0 (pose sampled from the motion model, weighted by eq. 47).
     bool optimal_proposal = true;
     int proposal_iterations = 2;
+    // Delayed use of new landmarks: an association with a landmark updated fewer times than
+    // this is left out of the proposal's pose solve (and so of the frame's weight) and only
+    // updates the landmark, so depths still on the ground-plane guess of eq. 42-46 do not
+    // steer the pose. 0 = every association moves the pose.
+    int proposal_min_landmark_updates = 0;
     // Gauss-Newton stops after a step whose squared length in the posterior's own metric
     // (step^T A step, free from the solve) is under this: the relinearisation at the new
     // point would move the mode by a small fraction of the posterior's sigma (the pixel

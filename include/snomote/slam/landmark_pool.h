@@ -23,6 +23,7 @@ struct Landmark {
     Eigen::Matrix3d ray = Eigen::Matrix3d::Zero();
     Descriptor descriptor{};
     uint32_t id = 0;    // same for all copies of one landmark
+    uint32_t updates = 0;  // EKF updates since initialisation (proposal_min_landmark_updates)
     uint32_t refs = 0;  // particles holding this slot; 0 = free
 };
 

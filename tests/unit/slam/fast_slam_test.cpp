@@ -375,6 +375,46 @@ TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
     EXPECT_LT(yaw, 0.1);
 }
 
+// proposal_min_landmark_updates: landmarks never updated (the seeded maps, like new ones) do
+// not move the pose on the first frame, which only updates them; on the second frame they have
+// one update each and pull the particles back as without the delay.
+TEST(FastSlam, YoungLandmarksDoNotMoveTheProposalsPose) {
+    const int kN = 20;
+    FastSlamParams params = proposalParams(kN, true);
+    params.proposal_min_landmark_updates = 1;
+    FastSlam f(params);
+    std::vector<Observation> obs;
+    offsetParticlesWithExactMaps(f, kN, obs);
+    auto meanError = [&] {
+        double err = 0.0;
+        for (int n = 0; n < kN; ++n) err += f.particlePose(n).position_m.head<2>().norm() / kN;
+        return err;
+    };
+    const double before = meanError();
+    EXPECT_GT(before, 0.2);
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_GE(f.health().associations, static_cast<int>(obs.size()) - 2);
+    // Only the prior's sample: no closer than before on average (0.5 m/sqrt(s) of noise).
+    EXPECT_GT(meanError(), 0.2);
+    // Seen from the true pose, the matches update the landmarks (the pose is set, so nothing
+    // moves it): one update each.
+    for (int n = 0; n < kN; ++n) f.setParticle(n, poseAt(0, 0), 0.0);
+    ASSERT_TRUE(f.observe(obs));
+    int updated = 0;
+    for (int i = 0; i < f.landmarkCount(0); ++i) updated += f.pool()[f.landmarkSlot(0, i)].updates == 1;
+    EXPECT_GE(updated, static_cast<int>(obs.size()) - 2);
+    // Now they are old enough: the next frame from 0.3 m / 1 deg off pulls the poses in.
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int n = 0; n < kN; ++n)
+        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+    EXPECT_GT(meanError(), 0.2);
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_LT(meanError(), 0.07);
+}
+
 // The same particles without the proposal (FastSLAM 1.0, eq. 47 at the sampled pose): the
 // frame's 30-40 associations make the weights collapse onto one or two particles.
 TEST(FastSlam, WithoutProposalTheSameFrameCollapsesTheWeights) {
