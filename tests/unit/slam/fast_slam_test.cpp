@@ -132,6 +132,34 @@ TEST(FastSlam, LandmarkEkfConvergesFromKnownStraightPath) {
     EXPECT_LT((out[0].position_m - world.points[0]).norm(), 3.0 * out[0].sigma_m + 0.05);
 }
 
+// The bench-only diagnostic: the ranges given for the next frame replace the ground plane's
+// depth of its new landmarks (the point in the 0.3 m dip starts at its true 20.2 m, not the
+// plane's 12.6 m), and only for that frame.
+TEST(FastSlam, DiagnosticTrueRangesReplaceThePlaneDepthForOneFrame) {
+    FastSlamParams p = smallParams(1);
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    test::SyntheticWorld world(3, 0, 0, 0, 0, 0.0, 0);
+    world.add(Eigen::Vector3d(20.0, 3.0, -0.3));
+    std::vector<Observation> obs;
+    const Pose pose = poseAt(0, 0);
+    ASSERT_EQ(world.observe(p.camera, pose, 1.0, 100.0, 10, obs), 1u);
+    const Eigen::Vector3d x_c = p.camera.t_body_m;
+    const float range = static_cast<float>((world.points[0] - x_c).norm());
+    f.setDiagnosticTrueRanges(std::span<const float>(&range, 1));
+    ASSERT_TRUE(f.observe(obs));
+    ASSERT_EQ(f.landmarkCount(0), 1);
+    const Landmark& lm = f.pool()[f.landmarkSlot(0, 0)];
+    EXPECT_NEAR(lm.y[2], 1.0 / static_cast<double>(range), 1e-6);
+    EXPECT_NEAR(std::sqrt(lm.covariance(2, 2)), 0.02 * lm.y[2], 1e-9);
+    EXPECT_LT((landmarkPoint(f, 0, 0) - world.points[0]).norm(), 0.15);  // the pixel's ray, not the point's exact direction
+    // The next frame (a new filter state, same feature seen as new) is back on the plane.
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    ASSERT_TRUE(f.observe(obs));
+    ASSERT_EQ(f.landmarkCount(0), 1);
+    EXPECT_GT((landmarkPoint(f, 0, 0) - world.points[0]).norm(), 6.0);
+}
+
 TEST(FastSlam, GpsWeightsParticlesByEnuDistanceAndResamples) {
     FastSlam f(smallParams(3));
     f.setParticle(0, poseAt(0, 0), 0.0);
@@ -345,6 +373,46 @@ TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
     }
     EXPECT_LT(err, 0.07);
     EXPECT_LT(yaw, 0.1);
+}
+
+// proposal_min_landmark_updates: landmarks never updated (the seeded maps, like new ones) do
+// not move the pose on the first frame, which only updates them; on the second frame they have
+// one update each and pull the particles back as without the delay.
+TEST(FastSlam, YoungLandmarksDoNotMoveTheProposalsPose) {
+    const int kN = 20;
+    FastSlamParams params = proposalParams(kN, true);
+    params.proposal_min_landmark_updates = 1;
+    FastSlam f(params);
+    std::vector<Observation> obs;
+    offsetParticlesWithExactMaps(f, kN, obs);
+    auto meanError = [&] {
+        double err = 0.0;
+        for (int n = 0; n < kN; ++n) err += f.particlePose(n).position_m.head<2>().norm() / kN;
+        return err;
+    };
+    const double before = meanError();
+    EXPECT_GT(before, 0.2);
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_GE(f.health().associations, static_cast<int>(obs.size()) - 2);
+    // Only the prior's sample: no closer than before on average (0.5 m/sqrt(s) of noise).
+    EXPECT_GT(meanError(), 0.2);
+    // Seen from the true pose, the matches update the landmarks (the pose is set, so nothing
+    // moves it): one update each.
+    for (int n = 0; n < kN; ++n) f.setParticle(n, poseAt(0, 0), 0.0);
+    ASSERT_TRUE(f.observe(obs));
+    int updated = 0;
+    for (int i = 0; i < f.landmarkCount(0); ++i) updated += f.pool()[f.landmarkSlot(0, i)].updates == 1;
+    EXPECT_GE(updated, static_cast<int>(obs.size()) - 2);
+    // Now they are old enough: the next frame from 0.3 m / 1 deg off pulls the poses in.
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int n = 0; n < kN; ++n)
+        f.setParticle(n, poseAt(0.3 * n01(rng), 0.3 * n01(rng), 1.0 * kPi / 180 * n01(rng)), 0.0);
+    EXPECT_GT(meanError(), 0.2);
+    ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+    ASSERT_TRUE(f.observe(obs));
+    EXPECT_LT(meanError(), 0.07);
 }
 
 // The same particles without the proposal (FastSLAM 1.0, eq. 47 at the sampled pose): the
