@@ -6,9 +6,10 @@
 // simulator's true slopes, ray-cast at the grid points) and "visual" (fed the dense visual slope
 // map of the rendered, CLAHE-enhanced frame, masked by the true terrain mask). The simulated
 // Rover moves from the controller's motor duty and ski angle; its roll comes from the terrain
-// under its footprint. To keep the run short on the 2-core machine the camera is rendered at
-// 320x240 (intrinsics scaled from the config) and the slope map is refreshed at 1 Hz while the
-// controller runs at 10 Hz. Then the roll/path-length curve of the roll_free_deg knob with true
+// under its footprint. The camera is rendered at the configured resolution (640x480, what the
+// daemon's vision stage runs, so the [slope] calibration is the daemon's; --resolution-div 2
+// renders 320x240 with the windows halved, faster for exploring but a different sensor) and the
+// slope map is refreshed at 1 Hz while the controller runs at 10 Hz. Then the roll/path-length curve of the roll_free_deg knob with true
 // slopes, as CSV and PNG (--curve PREFIX, default ./control_knob).
 #include <algorithm>
 #include <chrono>
@@ -52,17 +53,18 @@ struct Trial {
 
 class Experiment {
 public:
-    bool init(const core::Config& cfg, std::string& err) {
+    // div: the camera's frames rendered at 1/div of the configured resolution (2: 320x240).
+    bool init(const core::Config& cfg, int div, std::string& err) {
         cfg_ = cfg;
         world_ = sim::World::create(cfg, err);
         if (!world_) return false;
         k_ = world_->intrinsics();
-        k_.width /= 2;
-        k_.height /= 2;
-        k_.fx /= 2.0;
-        k_.fy /= 2.0;
-        k_.cx = (k_.cx + 0.5) / 2.0 - 0.5;
-        k_.cy = (k_.cy + 0.5) / 2.0 - 0.5;
+        k_.width /= div;
+        k_.height /= div;
+        k_.fx /= div;
+        k_.fy /= div;
+        k_.cx = (k_.cx + 0.5) / div - 0.5;
+        k_.cy = (k_.cy + 0.5) / div - 0.5;
         renderer_ = std::make_unique<sim::Renderer>(world_->terrain(), k_,
                                                     sim::AppearanceParams::fromConfig(cfg), 2);
         cam_.width = k_.width;
@@ -77,10 +79,12 @@ public:
         cam_.tilt_down_deg = world_->mount().tilt_deg;
         dense_params_ = slope::denseParamsFromConfig(cfg);
         // The window is given in pixels of the camera's frames: half of it at half the size.
-        dense_params_.neighbourhood_px =
-            std::max(3, dense_params_.neighbourhood_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1;
-        dense_params_.min_window_px = std::min(dense_params_.neighbourhood_px,
-            std::max(3, dense_params_.min_window_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1);
+        if (div != 1) {
+            dense_params_.neighbourhood_px =
+                std::max(3, dense_params_.neighbourhood_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1;
+            dense_params_.min_window_px = std::min(dense_params_.neighbourhood_px,
+                std::max(3, dense_params_.min_window_px * k_.width / static_cast<int>(cfg.slam.camera_width_px)) | 1);
+        }
         if (!dense_.init(k_.width, k_.height, dense_params_)) {
             err = "bad [slope] parameters";
             return false;
@@ -91,13 +95,15 @@ public:
     }
 
     const sim::Terrain& terrain() const { return world_->terrain(); }
+    int width() const { return k_.width; }
 
-    // --calibrate N: the dense estimator's linear gain for this benchmark's 320x240 frames (the
-    // thesis fits one linear gain, 3.2.3; config/sim.toml's calib_gain is for the 640x480
-    // camera): N frames at random poses, none on a trial's path (another seed), the least
-    // squares slope of visual on true over every cell both have within the controller's
-    // plane_range_m, gain = 1 / that slope. Returns the fitted slope (0 on failure).
-    double calibrate(int frames, double range_m) {
+    // --calibrate N: the fit of the dense estimator's slopes against the truth at this
+    // benchmark's resolution (the thesis fits one linear gain, 3.2.3): N frames at random poses,
+    // none on a trial's path (another seed), the least squares line of visual on true over every
+    // cell both have within the controller's plane_range_m; then gain /= its slope (applied to
+    // the trials that follow: an experiment, the shipped calib_gain is the config's). Returns
+    // the fitted slope (0 on failure), its intercept and correlation in offset_deg / corr.
+    double calibrate(int frames, double range_m, double& offset_deg, double& corr) {
         std::mt19937_64 rng(0xca1b);
         const sim::Terrain& t = world_->terrain();
         std::uniform_real_distribution<double> ue(t.minEast() + 60.0, t.maxEast() - 60.0);
@@ -110,7 +116,7 @@ public:
         sp.plane_range_m = range_m;
         control::SlopeAvoidance sa;  // for its per-cell flat-ground range
         if (!sa.init(cam_, arb, sp)) return 0.0;
-        double st = 0.0, sv = 0.0, stt = 0.0, stv = 0.0;
+        double st = 0.0, sv = 0.0, stt = 0.0, stv = 0.0, svv = 0.0;
         long n = 0;
         for (int f = 0; f < frames; ++f) {
             sim::Rover rover(t, sim::RoverParams::fromConfig(cfg_), ue(rng), un(rng), uh(rng));
@@ -129,17 +135,21 @@ public:
                     sv += vv;
                     stt += tv * tv;
                     stv += tv * vv;
+                    svv += vv * vv;
                     ++n;
                 }
             }
         }
         if (n < 100) return 0.0;
-        const double k = (stv - st * sv / n) / (stt - st * st / n);
+        const double ctt = stt - st * st / n, cvv = svv - sv * sv / n, ctv = stv - st * sv / n;
+        const double k = ctv / ctt;
         if (!(k > 0.1)) return 0.0;
+        offset_deg = (sv - k * st) / n;
+        corr = ctv / std::sqrt(ctt * cvv);
         dense_params_.calibration.gain /= k;
         if (!dense_.init(k_.width, k_.height, dense_params_)) return 0.0;
-        std::fprintf(stderr, "control: calibration over %d frames, %ld cells: fit slope %.4f, gain %.4f\n", frames, n, k,
-                     dense_params_.calibration.gain);
+        std::fprintf(stderr, "control: calibration over %d frames (%dx%d), %ld cells: fit slope %.4f, offset %.3f deg, r %.4f, gain %.4f\n",
+                     frames, k_.width, k_.height, n, k, offset_deg, corr, dense_params_.calibration.gain);
         return k;
     }
 
@@ -391,23 +401,27 @@ int benchControl(const Args& args) {
         std::fprintf(stderr, "control: control.slope_weight is 0 in %s (slope avoidance off): pass --slope-weight\n",
                      configPath.c_str());
     }
+    double divArg = 1.0;
+    if (!optionDouble(args, "--resolution-div", 1.0, divArg) || divArg < 1.0) return 2;
     Experiment ex;
     ex.diag_ = hasFlag(args, "--diag");
     std::string err;
-    if (!ex.init(cfg, err)) {
+    if (!ex.init(cfg, static_cast<int>(divArg), err)) {
         std::fprintf(stderr, "control: %s\n", err.c_str());
         return 1;
     }
     double calFrames = 0.0;
     if (!optionDouble(args, "--calibrate", 0.0, calFrames)) return 2;
     if (calFrames >= 1.0) {
-        const double k = ex.calibrate(static_cast<int>(calFrames), cfg.control.plane_range_m);
+        double offset = 0.0, r = 0.0;
+        const double k = ex.calibrate(static_cast<int>(calFrames), cfg.control.plane_range_m, offset, r);
         if (k <= 0.0) {
             std::fprintf(stderr, "control: calibration failed\n");
             return 1;
         }
         JsonLine("control").add("calibration", true).add("frames", static_cast<int>(calFrames))
-            .add("fit_slope", k).add("gain", cfg.slope.calib_gain / k).print();
+            .add("width_px", ex.width()).add("fit_slope", k).add("fit_offset_deg", offset).add("r", r)
+            .add("gain", cfg.slope.calib_gain / k).print();
     }
     const std::vector<Trial> list = makeTrials(ex.terrain(), trials, static_cast<uint64_t>(cfg.sim.seed) + 101u + static_cast<uint64_t>(seedOffset));
     double sumDirect = 0.0, sumTrue = 0.0, sumVisual = 0.0, pathDirect = 0.0, pathVisual = 0.0;
