@@ -36,6 +36,7 @@ ControllerParams controllerParamsFromConfig(const core::Config& cfg) {
     p.smoothing_sigma_candidates = c.smoothing_sigma_candidates;
     p.goal_radius_m = c.goal_radius_m;
     p.goal_patience_m = c.goal_patience_m;
+    p.goal_patience_free_frac = c.goal_patience_free_frac;
     p.horizon_to_goal = c.horizon_to_goal;
     p.goal.gain_per_s = c.goal_gain_per_s;
     p.goal.vote_variance = c.goal_vote_variance;
@@ -84,6 +85,7 @@ void Controller::setTuning(const ControllerParams& p) {
     params_.smoothing_sigma_candidates = p.smoothing_sigma_candidates;
     params_.goal_radius_m = p.goal_radius_m;
     params_.goal_patience_m = p.goal_patience_m;
+    params_.goal_patience_free_frac = p.goal_patience_free_frac;
     params_.horizon_to_goal = p.horizon_to_goal;
     params_.goal = p.goal;
     params_.vehicle.speed_at_full_duty_mps = p.vehicle.speed_at_full_duty_mps;
@@ -125,8 +127,9 @@ bool Controller::step(const Pose2D& pose, double goal_east_m, double goal_north_
     lastE_ = pose.east_m;
     lastN_ = pose.north_m;
     excess_m_ = std::max(0.0, travelled_m_ - (start_dist_m_ - dist));
-    const double boost =
-        params_.goal_patience_m > 0.0 ? 1.0 + excess_m_ / params_.goal_patience_m : 1.0;
+    // Detours within the budget are slope avoidance's to choose; beyond it, patience runs out.
+    const double over = std::max(0.0, excess_m_ - params_.goal_patience_free_frac * start_dist_m_);
+    const double boost = params_.goal_patience_m > 0.0 ? 1.0 + over / params_.goal_patience_m : 1.0;
     arbiter_.setWeight(goalId_, params_.goal_weight * boost);
     goal_.vote(pose, goal_east_m, goal_north_m, arbiter_, arbiter_.votes(goalId_));
     Votes& sv = arbiter_.votes(slopeId_);

@@ -353,7 +353,7 @@ int benchControl(const Args& args) {
     double trialsArg = 0.0;
     double goalVar = -1.0, pitchW = -1.0, patience = -1.0;
     double slopeWeight = -1.0, horizon = -1.0, range = -1.0, seedOffset = 0.0, knobArg = -1.0;
-    double onlyTrial = 0.0, toGoal = -1.0, visualGain = -1.0;
+    double onlyTrial = 0.0, toGoal = -1.0, visualGain = -1.0, patienceFree = -1.0;
     std::string configPath, curve, modes, knobList, model;
     if (!optionDouble(args, "--trials", 5.0, trialsArg) ||
         !optionDouble(args, "--slope-weight", -1.0, slopeWeight) ||
@@ -363,6 +363,7 @@ int benchControl(const Args& args) {
         !optionDouble(args, "--goal-variance", -1.0, goalVar) ||
         !optionDouble(args, "--pitch-weight", -1.0, pitchW) ||
         !optionDouble(args, "--patience-m", -1.0, patience) ||
+        !optionDouble(args, "--patience-free", -1.0, patienceFree) ||
         !optionDouble(args, "--trial-seed", 0.0, seedOffset) ||
         !optionDouble(args, "--only-trial", 0.0, onlyTrial) ||
         !optionDouble(args, "--horizon-to-goal", -1.0, toGoal) ||
@@ -392,6 +393,7 @@ int benchControl(const Args& args) {
     if (goalVar > 0.0) cfg.control.goal_vote_variance = goalVar;
     if (pitchW >= 0.0) cfg.control.pitch_weight = pitchW;
     if (patience >= 0.0) cfg.control.goal_patience_m = patience;
+    if (patienceFree >= 0.0) cfg.control.goal_patience_free_frac = patienceFree;
     if (!model.empty()) cfg.control.slope_model = model;
     if (toGoal >= 0.0) cfg.control.horizon_to_goal = toGoal > 0.0;
     // Diagnostic: the visual map's slopes scaled (slope.calib_gain), to test whether its

@@ -29,6 +29,9 @@ struct ControllerParams {
     // goal_patience_m), excess the distance driven beyond the progress made towards the goal
     // since it was set (0 = off, the thesis' fixed weight).
     double goal_patience_m = 0.0;
+    // The excess counted by the guard starts only beyond this fraction of the distance to the
+    // goal when it was set (a detour budget: 0.5 = half the straight line); 0 = from the start.
+    double goal_patience_free_frac = 0.0;
     // Slope avoidance predicts roll only over the distance left to the goal's radius
     // (SlopeAvoidance::setDistanceLeftM); false = always the full horizon.
     bool horizon_to_goal = true;

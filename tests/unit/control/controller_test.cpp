@@ -144,6 +144,44 @@ TEST(Controller, GoalPatienceLetsGoalPursuitWinOverASlope) {
     EXPECT_NEAR(c.excessPathM(), 0.0, 1e-12);
 }
 
+TEST(Controller, GoalPatienceStartsBeyondTheDetourBudget) {
+    // The slope of GoalPatienceLetsGoalPursuitWinOverASlope, a budget of half the 100 m to the
+    // goal (goal_patience_free_frac 0.5): within it the goal's weight stays fixed, beyond it
+    // it grows by 1 per goal_patience_m of the excess over the budget.
+    core::Config cfg;
+    cfg.control.goal_patience_m = 10.0;
+    cfg.control.goal_patience_free_frac = 0.5;
+    ControllerParams p = controllerParamsFromConfig(cfg);
+    EXPECT_DOUBLE_EQ(p.goal_patience_free_frac, 0.5);
+    p.slope.roll_free_deg = 0.0;
+    p.slope_weight = 3.0;
+    Controller c;
+    ASSERT_TRUE(c.init(CameraGeometry{}, p));
+    slope::SlopeGrid g = uniformGrid(12.0);
+    g.slope_deg.colRange(0, 280 / 8).setTo(0.0);
+    msg::DriveCommand cmd;
+    // A controller with a fixed goal weight, placed where `c` has driven to.
+    ControllerParams fixed = p;
+    fixed.goal_patience_m = 0.0;
+    auto freshYawAt = [&](double north) {
+        Controller f;
+        EXPECT_TRUE(f.init(CameraGeometry{}, fixed));
+        msg::DriveCommand fc;
+        EXPECT_TRUE(f.step({0.0, north, 0.0}, 100.0, 0.0, &g, 0.0, fc));
+        return f.decision().yaw_rate_rps;
+    };
+    ASSERT_TRUE(c.step({0.0, 0.0, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    // 40 m sideways: excess 47.7 m, inside the 50 m budget: the same decision as fixed weights.
+    for (int i = 1; i <= 40; ++i) ASSERT_TRUE(c.step({0.0, 1.0 * i, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_LT(c.excessPathM(), 50.0);
+    EXPECT_NEAR(c.decision().yaw_rate_rps, freshYawAt(40.0), 1e-6);
+    // 60 m sideways: excess 60 + 16.6 m, 26.6 m over the budget: the goal weighs 3.7 times as
+    // much and the rover turns markedly less far left than with fixed weights.
+    for (int i = 41; i <= 60; ++i) ASSERT_TRUE(c.step({0.0, 1.0 * i, 0.0}, 100.0, 0.0, &g, 0.0, cmd));
+    EXPECT_NEAR(c.excessPathM(), 60.0 + std::hypot(100.0, 60.0) - 100.0, 1e-9);
+    EXPECT_LT(c.decision().yaw_rate_rps, freshYawAt(60.0) - 1.0 * kDeg);
+}
+
 TEST(Controller, SlowsNearTheGoalSoItCannotOrbitIt) {
     Controller c;
     ASSERT_TRUE(c.init(CameraGeometry{}, defaults()));
