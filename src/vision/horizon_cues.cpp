@@ -317,6 +317,27 @@ bool SegmentScorer::bandQuartiles(const Segment& s, bool below, Quartiles& out) 
 }
 
 namespace {
+// The bands a line through row r is judged by (eq. 13's band A above, band B below): band_px
+// rows each, gap_px off the line, clipped to the image's h rows. Above: rows [a0, a1); below:
+// rows [b0, b1).
+struct Bands {
+    int a0, a1, b0, b1;
+};
+Bands bandsAt(int r, int gap_px, int band_px, int h) {
+    return {std::clamp(r - gap_px - band_px + 1, 0, h), std::clamp(r - gap_px + 1, 0, h),
+            std::clamp(r + gap_px, 0, h), std::clamp(r + gap_px + band_px, 0, h)};
+}
+// W_texture's contrast of two edge densities: 1 for a bare side against a textured one, 0.5
+// between two smooth sides, near 0 inside texture.
+template <typename T>
+T textureRatio(T rho_a, T rho_b, T eps) {
+    return (std::abs(rho_a - rho_b) + eps) / (rho_a + rho_b + T(2) * eps);
+}
+// Sum of column x of a prefix table (entry (y, x) = sum over rows 0..y-1) over rows [y0, y1).
+int32_t columnSum(const cv::Mat& prefix, int y0, int y1, int x) {
+    return prefix.ptr<int32_t>(y1)[x] - prefix.ptr<int32_t>(y0)[x];
+}
+
 float clampWeight(double w, double floor) {
     return static_cast<float>(std::clamp(w, floor, 1.0));
 }
@@ -427,23 +448,19 @@ float SegmentScorer::weightTexture(Segment& s) const {
     int64_t e_above = 0, n_above = 0, e_below = 0, n_below = 0;
     for (int x = x0; x <= x1; ++x) {
         const int r = static_cast<int>(std::floor(s.rowAt(static_cast<float>(x))));
-        // Above: rows [r - gap - hb + 1, r - gap + 1); below: rows [r + gap, r + gap + hb).
-        const int a1 = std::clamp(r - gap + 1, 0, h);
-        const int a0 = std::clamp(r - gap - hb + 1, 0, h);
-        const int b0 = std::clamp(r + gap, 0, h);
-        const int b1 = std::clamp(r + gap + hb, 0, h);
-        e_above += edge_above_.ptr<int32_t>(a1)[x] - edge_above_.ptr<int32_t>(a0)[x];
-        n_above += a1 - a0;
-        e_below += edge_above_.ptr<int32_t>(b1)[x] - edge_above_.ptr<int32_t>(b0)[x];
-        n_below += b1 - b0;
+        const Bands b = bandsAt(r, gap, hb, h);
+        e_above += columnSum(edge_above_, b.a0, b.a1, x);
+        n_above += b.a1 - b.a0;
+        e_below += columnSum(edge_above_, b.b0, b.b1, x);
+        n_below += b.b1 - b.b0;
     }
     s.rho_above = n_above > 0 ? static_cast<float>(e_above) / static_cast<float>(n_above) : 0.0F;
     s.rho_below = n_below > 0 ? static_cast<float>(e_below) / static_cast<float>(n_below) : 0.0F;
     const double eps = params_.texture_eps;
     const double ra = static_cast<double>(s.rho_above);
     const double rb = static_cast<double>(s.rho_below);
-    const double ratio = (std::abs(ra - rb) + eps) / (ra + rb + 2.0 * eps);
-    return clampWeight(std::pow(ratio, params_.texture_exponent), params_.weight_floor);
+    return clampWeight(std::pow(textureRatio(ra, rb, eps), params_.texture_exponent),
+                       params_.weight_floor);
 }
 
 float SegmentScorer::weightRise(Segment& s) const {
@@ -468,14 +485,12 @@ float SegmentScorer::weightRise(Segment& s) const {
     int64_t sum_band = 0, n_band = 0, sum_col = 0, n_col = 0;
     for (int x = x0; x <= x1; ++x) {
         const int r = static_cast<int>(std::floor(s.rowAt(static_cast<float>(x))));
-        // Band A: rows [r - gap - hb + 1, r - gap + 1); the column: rows [0, r - gap + 1).
-        const int a1 = std::clamp(r - gap + 1, 0, h);
-        const int a0 = std::clamp(r - gap - hb + 1, 0, h);
-        const int32_t top = gray_above_.ptr<int32_t>(a1)[x];
-        sum_band += top - gray_above_.ptr<int32_t>(a0)[x];
-        n_band += a1 - a0;
-        sum_col += top;
-        n_col += a1;
+        // Band A: rows [a0, a1); the column above: rows [0, a1).
+        const Bands b = bandsAt(r, gap, hb, h);
+        sum_band += columnSum(gray_above_, b.a0, b.a1, x);
+        n_band += b.a1 - b.a0;
+        sum_col += gray_above_.ptr<int32_t>(b.a1)[x];
+        n_col += b.a1;
     }
     if (n_band == 0 || n_col == 0) return 1.0F;  // no band above: no evidence either way
     const double rise = static_cast<double>(sum_col) / static_cast<double>(n_col) -
@@ -614,18 +629,15 @@ float pathTextureContrast(const std::vector<float>& rows, const cv::Mat& edge_pr
         int64_t ea = 0, na = 0, eb = 0, nb = 0;
         for (int x = x0; x < std::min(w, x0 + win); ++x) {
             const int r = static_cast<int>(std::floor(rows[static_cast<size_t>(x)]));
-            const int a1 = std::clamp(r - gap_px + 1, 0, h);
-            const int a0 = std::clamp(r - gap_px - band_px + 1, 0, h);
-            const int b0 = std::clamp(r + gap_px, 0, h);
-            const int b1 = std::clamp(r + gap_px + band_px, 0, h);
-            ea += edge_prefix.ptr<int32_t>(a1)[x] - edge_prefix.ptr<int32_t>(a0)[x];
-            na += a1 - a0;
-            eb += edge_prefix.ptr<int32_t>(b1)[x] - edge_prefix.ptr<int32_t>(b0)[x];
-            nb += b1 - b0;
+            const Bands b = bandsAt(r, gap_px, band_px, h);
+            ea += columnSum(edge_prefix, b.a0, b.a1, x);
+            na += b.a1 - b.a0;
+            eb += columnSum(edge_prefix, b.b0, b.b1, x);
+            nb += b.b1 - b.b0;
         }
         const double ra = na > 0 ? static_cast<double>(ea) / static_cast<double>(na) : 0.0;
         const double rb = nb > 0 ? static_cast<double>(eb) / static_cast<double>(nb) : 0.0;
-        sum += (std::abs(ra - rb) + eps) / (ra + rb + 2.0 * eps);
+        sum += textureRatio(ra, rb, eps);
         ++n_win;
     }
     return static_cast<float>(sum / n_win);
@@ -675,20 +687,16 @@ float HorizonPath::ratioAt(const SegmentScorer& scorer, const PathParams& p, int
     const int gap = c.band_gap_px;
     const int hb = std::max(1, c.texture_band_px);
     // The bands of weightTexture for a segment through row y.
-    const int a1 = std::clamp(y - gap + 1, 0, h);
-    const int a0 = std::clamp(y - gap - hb + 1, 0, h);
-    const int b0 = std::clamp(y + gap, 0, h);
-    const int b1 = std::clamp(y + gap + hb, 0, h);
+    const Bands b = bandsAt(y, gap, hb, h);
     // No band on one side (the first and last rows): as inside texture, so that the image
     // border is no cheap way round (a cut band still counts, as in the cue).
-    if (a1 == a0 || b1 == b0) return 0.0F;
+    if (b.a1 == b.a0 || b.b1 == b.b0) return 0.0F;
     const int ncols = std::min(w - 1, x + r) - std::max(0, x - r) + 1;
-    const float ra = static_cast<float>(box_.ptr<int32_t>(a1)[x] - box_.ptr<int32_t>(a0)[x]) /
-                     static_cast<float>((a1 - a0) * ncols);
-    const float rb = static_cast<float>(box_.ptr<int32_t>(b1)[x] - box_.ptr<int32_t>(b0)[x]) /
-                     static_cast<float>((b1 - b0) * ncols);
-    const auto eps = static_cast<float>(c.texture_eps);
-    return (std::abs(ra - rb) + eps) / (ra + rb + 2.0F * eps);
+    const float ra = static_cast<float>(columnSum(box_, b.a0, b.a1, x)) /
+                     static_cast<float>((b.a1 - b.a0) * ncols);
+    const float rb = static_cast<float>(columnSum(box_, b.b0, b.b1, x)) /
+                     static_cast<float>((b.b1 - b.b0) * ncols);
+    return textureRatio(ra, rb, static_cast<float>(c.texture_eps));
 }
 
 int HorizonPath::solve(const std::vector<Segment>& cands, int seed, const SegmentScorer& scorer,
