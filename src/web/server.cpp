@@ -77,6 +77,7 @@ ServerOptions ServerOptions::fromConfig(const core::Config& cfg) {
     o.address = cfg.web.address;
     o.port = static_cast<int>(cfg.web.port);
     o.token = cfg.web.token;
+    o.allowed_hosts = cfg.web.allowed_hosts;
     o.threads = static_cast<int>(cfg.web.threads);
     o.max_streams = static_cast<int>(cfg.web.max_streams);
     o.stream_fps = cfg.web.stream_fps;
@@ -138,6 +139,7 @@ class Server::Impl {
         c.ok = ok_.load();
         c.not_found = not_found_.load();
         c.auth_refused = auth_refused_.load();
+        c.host_refused = host_refused_.load();
         c.too_large = too_large_.load();
         c.rate_limited = rate_limited_.load();
         c.bad_request = bad_request_.load();
@@ -206,9 +208,9 @@ class Server::Impl {
 
     std::atomic<int64_t> last_frame_request_ns_{0};
     std::atomic<int> streams_active_{0};
-    std::atomic<uint64_t> requests_{0}, ok_{0}, not_found_{0}, auth_refused_{0}, too_large_{0},
-        rate_limited_{0}, bad_request_{0}, unavailable_{0}, commands_queued_{0}, streams_opened_{0},
-        frames_encoded_{0}, publishes_{0}, publishes_skipped_{0};
+    std::atomic<uint64_t> requests_{0}, ok_{0}, not_found_{0}, auth_refused_{0}, host_refused_{0},
+        too_large_{0}, rate_limited_{0}, bad_request_{0}, unavailable_{0}, commands_queued_{0},
+        streams_opened_{0}, frames_encoded_{0}, publishes_{0}, publishes_skipped_{0};
 };
 
 void Server::Impl::countStatus(int status) {
@@ -220,6 +222,9 @@ void Server::Impl::countStatus(int status) {
             break;
         case 403:
             auth_refused_.fetch_add(1, std::memory_order_relaxed);
+            break;
+        case 421:
+            host_refused_.fetch_add(1, std::memory_order_relaxed);
             break;
         case 404:
             not_found_.fetch_add(1, std::memory_order_relaxed);
@@ -427,11 +432,21 @@ void Server::Impl::routes() {
             std::lock_guard<std::mutex> lock(limiter_mutex_);
             allowed = limiter_.allow(req.remote_addr, steadyNs());
         }
-        if (allowed) return httplib::Server::HandlerResponse::Unhandled;
-        res.status = 429;
-        res.set_header("Retry-After", "1");
-        res.set_content("too many requests (web.rate_limit_per_s)\n", "text/plain");
-        return httplib::Server::HandlerResponse::Handled;
+        if (!allowed) {
+            res.status = 429;
+            res.set_header("Retry-After", "1");
+            res.set_content("too many requests (web.rate_limit_per_s)\n", "text/plain");
+            return httplib::Server::HandlerResponse::Handled;
+        }
+        if (!hostAllowed(req.get_header_value("Host"), opt_.allowed_hosts)) {
+            res.status = 421;
+            res.set_content("this server does not answer to that Host name (web.allowed_hosts)\n",
+                            "text/plain");
+            SNOMOTE_LOG_EVERY(10.0, Warning, kLog, "refused a request from %s for Host '%s'",
+                              req.remote_addr.c_str(), req.get_header_value("Host").c_str());
+            return httplib::Server::HandlerResponse::Handled;
+        }
+        return httplib::Server::HandlerResponse::Unhandled;
     });
     http_.set_logger(
         [this](const httplib::Request&, const httplib::Response& res) { countStatus(res.status); });

@@ -127,6 +127,7 @@ std::string statusJson(const Snapshot& s, const StatusInfo& info, const RequestC
                 {"ok", c.ok},
                 {"not_found", c.not_found},
                 {"auth_refused", c.auth_refused},
+                {"host_refused", c.host_refused},
                 {"too_large", c.too_large},
                 {"rate_limited", c.rate_limited},
                 {"bad_request", c.bad_request},

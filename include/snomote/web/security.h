@@ -1,5 +1,5 @@
 #pragma once
-// The web server's guards: the token comparison and the per-client rate limit.
+// The web server's guards: the token comparison, the Host check and the per-client rate limit.
 
 #include <array>
 #include <cstddef>
@@ -12,6 +12,14 @@ namespace snomote::web {
 // never on where the two first differ or on the secret's length (every byte of `given` is
 // compared against the secret repeated). An empty secret matches nothing.
 bool constantTimeEquals(std::string_view given, std::string_view secret);
+
+// True when a request's Host header may be served (the defence against DNS rebinding: a page
+// of an attacker's domain that re-resolves its name to 127.0.0.1 reaches the ssh tunnel, but
+// its requests still carry the attacker's name in Host). Allowed: no Host at all (not a
+// browser), an IPv4 or bracketed IPv6 literal, `localhost` and `*.localhost` (RFC 6761:
+// browsers resolve them to loopback themselves), and the names in `allowed`, a comma-separated
+// list (web.allowed_hosts, case-insensitive, `*` = any name). A port after the name is ignored.
+bool hostAllowed(std::string_view host_header, std::string_view allowed);
 
 // Token bucket per client address: each address may make `burst` requests at once and
 // `rate_per_s` per second sustained. A fixed table of kMaxClients addresses; when it is full

@@ -26,8 +26,9 @@ namespace snomote::web {
 
 struct ServerOptions {
     std::string address = "127.0.0.1";
-    int port = 8080;    // 0 = any free port
-    std::string token;  // empty = read-only (every POST is refused)
+    int port = 8080;            // 0 = any free port
+    std::string token;          // empty = read-only (every POST is refused)
+    std::string allowed_hosts;  // Host names accepted besides literals and localhost (hostAllowed)
     int threads = 6;
     int max_streams = 2;
     double stream_fps = 5.0;
@@ -49,6 +50,7 @@ struct RequestCounters {
     uint64_t ok = 0;            // 2xx
     uint64_t not_found = 0;     // 404
     uint64_t auth_refused = 0;  // 403: POST without the right token (or none configured)
+    uint64_t host_refused = 0;  // 421: a Host header that is not ours (DNS rebinding)
     uint64_t too_large = 0;     // 413: body over max_body_bytes
     uint64_t rate_limited = 0;  // 429
     uint64_t bad_request = 0;   // 400: e.g. a goal that is not a position

@@ -1,5 +1,5 @@
-// The web server's guards: constant-time token comparison, the per-client rate limiter and the
-// command queue.
+// The web server's guards: constant-time token comparison, the Host check, the per-client rate
+// limiter and the command queue.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -27,6 +27,42 @@ TEST(ConstantTimeEqualsTest, MatchesOnlyTheSameBytes) {
 TEST(ConstantTimeEqualsTest, AnEmptySecretMatchesNothing) {
     EXPECT_FALSE(constantTimeEquals("", ""));
     EXPECT_FALSE(constantTimeEquals("x", ""));
+}
+
+TEST(HostAllowedTest, LiteralsAndLocalhostPassWithoutAList) {
+    EXPECT_TRUE(hostAllowed("", ""));  // no Host header: not a browser
+    EXPECT_TRUE(hostAllowed("127.0.0.1:8080", ""));
+    EXPECT_TRUE(hostAllowed("192.168.4.1", ""));  // the rover's address on its own network
+    EXPECT_TRUE(hostAllowed("[::1]:9000", ""));
+    EXPECT_TRUE(hostAllowed("[fe80::1]", ""));
+    EXPECT_TRUE(hostAllowed("localhost:9000", ""));  // ssh -L 9000:127.0.0.1:8080
+    EXPECT_TRUE(hostAllowed("LocalHost", ""));
+    EXPECT_TRUE(hostAllowed("localhost.", ""));
+    EXPECT_TRUE(hostAllowed("view.localhost:80", ""));
+}
+
+TEST(HostAllowedTest, OtherNamesOnlyWhenListed) {
+    // A DNS-rebinding page keeps its own name in Host.
+    EXPECT_FALSE(hostAllowed("attacker.example:8080", ""));
+    EXPECT_FALSE(hostAllowed("localhost.attacker.example", ""));
+    EXPECT_FALSE(hostAllowed("notlocalhost", ""));
+    EXPECT_FALSE(hostAllowed("127.0.0.1.attacker.example", ""));
+    EXPECT_FALSE(hostAllowed("rover.local", "rover.lan"));
+    EXPECT_TRUE(hostAllowed("rover.local:8080", "rover.lan, ROVER.local"));
+    EXPECT_TRUE(hostAllowed("Rover.Local", " rover.local "));
+    EXPECT_TRUE(hostAllowed("anything.example", "rover.local,*"));
+    EXPECT_FALSE(hostAllowed("rover", "rover.local,,"));
+}
+
+TEST(HostAllowedTest, MalformedHostsAreRefused) {
+    EXPECT_FALSE(hostAllowed(":8080", "*"));
+    EXPECT_FALSE(hostAllowed("localhost:", ""));
+    EXPECT_FALSE(hostAllowed("localhost:80a", ""));
+    EXPECT_FALSE(hostAllowed("localhost:123456", ""));
+    EXPECT_FALSE(hostAllowed("[::1", ""));
+    EXPECT_FALSE(hostAllowed("[::1]x", ""));
+    EXPECT_FALSE(hostAllowed("[attacker.example]", ""));
+    EXPECT_FALSE(hostAllowed("::1", ""));  // an IPv6 literal needs its brackets
 }
 
 constexpr int64_t kSecond = 1'000'000'000;

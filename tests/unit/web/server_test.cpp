@@ -472,6 +472,35 @@ TEST(WebServerTest, BodySizeIsBounded) {
     EXPECT_EQ(small->status, 202);
 }
 
+TEST(WebServerTest, ForeignHostNamesAreRefused) {
+    web::ServerOptions o = testOptions();
+    o.token = "t0ken";
+    o.allowed_hosts = "rover.local";
+    auto server = startServer(o);
+    ASSERT_TRUE(server);
+    auto c = client(*server);
+    // What a DNS-rebinding page sends: our address behind the attacker's name.
+    auto read = c.Get("/status.json", httplib::Headers{{"Host", "attacker.example:8080"}});
+    ASSERT_TRUE(read);
+    EXPECT_EQ(read->status, 421);
+    EXPECT_EQ(read->body.find("\"pose\""), std::string::npos);
+    auto command = c.Post("/command/hold",
+                          httplib::Headers{{"Host", "attacker.example"},
+                                           {"Authorization", "Bearer t0ken"}},
+                          "", "text/plain");
+    ASSERT_TRUE(command);
+    EXPECT_EQ(command->status, 421);
+    EXPECT_EQ(server->commands().size(), 0u);
+    EXPECT_TRUE(eventually([&] { return server->counters().host_refused == 2u; }))
+        << server->counters().host_refused;
+    // The listed name and the default Host (127.0.0.1:port) are served.
+    auto listed = c.Get("/status.json", httplib::Headers{{"Host", "rover.local:8080"}});
+    ASSERT_TRUE(listed);
+    EXPECT_EQ(listed->status, 200);
+    const json j = getJson(c, "/status.json");
+    EXPECT_EQ(j["web"]["host_refused"], 2);
+}
+
 TEST(WebServerTest, RequestRateIsBoundedPerClient) {
     web::ServerOptions o = testOptions();
     o.rate_limit_per_s = 0.5;
