@@ -1,8 +1,10 @@
 #include "snomote/features/corner_extractor.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <numeric>
 
 #include "bucketing.h"
@@ -66,7 +68,43 @@ CornerParams cornerParamsFromConfig(const core::Config& cfg) {
     p.quality = cfg.features.quality;
     p.min_distance_px = cfg.features.min_distance_px;
     p.smoothing_sigma_px = cfg.features.smoothing_sigma_px;
+    p.noise_gray = cfg.features.noise_gray;
+    p.noise_false_alarm = cfg.features.noise_false_alarm;
+    p.noise_from_frame = cfg.features.noise_from_frame;
     return p;
+}
+
+double noiseSigmaGray(const cv::Mat& image, const cv::Mat& mask) {
+    if (image.type() != CV_8UC1 || image.rows < 3 || image.cols < 3) return 0.0;
+    if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != image.size())) return 0.0;
+    constexpr int kMax = 16 * 255;  // |response| <= 16 * 255
+    std::array<uint32_t, kMax + 1> hist{};
+    uint64_t n = 0;
+    for (int y = 1; y + 1 < image.rows; ++y) {
+        const uint8_t* a = image.ptr<uint8_t>(y - 1);
+        const uint8_t* b = image.ptr<uint8_t>(y);
+        const uint8_t* c = image.ptr<uint8_t>(y + 1);
+        const uint8_t* m = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
+        for (int x = 1; x + 1 < image.cols; ++x) {
+            if (m && !m[x]) continue;
+            const int r = (a[x - 1] + a[x + 1] + c[x - 1] + c[x + 1]) - 2 * (a[x] + c[x] + b[x - 1] + b[x + 1]) + 4 * b[x];
+            ++hist[static_cast<size_t>(std::abs(r))];
+            ++n;
+        }
+    }
+    if (n == 0) return 0.0;
+    // Median with linear interpolation inside its bin (the responses are integers).
+    const double half = 0.5 * static_cast<double>(n);
+    double below = 0.0;
+    for (int v = 0; v <= kMax; ++v) {
+        const double here = hist[static_cast<size_t>(v)];
+        if (below + here >= half) {
+            const double med = here > 0 ? v - 0.5 + (half - below) / here : v;
+            return std::max(0.0, med) / (6.0 * 0.6744897501960817);
+        }
+        below += here;
+    }
+    return 0.0;
 }
 
 CornerExtractor::CornerExtractor(const CornerParams& params, cv::Size frame_size)
@@ -112,6 +150,64 @@ CornerExtractor::CornerExtractor(const CornerParams& params, cv::Size frame_size
         acc_.assign(w, 0);
         smoothed_.create(size_, CV_8UC1);
     }
+    calibrateFloor();
+}
+
+void CornerExtractor::calibrateFloor() {
+    const bool fixed = p_.noise_gray > 0.0;
+    if ((!fixed && !p_.noise_from_frame) || !(p_.noise_false_alarm > 0.0) ||
+        size_.width <= 2 * kBorderPx || size_.height <= 2 * kBorderPx)
+        return;
+    // A fixed sigma is calibrated at that sigma (the 8-bit rounding of the frame and of the
+    // smoothed frame is then part of it); a measured one at 16 gray levels, where rounding is
+    // negligible, and scaled by sigma^4.
+    const double sigma = fixed && !p_.noise_from_frame ? p_.noise_gray : 16.0;
+    const int w = size_.width, h = size_.height;
+    cv::Mat noise(size_, CV_8UC1);
+    uint64_t state = 0x0dd5eed5c0ffee11ull;
+    auto uniform = [&state]() {  // (0, 1)
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        return (static_cast<double>(state >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+    };
+    std::vector<float> maxima;
+    long frames = 0;
+    // Enough frames that at least 50 noise maxima lie above the quantile (at most 16).
+    while (frames < 16 && (frames == 0 || p_.noise_false_alarm * static_cast<double>(maxima.size()) < 50.0)) {
+        for (int y = 0; y < h; ++y) {
+            uint8_t* row = noise.ptr<uint8_t>(y);
+            for (int x = 0; x < w; ++x) {
+                // Box-Muller.
+                const double g = std::sqrt(-2.0 * std::log(uniform())) * std::cos(2.0 * 3.14159265358979323846 * uniform());
+                row[x] = static_cast<uint8_t>(std::clamp(std::lround(128.0 + sigma * g), 0L, 255L));
+            }
+        }
+        if (kernel_.empty()) {
+            responses(noise, cv::Mat());
+        } else {
+            smooth(noise);
+            responses(smoothed_, cv::Mat());
+        }
+        for (int y = kBorderPx; y < h - kBorderPx; ++y) {
+            const float* r0 = response_.data() + static_cast<size_t>(y - 1) * static_cast<size_t>(w);
+            const float* r1 = r0 + w;
+            const float* r2 = r1 + w;
+            for (int x = kBorderPx; x < w - kBorderPx; ++x) {
+                const float v = r1[x];
+                if (v <= 0.0f || v < r0[x - 1] || v < r0[x] || v < r0[x + 1] || v < r1[x - 1] ||
+                    v < r1[x + 1] || v < r2[x - 1] || v < r2[x] || v < r2[x + 1])
+                    continue;
+                maxima.push_back(v);
+            }
+        }
+        ++frames;
+    }
+    if (maxima.empty()) return;
+    const size_t q = std::min(maxima.size() - 1,
+                              static_cast<size_t>(p_.noise_false_alarm * static_cast<double>(maxima.size())));
+    std::nth_element(maxima.begin(), maxima.begin() + static_cast<long>(q), maxima.end(), std::greater<float>());
+    unit_floor_ = static_cast<double>(maxima[q]) / (sigma * sigma * sigma * sigma);
+    noise_maxima_per_px_ = static_cast<double>(maxima.size()) /
+                           (static_cast<double>(frames) * (w - 2 * kBorderPx) * (h - 2 * kBorderPx));
 }
 
 void CornerExtractor::smooth(const cv::Mat& image) {
@@ -256,7 +352,9 @@ size_t CornerExtractor::extract(const cv::Mat& image, const cv::Mat& mask,
         responses(smoothed_, mask);
     }
     if (!(max_response_ > 0.0f)) return 0;
-    const float threshold = static_cast<float>(p_.quality) * max_response_;
+    noise_ = p_.noise_from_frame ? noiseSigmaGray(image, mask) : p_.noise_gray;
+    floor_ = static_cast<float>(unit_floor_ * noise_ * noise_ * noise_ * noise_);
+    const float threshold = std::max(static_cast<float>(p_.quality) * max_response_, floor_);
     // 3x3 local maxima above the threshold (ties kept, as OpenCV's dilate-and-compare does).
     for (int y = kBorderPx; y < h - kBorderPx; ++y) {
         const float* r0 = response_.data() + static_cast<size_t>(y - 1) * static_cast<size_t>(w);

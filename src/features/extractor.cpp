@@ -162,6 +162,9 @@ size_t FeatureExtractor::runCorners(const cv::Mat& image, const cv::Mat& mask, s
         cp.oversample = p_.oversample;
         cp.quality = p_.gftt_quality;
         cp.min_distance_px = p_.gftt_min_distance_px;
+        cp.noise_gray = p_.noise_gray;
+        cp.noise_false_alarm = p_.noise_false_alarm;
+        cp.noise_from_frame = p_.noise_from_frame;
         corners_ = std::make_unique<CornerExtractor>(cp, image.size());
         corner_out_.resize(static_cast<size_t>(std::max(0, p_.capacity)));
     }

@@ -28,6 +28,7 @@ AppearanceParams AppearanceParams::fromConfig(const core::Config& cfg) {
     a.relief_patchiness = cfg.sim.relief_patchiness;
     a.exposure = cfg.sim.exposure;
     a.noise_gray = cfg.sim.noise_gray;
+    a.highlight_knee_gray = cfg.sim.highlight_knee_gray;
     a.mountain_ring_deg = cfg.sim.mountain_ring_deg;
     return a;
 }
@@ -561,6 +562,7 @@ void Renderer::renderColumns(int u0, int u1) {
     const double fov_px = std::max(k_.fx, k_.fy);
     const float noise_sd = static_cast<float>(a_.noise_gray);
     const double scale = 255.0 * a_.exposure * kGain;
+    const double knee = a_.highlight_knee_gray, head = 255.0 - knee;
     const uint64_t frame_key = mix64(a_.seed ^ (m.frame * 0x9E3779B97F4A7C15ull));
     for (int u = u0; u < u1; ++u) {
         double t_prev = 0.0;
@@ -641,7 +643,9 @@ void Renderer::renderColumns(int u0, int u1) {
             const uint64_t hsh = mix64(frame_key + static_cast<uint64_t>(v) * 0x10000ull + static_cast<uint64_t>(u));
             const float nz = (static_cast<float>((hsh & 0xFFFF) + ((hsh >> 16) & 0xFFFF) + ((hsh >> 32) & 0xFFFF) +
                                                  (hsh >> 48)) / 65535.0f - 2.0f) * 1.7320508f;
-            const double g8 = scale * L + static_cast<double>(noise_sd * nz);
+            double g8 = scale * L + static_cast<double>(noise_sd * nz);
+            // The tone curve acts on the sensor's signal, noise included.
+            if (knee > 0.0 && g8 > knee) g8 = knee + head * (1.0 - std::exp(-(g8 - knee) / head));
             m.gray->at<uint8_t>(v, u) = static_cast<uint8_t>(std::clamp(std::lround(g8), 0L, 255L));
             if (gt) {
                 gt->label.at<uint8_t>(v, u) = cls;

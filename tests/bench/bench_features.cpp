@@ -33,6 +33,8 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "bench.h"
 #include "json.h"
@@ -71,6 +73,8 @@ struct Tally {
     double features = 0, matches = 0, inliers = 0;
     int min_inliers = std::numeric_limits<int>::max();
     double cpu_s = 0, wall_s = 0, match_s = 0;
+    double floor = 0, noise = 0;  // harris-brief: sums of the absolute floor and its sigma
+    double unit_floor = 0, noise_maxima_per_px = 0;
     double meanInliers() const { return pairs ? inliers / static_cast<double>(pairs) : 0.0; }
     double msPerFrame() const { return frames ? 1e3 * cpu_s / static_cast<double>(frames) : 0.0; }
     void add(const Tally& o) {
@@ -83,6 +87,10 @@ struct Tally {
         cpu_s += o.cpu_s;
         wall_s += o.wall_s;
         match_s += o.match_s;
+        floor += o.floor;
+        noise += o.noise;
+        unit_floor = o.unit_floor;
+        noise_maxima_per_px = o.noise_maxima_per_px;
     }
 };
 
@@ -101,6 +109,14 @@ std::vector<std::string> listScenarios(const std::string& dir) {
 }
 
 // Renders `frames` consecutive frames of `scenario` while the rover drives.
+// --sim-noise-gray, --sim-texture-contrast, --sim-exposure, --sim-knee: the simulator's image formation
+// over the scenario's (< 0 = the scenario's), for src/features/README.md's realism figures; the
+// figures of record use the scenarios as they are.
+struct SimOverrides {
+    double noise_gray = -1.0, texture_contrast = -1.0, exposure = -1.0, knee = -1.0;
+};
+SimOverrides g_sim;
+
 bool renderSequence(const std::string& scenario, int frames, int width, double frames_hz,
                     Sequence& seq) {
     const std::string src = SNOMOTE_SOURCE_DIR;
@@ -113,6 +129,10 @@ bool renderSequence(const std::string& scenario, int frames, int width, double f
     }
     cfg.sim = scen.sim;
     cfg.sim.enabled = true;
+    if (g_sim.noise_gray >= 0) cfg.sim.noise_gray = g_sim.noise_gray;
+    if (g_sim.texture_contrast >= 0) cfg.sim.texture_contrast = g_sim.texture_contrast;
+    if (g_sim.exposure >= 0) cfg.sim.exposure = g_sim.exposure;
+    if (g_sim.knee >= 0) cfg.sim.highlight_knee_gray = g_sim.knee;
     if (frames_hz > 0) cfg.sim.camera_rate_hz = frames_hz;
     if (width > 0 && width != cfg.sim.camera_width_px) {
         const double s = static_cast<double>(width) / static_cast<double>(cfg.sim.camera_width_px);
@@ -166,10 +186,24 @@ bool renderSequence(const std::string& scenario, int frames, int width, double f
     return static_cast<int>(seq.raw.size()) == frames;
 }
 
-Tally runDetector(const Sequence& seq, features::Detector det, bool enhanced, int capacity) {
+// harris-brief's absolute noise floor (--noise-gray, --false-alarm, --noise-from-frame).
+struct FloorOptions {
+    double quality = 0.0;  // --quality: harris/gftt/harris-brief relative threshold (0 = default)
+    double noise_gray = 0.0;
+    double false_alarm = 1e-3;
+    bool from_frame = false;
+    bool on() const { return noise_gray > 0.0 || from_frame; }
+};
+
+Tally runDetector(const Sequence& seq, features::Detector det, bool enhanced, int capacity,
+                  const FloorOptions& floor) {
     features::ExtractorParams p;
     p.detector = det;
     if (capacity > 0) p.capacity = capacity;
+    if (floor.quality > 0.0) p.gftt_quality = floor.quality;
+    p.noise_gray = floor.noise_gray;
+    p.noise_false_alarm = floor.false_alarm;
+    p.noise_from_frame = floor.from_frame;
     features::FeatureExtractor fx(p);
     const std::vector<cv::Mat>& images = enhanced ? seq.enhanced : seq.raw;
     std::vector<cv::KeyPoint> kp[2];
@@ -186,6 +220,12 @@ Tally runDetector(const Sequence& seq, features::Detector det, bool enhanced, in
         t.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
         ++t.frames;
         t.features += static_cast<double>(n);
+        if (const features::CornerExtractor* ce = fx.corners()) {
+            t.floor += static_cast<double>(ce->lastFloor());
+            t.noise += ce->lastNoiseGray();
+            t.unit_floor = ce->unitFloor();
+            t.noise_maxima_per_px = ce->noiseMaximaPerPixel();
+        }
         if (i == 0) continue;
         const double m0 = threadCpuS();
         const features::PairResult r = features::matchPair(kp[prev], desc[prev], kp[cur], desc[cur], seq.k);
@@ -222,6 +262,13 @@ void printTally(const std::string& scenario, features::Detector det, bool enhanc
         .add("match_ms_per_pair", t.pairs ? 1e3 * t.match_s / static_cast<double>(t.pairs) : 0.0)
         .add("inliers_per_ms", t.msPerFrame() > 0 ? t.meanInliers() / t.msPerFrame() : 0.0)
         .add("inlier_frac", t.matches > 0 ? t.inliers / t.matches : 0.0);
+    if (t.unit_floor > 0.0 && t.frames > 0) {
+        const double n = static_cast<double>(t.frames);
+        line.add("noise_floor_gray", t.noise / n)  // sigma behind the floor (given or measured)
+            .add("noise_floor_response", t.floor / n)
+            .add("noise_unit_floor", t.unit_floor)
+            .add("noise_maxima_per_px", t.noise_maxima_per_px);
+    }
     if (enhanced) {
         line.add("clahe_ms_per_frame", clahe_ms)
             .add("enhancement_ratio", ratio)  // null when raw gave no inliers (ratio infinite)
@@ -250,6 +297,169 @@ bool parseDetectors(const std::string& list, std::vector<features::Detector>& ou
     return !out.empty();
 }
 
+// --image-stats: what the detectors are given, in the ground region (mask eroded by 3 px,
+// 18 px from the edges): gray-level spread, near-saturation, the noise (noiseSigmaGray), the
+// gradient (3x3 Sobel / 8, gray levels per pixel) against what that noise alone gives (its
+// magnitude is Rayleigh with scale 0.433 sigma: median 0.51 sigma, 1e-3 tail 1.61 sigma), and
+// the 9x9 local standard deviation. Means over frames.
+struct FrameStats {
+    double n = 0, mean = 0, sd = 0, p1 = 0, p50 = 0, p99 = 0, ge250 = 0, sat = 0, noise = 0;
+    double g50 = 0, g90 = 0, g99 = 0, g_above_noise = 0, lsd50 = 0, lsd90 = 0, pixels = 0;
+    void add(const FrameStats& o) {
+        n += 1;
+        mean += o.mean; sd += o.sd; p1 += o.p1; p50 += o.p50; p99 += o.p99; ge250 += o.ge250;
+        sat += o.sat; noise += o.noise; g50 += o.g50; g90 += o.g90; g99 += o.g99;
+        g_above_noise += o.g_above_noise; lsd50 += o.lsd50; lsd90 += o.lsd90; pixels += o.pixels;
+    }
+};
+
+double quantileOf(std::vector<float>& v, double q) {
+    if (v.empty()) return 0.0;
+    const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(i), v.end());
+    return static_cast<double>(v[i]);
+}
+
+bool frameStats(const cv::Mat& gray, const cv::Mat& mask_in, FrameStats& st) {
+    cv::Mat mask;
+    cv::erode(mask_in, mask, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+    const int b = features::CornerExtractor::kBorderPx;
+    cv::Mat inner = cv::Mat::zeros(mask.size(), CV_8U);
+    if (mask.cols <= 2 * b || mask.rows <= 2 * b) return false;
+    mask(cv::Rect(b, b, mask.cols - 2 * b, mask.rows - 2 * b)).copyTo(inner(cv::Rect(b, b, mask.cols - 2 * b, mask.rows - 2 * b)));
+    cv::Mat gx, gy, f, f2, mu, mu2;
+    cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+    gray.convertTo(f, CV_32F);
+    cv::boxFilter(f, mu, CV_32F, cv::Size(9, 9));
+    cv::boxFilter(f.mul(f), mu2, CV_32F, cv::Size(9, 9));
+    std::vector<float> g, gm, lsd;
+    for (int y = 0; y < gray.rows; ++y) {
+        const uint8_t* m = inner.ptr<uint8_t>(y);
+        const uint8_t* p = gray.ptr<uint8_t>(y);
+        for (int x = 0; x < gray.cols; ++x) {
+            if (!m[x]) continue;
+            g.push_back(p[x]);
+            gm.push_back(std::hypot(gx.at<float>(y, x), gy.at<float>(y, x)));
+            const float var = mu2.at<float>(y, x) - mu.at<float>(y, x) * mu.at<float>(y, x);
+            lsd.push_back(std::sqrt(std::max(0.0f, var)));
+        }
+    }
+    if (g.size() < 100) return false;
+    st.pixels = static_cast<double>(g.size());
+    double s1 = 0, s2 = 0, ge = 0, sat = 0;
+    for (float v : g) {
+        const double d = static_cast<double>(v);
+        s1 += d;
+        s2 += d * d;
+        ge += v >= 250.0f;
+        sat += v >= 255.0f;
+    }
+    st.mean = s1 / st.pixels;
+    st.sd = std::sqrt(std::max(0.0, s2 / st.pixels - st.mean * st.mean));
+    st.ge250 = ge / st.pixels;
+    st.sat = sat / st.pixels;
+    st.noise = features::noiseSigmaGray(gray, inner);
+    const double tail = 1.61 * st.noise;
+    double above = 0;
+    for (float v : gm) above += static_cast<double>(v) > tail;
+    st.g_above_noise = above / st.pixels;
+    st.p1 = quantileOf(g, 0.01);
+    st.p50 = quantileOf(g, 0.5);
+    st.p99 = quantileOf(g, 0.99);
+    st.g50 = quantileOf(gm, 0.5);
+    st.g90 = quantileOf(gm, 0.9);
+    st.g99 = quantileOf(gm, 0.99);
+    st.lsd50 = quantileOf(lsd, 0.5);
+    st.lsd90 = quantileOf(lsd, 0.9);
+    return true;
+}
+
+void printStats(const std::string& source, const std::string& input, const FrameStats& a) {
+    const double n = a.n > 0 ? a.n : 1.0;
+    JsonLine line("features");
+    line.add("image_stats", true)
+        .add("scenario", source)
+        .add("input", input)
+        .add("frames", static_cast<int64_t>(a.n))
+        .add("ground_px", a.pixels / n)
+        .add("gray_mean", a.mean / n)
+        .add("gray_sd", a.sd / n)
+        .add("gray_p1", a.p1 / n)
+        .add("gray_p50", a.p50 / n)
+        .add("gray_p99", a.p99 / n)
+        .add("frac_ge250", a.ge250 / n)
+        .add("frac_255", a.sat / n)
+        .add("noise_gray", a.noise / n)
+        .add("grad_p50", a.g50 / n)
+        .add("grad_p90", a.g90 / n)
+        .add("grad_p99", a.g99 / n)
+        .add("grad_p50_over_noise", a.noise > 0 ? (a.g50 / n) / (0.51 * a.noise / n) : 0.0)
+        .add("frac_grad_above_noise", a.g_above_noise / n)
+        .add("local_sd9_p50", a.lsd50 / n)
+        .add("local_sd9_p90", a.lsd90 / n);
+    line.print();
+}
+
+int imageStats(const Args& args, int frames) {
+    std::string scenario, images, masks;
+    double max_images = 0;
+    if (!optionString(args, "--scenario", "", scenario) || !optionString(args, "--images", "", images) ||
+        !optionString(args, "--masks", "", masks) || !optionDouble(args, "--max-images", 0, max_images))
+        return 2;
+    if (!images.empty()) {
+        // A directory of real frames (JPEG/PNG) with same-named land masks (white = ground).
+        std::vector<std::string> names;
+        if (DIR* d = opendir(images.c_str())) {
+            while (dirent* e = readdir(d)) {
+                const std::string n = e->d_name;
+                if (n.size() > 4 && (n.ends_with(".jpg") || n.ends_with(".png"))) names.push_back(n);
+            }
+            closedir(d);
+        }
+        std::sort(names.begin(), names.end());
+        if (max_images > 0 && names.size() > static_cast<size_t>(max_images)) names.resize(static_cast<size_t>(max_images));
+        FrameStats raw, enh;
+        cv::Mat out;
+        for (const std::string& n : names) {
+            const cv::Mat gray = cv::imread(images + "/" + n, cv::IMREAD_GRAYSCALE);
+            const std::string stem = n.substr(0, n.size() - 4);
+            cv::Mat mask = masks.empty() ? cv::Mat(gray.size(), CV_8U, cv::Scalar(255))
+                                         : cv::imread(masks + "/" + stem + ".png", cv::IMREAD_GRAYSCALE);
+            if (gray.empty() || mask.size() != gray.size()) continue;
+            mask = mask > 127;
+            core::Config cfg;
+            vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), gray.size());
+            enhancer.apply(gray);
+            FrameStats a, e;
+            if (frameStats(gray, mask, a)) raw.add(a);
+            if (frameStats(enhancer.output(), mask, e)) enh.add(e);
+        }
+        if (raw.n == 0) {
+            std::fprintf(stderr, "features: no usable image in %s\n", images.c_str());
+            return 1;
+        }
+        printStats(images, "raw", raw);
+        printStats(images, "enhanced", enh);
+        return 0;
+    }
+    const std::vector<std::string> all = listScenarios(std::string(SNOMOTE_SOURCE_DIR) + "/config/scenarios");
+    for (const std::string& name : all) {
+        if (!scenario.empty() && name != scenario) continue;
+        Sequence seq;
+        if (!renderSequence(name, frames, 0, 0, seq)) return 1;
+        FrameStats raw, enh;
+        for (size_t i = 0; i < seq.raw.size(); ++i) {
+            FrameStats a, e;
+            if (frameStats(seq.raw[i], seq.mask[i], a)) raw.add(a);
+            if (frameStats(seq.enhanced[i], seq.mask[i], e)) enh.add(e);
+        }
+        printStats(name, "raw", raw);
+        printStats(name, "enhanced", enh);
+    }
+    return 0;
+}
+
 }  // namespace
 
 int benchFeatures(const Args& args) {
@@ -262,6 +472,22 @@ int benchFeatures(const Args& args) {
         !optionDouble(args, "--capacity", 0, capacity) ||
         !optionDouble(args, "--threads", 1, threads))
         return 2;
+    FloorOptions floor;
+    if (!optionDouble(args, "--noise-gray", 0.0, floor.noise_gray) ||
+        !optionDouble(args, "--false-alarm", 1e-3, floor.false_alarm) ||
+        !optionDouble(args, "--quality", 0.0, floor.quality) || floor.noise_gray < 0.0 ||
+        floor.quality < 0.0 || floor.quality > 1.0 ||
+        !(floor.false_alarm > 0.0 && floor.false_alarm < 1.0)) {
+        std::fprintf(stderr, "features: need --noise-gray >= 0, 0 < --false-alarm < 1, 0 <= --quality <= 1\n");
+        return 2;
+    }
+    floor.from_frame = hasFlag(args, "--noise-from-frame");
+    if (!optionDouble(args, "--sim-noise-gray", -1.0, g_sim.noise_gray) ||
+        !optionDouble(args, "--sim-texture-contrast", -1.0, g_sim.texture_contrast) ||
+        !optionDouble(args, "--sim-exposure", -1.0, g_sim.exposure) ||
+        !optionDouble(args, "--sim-knee", -1.0, g_sim.knee))
+        return 2;
+    if (hasFlag(args, "--image-stats")) return imageStats(args, static_cast<int>(frames));
     std::vector<features::Detector> dets;
     if (!parseDetectors(detectors, dets)) return 2;
     if (frames < 2 || frames > 10000 || width < 0 || (width > 0 && width < 64) || frames_hz < 0 ||
@@ -292,8 +518,8 @@ int benchFeatures(const Args& args) {
             return 1;
         std::fprintf(stderr, "features %s: %zu frames, %.1f m driven\n", name.c_str(), seq.raw.size(), seq.path_m);
         for (size_t di = 0; di < dets.size(); ++di) {
-            const Tally raw = runDetector(seq, dets[di], false, static_cast<int>(capacity));
-            const Tally enh = runDetector(seq, dets[di], true, static_cast<int>(capacity));
+            const Tally raw = runDetector(seq, dets[di], false, static_cast<int>(capacity), floor);
+            const Tally enh = runDetector(seq, dets[di], true, static_cast<int>(capacity), floor);
             const double ratio = raw.meanInliers() > 0
                                      ? enh.meanInliers() / raw.meanInliers()
                                      : (enh.meanInliers() > 0 ? std::numeric_limits<double>::infinity() : 0.0);

@@ -38,7 +38,25 @@ struct CornerParams {
     // 0 = none, the plain 3x3 Sobel of OpenCV's recipe). The descriptor reads the unsmoothed
     // frame. On low-contrast snow, pixel noise moves single-pixel corners between frames.
     double smoothing_sigma_px = 1.0;
+    // Absolute floor from sensor noise (off by default): a corner's response must also exceed
+    // what a frame of pure Gaussian noise of `noise_gray` (gray levels, standard deviation)
+    // gives at its 3x3 local maxima with probability `noise_false_alarm`. The floor is
+    // calibrated once by the constructor on a synthetic noise frame through this extractor's
+    // own smoothing and response (the Harris response is quartic in the gray levels, so it is
+    // c(alpha) * sigma^4). `noise_from_frame` replaces `noise_gray` by the noise measured on
+    // each frame inside the mask (noiseSigmaGray), so the floor follows a contrast stretch.
+    double noise_gray = 0.0;         // 0 = no floor (unless noise_from_frame)
+    double noise_false_alarm = 1e-3;
+    bool noise_from_frame = false;
 };
+
+// Standard deviation of white noise in `image` (CV_8UC1) where `mask` is non-zero and 1 px
+// from the edge (empty mask = everywhere): the median absolute response of the 3x3 kernel
+// [1 -2 1; -2 4 -2; 1 -2 1] (Immerkaer 1996; it cancels planes and ramps, so smooth shading
+// and gradients do not count), over 6 x 0.6745 (the kernel's norm times the normal's median
+// absolute deviation). Texture finer than 3 px counts as noise, so on textured frames it is
+// an upper bound. 0 for an empty region. No heap allocation.
+double noiseSigmaGray(const cv::Mat& image, const cv::Mat& mask);
 
 // [features] keys.
 CornerParams cornerParamsFromConfig(const core::Config& cfg);
@@ -63,6 +81,14 @@ public:
     // bucketing), and whether the candidate table overflowed (its weakest were not seen).
     size_t lastCandidates() const { return accepted_.size(); }
     bool lastOverflowed() const { return overflowed_; }
+    // The absolute response floor used on the last frame (0 = none), its noise sigma, and the
+    // response of a unit-sigma noise frame at the false-alarm rate (c(alpha); 0 = no floor).
+    float lastFloor() const { return floor_; }
+    double lastNoiseGray() const { return noise_; }
+    double unitFloor() const { return unit_floor_; }
+    // 3x3 local maxima (interior, positive response) of the noise frame the floor was
+    // calibrated on, per frame pixel: alpha times it is the floor's false corners per pixel.
+    double noiseMaximaPerPixel() const { return noise_maxima_per_px_; }
 
 private:
     struct Candidate {
@@ -73,6 +99,7 @@ private:
     void responses(const cv::Mat& image, const cv::Mat& mask);
     void integrate(const cv::Mat& image);
     void describe(int x, int y, slam::Descriptor& d) const;
+    void calibrateFloor();
 
     CornerParams p_;
     cv::Size size_;
@@ -91,6 +118,10 @@ private:
     std::vector<uint32_t> acc_;            // W, one row's sums
     cv::Mat smoothed_;                     // CV_8UC1, the frame the responses see
     float max_response_ = 0.0f;
+    double unit_floor_ = 0.0;      // c(alpha): the floor for sigma = 1 gray level
+    double noise_maxima_per_px_ = 0.0;
+    double noise_ = 0.0;           // sigma behind the last floor
+    float floor_ = 0.0f;
     bool overflowed_ = false;
 };
 

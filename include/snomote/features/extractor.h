@@ -53,6 +53,10 @@ struct ExtractorParams {
     int fast_threshold = 10;   // ORB's FAST threshold (low-contrast snow needs a low one)
     double gftt_quality = 0.001;  // GFTT/Harris: corner quality relative to the frame's best
     double gftt_min_distance_px = 5.0;
+    // HarrisBrief: CornerParams' absolute noise floor (off by default).
+    double noise_gray = 0.0;
+    double noise_false_alarm = 1e-3;
+    bool noise_from_frame = false;
 };
 
 class FeatureExtractor {
@@ -60,6 +64,8 @@ public:
     explicit FeatureExtractor(const ExtractorParams& params);
 
     const ExtractorParams& params() const { return p_; }
+    // HarrisBrief's extractor once a frame was given (its floor figures), else null.
+    const CornerExtractor* corners() const { return corners_.get(); }
 
     // CLAHE enhancement of a gray frame into `out` (reused).
     void enhance(const cv::Mat& gray, cv::Mat& out);

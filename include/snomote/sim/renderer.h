@@ -37,6 +37,10 @@ struct AppearanceParams {
     double relief_patchiness = 0.0;
     double exposure = 1.0;
     double noise_gray = 1.2;
+    // Highlight shoulder of the camera's tone curve (gray level where it starts; 0 = none, the
+    // linear exposure clipped at 255): above the knee, gray = knee + (255 - knee)(1 - e^-x) with
+    // x = (linear - knee) / (255 - knee), slope 1 at the knee, never clipping.
+    double highlight_knee_gray = 0.0;
     double mountain_ring_deg = 3.0;  // 0 = no mountains
     // Scale of the directional relief (wind ripples, sastrugi) against its default share;
     // 0 = isotropic snow only (the slope estimator's controlled experiment).

@@ -233,6 +233,94 @@ TEST(CornerExtractor, RejectsWrongFramesAndFlatOnes) {
     EXPECT_GT(cx.extract(blobTexture(320, 240), cv::Mat(), out), 50u);
 }
 
+// White Gaussian noise of `sigma` around `mean` (a fixed generator per seed).
+cv::Mat noiseFrame(int w, int h, double mean, double sigma, uint64_t seed) {
+    cv::Mat img(h, w, CV_8U);
+    cv::RNG rng(seed);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(mean + rng.gaussian(sigma));
+    return img;
+}
+
+TEST(NoiseSigmaGray, MeasuresWhiteNoiseAndIgnoresShading) {
+    for (const double sigma : {1.5, 3.0, 8.0}) {
+        cv::Mat img = noiseFrame(320, 240, 120.0, sigma, 7);
+        EXPECT_NEAR(noiseSigmaGray(img, cv::Mat()), sigma, 0.08 * sigma) << sigma;
+        // A ramp of 0.3 gray levels per pixel under the same noise: the kernel cancels it.
+        cv::Mat ramp(240, 320, CV_8U);
+        for (int y = 0; y < 240; ++y)
+            for (int x = 0; x < 320; ++x)
+                ramp.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(60.0 + 0.3 * x + 0.2 * y + (img.at<uint8_t>(y, x) - 120.0));
+        EXPECT_NEAR(noiseSigmaGray(ramp, cv::Mat()), sigma, 0.1 * sigma) << sigma;
+    }
+    // Only the mask counts: noisy left half, flat right half masked in.
+    cv::Mat half = noiseFrame(320, 240, 120.0, 4.0, 9);
+    half(cv::Rect(160, 0, 160, 240)).setTo(120);
+    cv::Mat right(240, 320, CV_8U, cv::Scalar(0));
+    right(cv::Rect(170, 0, 150, 240)).setTo(255);
+    EXPECT_EQ(noiseSigmaGray(half, right), 0.0);
+    cv::Mat left(240, 320, CV_8U, cv::Scalar(0));
+    left(cv::Rect(0, 0, 150, 240)).setTo(255);
+    EXPECT_NEAR(noiseSigmaGray(half, left), 4.0, 0.3);
+    EXPECT_EQ(noiseSigmaGray(half, cv::Mat(240, 320, CV_8U, cv::Scalar(0))), 0.0);
+}
+
+// The absolute floor passes the stated share of a noise frame's local maxima (a frame of
+// another seed than the calibration's), so that noise alone fills no capacity, while the
+// relative threshold fills it; corners of a real texture over the same noise pass.
+TEST(CornerExtractor, NoiseFloorPassesTheFalseAlarmRateOfNoise) {
+    const cv::Size size(320, 240);
+    const double interior = (size.width - 2.0 * CornerExtractor::kBorderPx) * (size.height - 2.0 * CornerExtractor::kBorderPx);
+    for (const double alpha : {1e-2, 1e-3}) {
+        CornerParams p;
+        p.capacity = 3000;
+        p.min_distance_px = 0.0;
+        p.quality = 1e-9;
+        p.noise_gray = 2.0;
+        p.noise_false_alarm = alpha;
+        CornerExtractor cx(p, size);
+        ASSERT_GT(cx.unitFloor(), 0.0);
+        EXPECT_GT(cx.noiseMaximaPerPixel(), 0.01);
+        std::vector<slam::Observation> out(3000);
+        double passed = 0.0;
+        for (uint64_t seed = 1; seed <= 4; ++seed) {
+            cx.extract(noiseFrame(size.width, size.height, 128.0, 2.0, seed), cv::Mat(), out);
+            passed += static_cast<double>(cx.lastCandidates());
+        }
+        const double expected = 4.0 * alpha * cx.noiseMaximaPerPixel() * interior;
+        EXPECT_GT(passed, 0.5 * expected) << alpha;
+        EXPECT_LT(passed, 2.0 * expected + 3.0) << alpha;
+    }
+    // Relative threshold alone: noise fills the capacity.
+    CornerParams rel;
+    rel.capacity = 300;
+    CornerExtractor cr(rel, size);
+    std::vector<slam::Observation> out(300);
+    EXPECT_EQ(cr.extract(noiseFrame(size.width, size.height, 128.0, 2.0, 5), cv::Mat(), out), 300u);
+    // With the floor (alpha 1e-3), noise gives almost nothing, the texture over it plenty.
+    CornerParams fl = rel;
+    fl.noise_gray = 2.0;
+    CornerExtractor cf(fl, size);
+    EXPECT_LT(cf.extract(noiseFrame(size.width, size.height, 128.0, 2.0, 5), cv::Mat(), out), 30u);
+    // A texture of 0.3 x the blobs' range over the same noise.
+    const cv::Mat blobs = blobTexture(size.width, size.height);
+    const cv::Mat noise = noiseFrame(size.width, size.height, 128.0, 2.0, 6);
+    cv::Mat textured(size, CV_8U);
+    for (int y = 0; y < size.height; ++y)
+        for (int x = 0; x < size.width; ++x)
+            textured.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(
+                50.0 + 0.3 * blobs.at<uint8_t>(y, x) + (noise.at<uint8_t>(y, x) - 128.0));
+    EXPECT_GT(cf.extract(textured, cv::Mat(), out), 200u);
+    // Measured on the frame: a contrast stretch of the same noise passes as little.
+    CornerParams mf = rel;
+    mf.noise_from_frame = true;
+    CornerExtractor cm(mf, size);
+    cv::Mat stretched = noiseFrame(size.width, size.height, 128.0, 6.0, 5);
+    EXPECT_LT(cm.extract(stretched, cv::Mat(), out), 30u);
+    EXPECT_NEAR(cm.lastNoiseGray(), 6.0, 0.5);
+}
+
 TEST(CornerExtractor, DoesNotAllocate) {
     const cv::Mat img = blobTexture(640, 480);
     CornerExtractor cx(CornerParams{}, img.size());
@@ -243,6 +331,18 @@ TEST(CornerExtractor, DoesNotAllocate) {
     {
         snomote::test::AllocCounter counter;
         n = cx.extract(img, cv::Mat(), out);
+        allocations = counter.count();
+    }
+    EXPECT_GT(n, 200u);
+    EXPECT_EQ(allocations, 0u);
+    // With the absolute floor measured on the frame too.
+    CornerParams p;
+    p.noise_from_frame = true;
+    CornerExtractor cf(p, img.size());
+    ASSERT_GT(cf.extract(img, cv::Mat(), out), 200u);
+    {
+        snomote::test::AllocCounter counter;
+        n = cf.extract(img, cv::Mat(), out);
         allocations = counter.count();
     }
     EXPECT_GT(n, 200u);

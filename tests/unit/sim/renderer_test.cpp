@@ -172,6 +172,46 @@ TEST(RendererTest, DeterministicAndThreadIndependent) {
     EXPECT_GT(sd[0], 1.0);
 }
 
+// sim.highlight_knee_gray: gray levels under the knee are those of the linear exposure, the
+// ones above it are compressed monotonically below 255 (nothing clips), and the frame's
+// highlights lose contrast.
+TEST(RendererTest, HighlightKneeCompressesOnlyAboveTheKnee) {
+    const Terrain t = procedural200();
+    const CameraIntrinsics k = smallCamera();
+    AppearanceParams lin;
+    lin.exposure = 1.15;  // so that a good share of the snow clips without the knee
+    AppearanceParams kn = lin;
+    kn.highlight_knee_gray = 200.0;
+    Renderer r1(t, k, lin, 1), r2(t, k, kn, 1);
+    const CameraPose cam = cameraPose(makePose(0, Eigen::Vector3d(0, 0, 0), 0.02, 0.01, 2.0), CameraMount{});
+    cv::Mat a, b;
+    r1.render(cam, 7, a, nullptr);
+    r2.render(cam, 7, b, nullptr);
+    int below = 0, above = 0, clipped = 0;
+    for (int y = 0; y < a.rows; ++y)
+        for (int x = 0; x < a.cols; ++x) {
+            const int va = a.at<uint8_t>(y, x), vb = b.at<uint8_t>(y, x);
+            if (va < 200) {
+                ++below;
+                EXPECT_EQ(vb, va) << x << "," << y;
+            } else {
+                ++above;
+                EXPECT_LE(vb, va) << x << "," << y;
+                EXPECT_GE(vb, 199) << x << "," << y;
+                EXPECT_LT(vb, 255) << x << "," << y;
+            }
+            clipped += va == 255;
+        }
+    EXPECT_GT(below, 0);
+    EXPECT_GT(above, a.rows * a.cols / 4);
+    EXPECT_GT(clipped, 0);
+    cv::Mat hi = a >= 200;
+    cv::Scalar ma, sa, mb, sb;
+    cv::meanStdDev(a, ma, sa, hi);
+    cv::meanStdDev(b, mb, sb, hi);
+    EXPECT_LT(sb[0], 0.8 * sa[0]);
+}
+
 // sim.relief_patchiness: the relief's amplitude varies over the ground in a log-normal field,
 // so the blocks of the ground with the crispest texture are far crisper than the typical one,
 // the typical one stays as it was, and everything else of the seed (sky, clouds) is unchanged.
