@@ -1,5 +1,11 @@
 // snomote-bench features [--scenario NAME] [--frames N] [--detectors a,b] [--width W]
 //     [--frames-hz F] [--capacity C]: thesis tables 4 and 5 on simulator sequences.
+//   Exploring (figures of record use none of them): [--quality Q] (Harris/GFTT/harris-brief
+//   relative threshold), [--noise-gray S] [--false-alarm A] [--noise-from-frame]
+//   (harris-brief's absolute noise floor, CornerParams), [--sim-noise-gray S]
+//   [--sim-texture-contrast C] [--sim-exposure E] [--sim-knee G] (the simulator's image
+//   formation over the scenario's); --image-stats [--images DIR --masks DIR] prints
+//   ground-region statistics of the frames (or of a folder of real frames) instead.
 //
 // Per scenario (default: every config/scenarios/*.toml, with config/sim.toml for the rest),
 // the rover drives toward the scenario's goal with a gentle weave (so consecutive frames hold
