@@ -71,6 +71,9 @@ struct Sequence {
     cv::Matx33d k;
     double clahe_ms = 0.0;  // per frame
     double path_m = 0.0;
+    // The loop's corner settings ([features] of config/sim.toml), so harris-brief is measured
+    // as the daemon runs it (ExtractorParams' GFTT minimum distance is OpenCV GFTT's).
+    double loop_quality = 0.001, loop_min_distance_px = 3.0;
 };
 
 // Sums over frames and pairs for one detector and input.
@@ -158,6 +161,8 @@ bool renderSequence(const std::string& scenario, int frames, int width, double f
     const sim::CameraIntrinsics& in = world->intrinsics();
     seq.scenario = scenario;
     seq.k = cv::Matx33d(in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1);
+    seq.loop_quality = cfg.features.quality;
+    seq.loop_min_distance_px = cfg.features.min_distance_px;
     vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), cv::Size(in.width, in.height));
     sim::GroundTruth truth;
     cv::Mat gray;
@@ -206,6 +211,10 @@ Tally runDetector(const Sequence& seq, features::Detector det, bool enhanced, in
     features::ExtractorParams p;
     p.detector = det;
     if (capacity > 0) p.capacity = capacity;
+    if (det == features::Detector::HarrisBrief) {
+        p.gftt_quality = seq.loop_quality;
+        p.gftt_min_distance_px = seq.loop_min_distance_px;
+    }
     if (floor.quality > 0.0) p.gftt_quality = floor.quality;
     p.noise_gray = floor.noise_gray;
     p.noise_false_alarm = floor.false_alarm;
