@@ -184,6 +184,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.max_log_weight_drop = s.max_log_weight_drop;
     p.optimal_proposal = s.optimal_proposal;
     p.proposal_iterations = static_cast<int>(s.proposal_iterations);
+    p.proposal_sample_scale = s.proposal_sample_scale;
     p.proposal_min_landmark_updates = static_cast<int>(s.proposal_min_landmark_updates);
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
@@ -207,6 +208,9 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.frame_speed_scale_sigma_per_sqrt_s = s.frame_speed_scale_sigma_per_sqrt_s;
     p.map_scale_sigma_per_sqrt_s = s.map_scale_sigma_per_sqrt_s;
     p.map_yaw_sigma_rad_per_sqrt_s = s.map_yaw_sigma_deg_per_sqrt_s * kDegToRad;
+    p.turn_rate_from_map_scale = s.turn_rate_from_map_scale;
+    p.associate_oldest_first = s.associate_oldest_first;
+    p.map_yaw_turn_sigma_rad_per_sqrt_rad = s.map_yaw_turn_sigma_deg_per_sqrt_rad * kDegToRad;
     p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
     p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;
     p.z_sigma_m_per_sqrt_s = s.z_sigma_m_per_sqrt_s;
@@ -255,6 +259,8 @@ FastSlam::FastSlam(const FastSlamParams& params)
     obs_.resize(k);
     diag_range_in_.assign(k, std::numeric_limits<float>::quiet_NaN());
     diag_range_.assign(k, std::numeric_limits<float>::quiet_NaN());
+    diag_point_in_.assign(k, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    diag_point_.assign(k, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
     cell_items_.resize(k);
     taken_.assign(k, 0);
     assoc_lm_.assign(m, 0);
@@ -361,13 +367,16 @@ bool FastSlam::predict(const Control& u, double dt) {
         const double qr = params_.map_offset_rate_sigma_mps_per_sqrt_s *
                           params_.map_offset_rate_sigma_mps_per_sqrt_s * dt;
         const double qs = params_.map_scale_sigma_per_sqrt_s * params_.map_scale_sigma_per_sqrt_s * dt;
-        const double qw = params_.map_yaw_sigma_rad_per_sqrt_s * params_.map_yaw_sigma_rad_per_sqrt_s * dt;
+        const double qw = params_.map_yaw_sigma_rad_per_sqrt_s * params_.map_yaw_sigma_rad_per_sqrt_s * dt +
+                          params_.map_yaw_turn_sigma_rad_per_sqrt_rad *
+                              params_.map_yaw_turn_sigma_rad_per_sqrt_rad * std::abs(u.yaw_rate_rps * dt);
         const Vec6 frame_q = (Vec6() << qo, qo, qr, qr, qs, qw).finished();
         const double qrz = params_.map_z_rate_sigma_mps_per_sqrt_s < 0.0
                                ? qr
                                : params_.map_z_rate_sigma_mps_per_sqrt_s *
                                      params_.map_z_rate_sigma_mps_per_sqrt_s * dt;
         const bool scale_on = frameSpeedScaleOn();
+        const bool turn_from_map = !scale_on && params_.turn_rate_from_map_scale && mapOffsetOn();
         const double qk = params_.frame_speed_scale_sigma_per_sqrt_s *
                           params_.frame_speed_scale_sigma_per_sqrt_s * dt;
         for (int n = 0; n < params_.particles; ++n) {
@@ -381,9 +390,16 @@ bool FastSlam::predict(const Control& u, double dt) {
             // With the estimated speed ratio the turn rate is scaled like the speed.
             double wp = w;
             Eigen::Matrix3d r_step_p = r_step;
+            double q_turn = 0.0;  // the ratio's uncertainty times this step's turn, squared
             if (scale_on) {
                 p.speed_scale_var += qk;
                 wp = w * p.speed_scale;
+                r_step_p = Eigen::AngleAxisd(wp * dt, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+            } else if (turn_from_map && w != 0.0) {
+                // ENU distance / map distance, clamped like the speed ratio.
+                const double ratio = std::clamp(std::hypot(1.0 + p.frame[4], p.frame[5]), 0.5, 1.5);
+                wp = w * ratio;
+                q_turn = p.frame_cov(4, 4) * (w * dt) * (w * dt);
                 r_step_p = Eigen::AngleAxisd(wp * dt, Eigen::Vector3d::UnitZ()).toRotationMatrix();
             }
             p.pose.position_m += fwd * (v * dt);
@@ -400,7 +416,7 @@ bool FastSlam::predict(const Control& u, double dt) {
             pn(2, 2) += q_z;
             pn(3, 3) += q_tilt;
             pn(4, 4) += q_tilt;
-            pn(5, 5) += q_yaw;
+            pn(5, 5) += q_yaw + q_turn;
             p.pending = 0.5 * (pn + pn.transpose());
             if (mapOffsetOn()) {
                 // Horizontal frame (offset, rate, scale, yaw): the offset grows by the rate and
@@ -483,6 +499,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
             continue;
         }
         if (diag_ranges_set_) diag_range_[static_cast<size_t>(valid)] = diag_range_in_[static_cast<size_t>(k)];
+        if (diag_points_set_) diag_point_[static_cast<size_t>(valid)] = diag_point_in_[static_cast<size_t>(k)];
         obs_[valid++] = o;
     }
     count = valid;
@@ -491,6 +508,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
     share_owner_ = -1;
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
     diag_ranges_set_ = false;
+    diag_points_set_ = false;
     frame_odometry_m_ = 0.0;
     // Every particle drew its own pose sample.
     clearTwins();
@@ -516,6 +534,17 @@ void FastSlam::setDiagnosticTrueRanges(std::span<const float> range_m) {
     diag_ranges_set_ = true;
 }
 
+void FastSlam::setDiagnosticTruePoints(std::span<const Eigen::Vector3f> world_m, const Eigen::Vector3d& camera_m,
+                                       double max_angle_rad) {
+    diag_camera_m_ = camera_m;
+    diag_cos_max_ = std::cos(max_angle_rad);
+    const size_t n = std::min(world_m.size(), diag_point_in_.size());
+    std::copy_n(world_m.begin(), n, diag_point_in_.begin());
+    std::fill(diag_point_in_.begin() + static_cast<std::ptrdiff_t>(n), diag_point_in_.end(),
+              Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    diag_points_set_ = true;
+}
+
 void FastSlam::removeLandmark(int n, int index) {
     Particle& p = particles_[cur_][n];
     SlotRef* refs = slots(cur_, n);
@@ -539,7 +568,9 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
     int assoc = 0;
     // Association at the predicted pose. Removals are marked and done afterwards, so the
     // indices of the association list stay valid through the pose step.
-    for (int i = p.count - 1; i >= 0; --i) {
+    const bool oldest_first = params_.associate_oldest_first;
+    for (int pass = 0; pass < p.count; ++pass) {
+        const int i = oldest_first ? pass : p.count - 1 - pass;
         drop_[i] = 0;
         lm_status_[i] = 0;
         const Landmark& lm = pool_[refs[i].slot];
@@ -595,6 +626,12 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
             continue;
         }
         taken_[static_cast<size_t>(best)] = stamp;
+        if (diag_points_set_ && lm.diag_point.allFinite() && diag_point_[static_cast<size_t>(best)].allFinite()) {
+            const Eigen::Vector3d a = lm.diag_point.cast<double>() - diag_camera_m_;
+            const Eigen::Vector3d b = diag_point_[static_cast<size_t>(best)].cast<double>() - diag_camera_m_;
+            ++counters_.diag_associations_checked;
+            if (a.dot(b) < diag_cos_max_ * a.norm() * b.norm()) ++counters_.diag_associations_wrong;
+        }
         lm_status_[i] = 3;
         refs[i].missed = 0;
         assoc_lm_[assoc] = i;
@@ -697,10 +734,20 @@ void FastSlam::observeParticle(int n, int count) {
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
         ++w.updates;
     }
-    // Culled and long-missed landmarks leave; from the top, so the landmark swapped into a
-    // removed index is one already kept.
-    for (int i = p.count - 1; i >= 0; --i)
-        if (drop_[i]) removeLandmark(n, i);
+    // Culled and long-missed landmarks leave. Oldest first: compacted in order, so the table
+    // stays in creation order. Otherwise from the top, so the landmark swapped into a removed
+    // index is one already kept.
+    if (params_.associate_oldest_first) {
+        int kept = 0;
+        for (int i = 0; i < p.count; ++i) {
+            if (drop_[i]) pool_.release(refs[i].slot);
+            else refs[kept++] = refs[i];
+        }
+        p.count = kept;
+    } else {
+        for (int i = p.count - 1; i >= 0; --i)
+            if (drop_[i]) removeLandmark(n, i);
+    }
 
     // Unassociated features: p_new each; the first few become landmarks (eq. 42-46).
     LandmarkInitParams ip;
@@ -737,6 +784,8 @@ void FastSlam::observeParticle(int n, int count) {
             lm.covariance(2, 2) = std::pow(0.02 * lm.y[2], 2);
         }
         lm.descriptor = obs_[k].descriptor;
+        lm.diag_point.setConstant(std::numeric_limits<float>::quiet_NaN());
+        if (diag_points_set_) lm.diag_point = diag_point_[static_cast<size_t>(k)];
         lm.id = next_id_++;
         lm.updates = 0;
         refs[p.count].slot = slot;
@@ -876,7 +925,7 @@ double FastSlam::samplePose(int n, const PoseSolution& sol) {
     Particle& p = particles_[cur_][n];
     // Sample the pose from N(delta, A^-1): with A = U^T U, x = delta + U^-1 xi.
     Vec6 xi;
-    for (int i = 0; i < 6; ++i) xi[i] = normal_(rng_);
+    for (int i = 0; i < 6; ++i) xi[i] = params_.proposal_sample_scale * normal_(rng_);
     Vec6 sample = sol.delta;
     if (sol.factor_ok) sample += sol.upper.triangularView<Eigen::Upper>().solve(xi);
     if (!sample.allFinite()) sample.setZero();

@@ -19,12 +19,19 @@
 // --oracle-odometry: the executed speed and yaw rate instead of the command (error budget).
 // --diag-true-init-depth: new landmarks start at the simulator's true range of their feature
 // (FastSlam::setDiagnosticTrueRanges; isolates the ground-plane initialisation, never a result).
+// --diag-association: each corner's true surface point (the renderer's world_enu under its
+// pixel) tags the landmark made from it; the filter counts associations whose tag lies more
+// than --diag-association-px (3) off the feature's true ray (FastSlam::setDiagnosticTruePoints:
+// counts only, the filter's results are unchanged; diag_wrong_assoc_* in the bench line, also
+// split by turning |omega| > 2 deg/s or not), and the bench the corners' own repeatability from
+// frame to frame (diag_corner_repeat_*).
 #include <time.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -63,6 +70,8 @@ int benchSlam(const Args& args) {
     // instead of the command: the error budget's "perfect odometry" term, never a result.
     bool oracle_odometry = false;
     bool true_init_depth = false;  // --diag-true-init-depth (error budget only)
+    bool diag_association = false;  // --diag-association (error budget only, changes nothing)
+    double diag_association_px = 3.0;  // --diag-association-px: its "wrong" radius
     std::string overrides;
     std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
@@ -85,6 +94,8 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--no-gps") gps_on = false;
         else if (args[i] == "--oracle-odometry") oracle_odometry = true;
         else if (args[i] == "--diag-true-init-depth") true_init_depth = true;
+        else if (args[i] == "--diag-association") diag_association = true;
+        else if (args[i] == "--diag-association-px" && has) diag_association_px = std::atof(args[++i].c_str());
         else if (args[i] == "--oracle-pose") oracle = true;
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
@@ -193,6 +204,13 @@ int benchSlam(const Args& args) {
     features::CornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size);
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
     std::vector<float> true_range(obs.size());
+    std::vector<Eigen::Vector3f> true_point(obs.size()), prev_point;
+    // The corners' own repeatability (--diag-association, no filter involved): for each corner of
+    // the previous frame, the angle from the current true camera between its surface point and the
+    // nearest current corner's, counted when under 50 px (in view); under 1 px and under 3 px.
+    long repeat_n = 0, repeat_1px = 0, repeat_3px = 0;
+    // Associations checked / wrong, on turns and straights (--diag-association).
+    uint64_t diag_checked[2] = {0, 0}, diag_wrong[2] = {0, 0};
     std::FILE* diag = nullptr;
     if (!diag_path.empty()) {
         diag = std::fopen(diag_path.c_str(), "w");
@@ -308,7 +326,47 @@ int benchSlam(const Args& args) {
                 }
                 filter.setDiagnosticTrueRanges(std::span<const float>(true_range.data(), n));
             }
+            if (diag_association) {
+                // The renderer's own ENU point under the corner's pixel (its centre: at most 0.7
+                // px off the corner's ray) and its camera centre.
+                for (size_t k = 0; k < n; ++k) {
+                    const int col = std::clamp(static_cast<int>(std::lround(obs[k].u_px)), 0, truth.world_enu.cols - 1);
+                    const int row = std::clamp(static_cast<int>(std::lround(obs[k].v_px)), 0, truth.world_enu.rows - 1);
+                    const cv::Vec3f w = truth.world_enu.at<cv::Vec3f>(row, col);
+                    true_point[k] = Eigen::Vector3f(w[0], w[1], w[2]);
+                }
+                const Eigen::Vector3d c_now = truth.camera.center_enu;
+                const double px = 1.0 / slam_params.camera.fx_px;
+                for (const Eigen::Vector3f& p : prev_point) {
+                    if (!p.allFinite()) continue;
+                    const Eigen::Vector3d a = (p.cast<double>() - c_now).normalized();
+                    double best = 1e9;
+                    for (size_t k = 0; k < n; ++k) {
+                        if (!true_point[k].allFinite()) continue;
+                        const Eigen::Vector3d q = (true_point[k].cast<double>() - c_now).normalized();
+                        best = std::min(best, std::acos(std::clamp(a.dot(q), -1.0, 1.0)) / px);
+                    }
+                    if (best < 50.0) {
+                        ++repeat_n;
+                        if (best < 1.0) ++repeat_1px;
+                        if (best < 3.0) ++repeat_3px;
+                    }
+                }
+                prev_point.assign(true_point.begin(), true_point.begin() + static_cast<std::ptrdiff_t>(n));
+                // Wrong: the landmark's tag more than diag_association_px off the feature's ray.
+                filter.setDiagnosticTruePoints(std::span<const Eigen::Vector3f>(true_point.data(), n),
+                                               truth.camera.center_enu,
+                                               diag_association_px / slam_params.camera.fx_px);
+            }
+            slam::Health before;
+            if (diag_association) before = filter.health();
             if (vision) filter.observe(std::span<const slam::Observation>(obs.data(), n));
+            if (diag_association) {
+                const slam::Health after = filter.health();
+                const int turning = std::abs(u.yaw_rate_rps) > 2.0 * kPi / 180 ? 1 : 0;
+                diag_checked[turning] += after.diag_associations_checked - before.diag_associations_checked;
+                diag_wrong[turning] += after.diag_associations_wrong - before.diag_associations_wrong;
+            }
             slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             ++updates;
             feat_sum += static_cast<long>(n);
@@ -421,6 +479,18 @@ int benchSlam(const Args& args) {
         .add("gps", gps_on)
         .add("oracle_odometry", oracle_odometry)
         .add("true_init_depth", true_init_depth)
+        .add("diag_association", diag_association)
+        .add("diag_association_px", diag_association_px)
+        .add("diag_wrong_assoc_frac", static_cast<double>(diag_wrong[0] + diag_wrong[1]) /
+                                          std::max<double>(1.0, static_cast<double>(diag_checked[0] + diag_checked[1])))
+        .add("diag_wrong_assoc_frac_straight",
+             static_cast<double>(diag_wrong[0]) / std::max<double>(1.0, static_cast<double>(diag_checked[0])))
+        .add("diag_wrong_assoc_frac_turning",
+             static_cast<double>(diag_wrong[1]) / std::max<double>(1.0, static_cast<double>(diag_checked[1])))
+        .add("diag_corner_repeat_1px", repeat_n ? static_cast<double>(repeat_1px) / static_cast<double>(repeat_n) : 0.0)
+        .add("diag_corner_repeat_3px", repeat_n ? static_cast<double>(repeat_3px) / static_cast<double>(repeat_n) : 0.0)
+        .add("diag_checked_assoc_per_frame",
+             updates ? static_cast<double>(diag_checked[0] + diag_checked[1]) / static_cast<double>(updates) : 0.0)
         .add("frames_hz", frames_hz)
         .add("width_px", width)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)

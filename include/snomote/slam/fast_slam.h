@@ -69,6 +69,12 @@ struct FastSlamParams {
     // the thesis' FastSLAM 1.0 (pose sampled from the motion model, weighted by eq. 47).
     bool optimal_proposal = true;
     int proposal_iterations = 2;
+    // The frame's pose sample is drawn from N(mode, (this)^2 A^-1): 1 = the proposal itself
+    // (FastSLAM 2.0). Each sample's error is written into the map (the landmarks are updated
+    // and new ones anchored at the sampled pose), and resampling after nearly every frame keeps
+    // one lineage, so the draws add up to a random walk of the map's heading; smaller values
+    // draw closer to the mode. The weights are unchanged.
+    double proposal_sample_scale = 1.0;
     // Delayed use of new landmarks: an association with a landmark updated fewer times than
     // this is left out of the proposal's pose solve (and so of the frame's weight) and only
     // updates the landmark, so depths still on the ground-plane guess of eq. 42-46 do not
@@ -109,6 +115,29 @@ struct FastSlamParams {
     // sigmas over the whole baseline, and the particle's ENU heading is its map yaw plus the
     // frame's.
     double map_scale_sigma_per_sqrt_s = 0.0, map_yaw_sigma_rad_per_sqrt_s = 0.0;
+    // The commanded yaw rate times the particle's map-frame ENU/map distance ratio (1 + scale,
+    // with the map frame on). The executed turn rate is the executed speed over the turn's
+    // radius, so track slip shortens turns like it shortens distances; the frames do not
+    // correct that (the simulator's 5 % slip left 180-degree switchbacks 4-9 degrees over-
+    // turned, src/slam/README.md, branch slam9), while the fixes measure the distance ratio
+    // the map frame's scale holds. Deterministic, so resampled copies stay copies. Off in both
+    // configs: the frame's scale holds only half the slip (the map is shorter than the command)
+    // and the bench was better on one seed of three.
+    bool turn_rate_from_map_scale = false;
+    // The map frame's rotation also walks with the rover's own rotation: variance per radian
+    // turned (rad^2 / rad). A switchback replaces the whole map (every landmark ends behind the
+    // camera) with few associations per frame, and the new map's heading jumps by several
+    // degrees against the old one (seed 1: +8.4, -1.2, +7.2, -4.3 deg over its four 180-degree
+    // turns, src/slam/README.md, branch slam9); the time walk alone must be fast enough for
+    // those jumps and lets the fixes' noise through on the straights. 0 = off.
+    double map_yaw_turn_sigma_rad_per_sqrt_rad = 0.0;
+    // Association order: false = the newest landmark first (the slot table's end), true = the
+    // oldest first, with removals that keep the table in creation order. Two landmarks whose
+    // gates hold the same best feature (a duplicate made when the old one missed a frame, or a
+    // neighbour) give it to the first: oldest first keeps the landmark with the longest
+    // baseline, so the map's heading is tied to what it has seen longest. Off: worse on the
+    // bench (src/slam/README.md, branch slam9).
+    bool associate_oldest_first = false;
     // Roll/pitch measured from the accelerometer's gravity direction (observeAttitude): the
     // 1-sigma error per angle the caller passes, from [slam] accel_attitude_sigma_deg (0 = off,
     // the caller then does not call it). Driving accelerations (turns: v omega / g, up to
@@ -208,6 +237,15 @@ public:
     // instead of on the ground plane (eq. 42-46), which isolates the initialisation's share of
     // the map's drift. Consumed by the next observe(); at most max_observations are kept.
     void setDiagnosticTrueRanges(std::span<const float> range_m);
+    // Bench-only diagnostic, never the daemon's path, and it changes nothing the filter
+    // computes: the true world point (m; NaN = unknown) of each feature of the next observe()
+    // call, in its order, and the true camera centre of that frame. New landmarks keep their
+    // feature's point as a tag; an association of a tagged landmark with a tagged feature is
+    // counted in Health (diag_associations_*) as wrong when, seen from the true camera, the
+    // landmark's tag lies more than max_angle_rad off the feature's ray (an angle, not a
+    // distance: on the grazing rays of distant ground one pixel is metres of range).
+    void setDiagnosticTruePoints(std::span<const Eigen::Vector3f> world_m, const Eigen::Vector3d& camera_m,
+                                 double max_angle_rad);
 
     Estimate estimate() const;
     Health health() const;
@@ -314,7 +352,8 @@ private:
         return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
                                             params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0 ||
                                             params_.map_scale_sigma_per_sqrt_s > 0.0 ||
-                                            params_.map_yaw_sigma_rad_per_sqrt_s > 0.0);
+                                            params_.map_yaw_sigma_rad_per_sqrt_s > 0.0 ||
+                                            params_.map_yaw_turn_sigma_rad_per_sqrt_rad > 0.0);
     }
     static Eigen::Vector3d enuOffset(const Particle& p) {
         return Eigen::Vector3d(p.frame[0], p.frame[1], p.z_offset[0]);
@@ -350,6 +389,11 @@ private:
     // setDiagnosticTrueRanges: per input feature, then per kept feature (obs_ order).
     std::vector<float> diag_range_in_, diag_range_;
     bool diag_ranges_set_ = false;
+    // setDiagnosticTruePoints: the same two stages.
+    std::vector<Eigen::Vector3f> diag_point_in_, diag_point_;
+    bool diag_points_set_ = false;
+    Eigen::Vector3d diag_camera_m_ = Eigen::Vector3d::Zero();
+    double diag_cos_max_ = 1.0;
     std::vector<uint32_t> cell_start_, cell_items_, taken_;
     // Per-particle frame scratch: associated (landmark index, feature) pairs, removal marks.
     std::vector<int> assoc_lm_, assoc_obs_;

@@ -6,6 +6,7 @@
 // constructor; no call allocates.
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -24,6 +25,9 @@ struct Landmark {
     Descriptor descriptor{};
     uint32_t id = 0;    // same for all copies of one landmark
     uint32_t updates = 0;  // EKF updates since initialisation (proposal_min_landmark_updates)
+    // Bench-only: the true world point of the feature it was made from (NaN = untagged;
+    // FastSlam::setDiagnosticTruePoints), never read by the filter's estimates.
+    Eigen::Vector3f diag_point = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
     uint32_t refs = 0;  // particles holding this slot; 0 = free
 };
 

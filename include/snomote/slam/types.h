@@ -64,6 +64,10 @@ struct Health {
     uint64_t guarded_updates = 0;     // updates whose likelihood would have annihilated particles
     uint64_t pool_exhausted = 0;      // new landmarks not created for lack of slots
     uint64_t observations_dropped = 0;  // features beyond max_observations
+    // Bench-only (setDiagnosticTruePoints): associations of tagged landmarks with tagged
+    // features in the association passes (copies replay theirs), and those whose true points
+    // differ.
+    uint64_t diag_associations_checked = 0, diag_associations_wrong = 0;
 };
 
 // A landmark whose position has converged, for the terrain map (thesis 4.3.5).

@@ -297,6 +297,70 @@ TEST(FastSlam, CullsLandmarksBehindTheCameraAndLongMissed) {
     EXPECT_EQ(f.pool().used(), 0u);
 }
 
+// Two landmarks whose gates hold the same feature (a duplicate): the newest takes it by
+// default, the oldest with associate_oldest_first; removals then keep the creation order.
+TEST(FastSlam, OldestLandmarkFirstTakesASharedFeature) {
+    auto updated_tags = [](bool oldest_first) {
+        FastSlamParams p = smallParams(1);
+        p.associate_oldest_first = oldest_first;
+        p.max_new_landmarks_per_frame = 0;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        EXPECT_TRUE(f.addLandmark(0, groundLandmark(f, 10.0, 0.0, 1)));     // old
+        EXPECT_TRUE(f.addLandmark(0, groundLandmark(f, -10.0, 0.0, 2)));    // behind: culled
+        EXPECT_TRUE(f.addLandmark(0, groundLandmark(f, 12.0, 3.0, 3)));     // in view, missed
+        Landmark dup = groundLandmark(f, 10.0, 0.02, 4);                    // new, 2 cm beside
+        dup.descriptor.fill(1);
+        dup.descriptor[0] = 4;
+        EXPECT_TRUE(f.addLandmark(0, dup));
+        std::vector<Observation> obs{featureOf(f, poseAt(0, 0), groundLandmark(f, 10.0, 0.0, 1))};
+        EXPECT_TRUE(f.observe(obs));
+        EXPECT_EQ(f.health().associations, 1);
+        std::vector<int> order;  // tags in table order, negative when updated this frame
+        for (int i = 0; i < f.landmarkCount(0); ++i) {
+            const Landmark& lm = f.pool()[f.landmarkSlot(0, i)];
+            order.push_back(lm.updates > 0 ? -lm.descriptor[0] : lm.descriptor[0]);
+        }
+        return order;
+    };
+    // Default: the duplicate (tag 4) takes the feature; the culled slot gets the last one.
+    EXPECT_EQ(updated_tags(false), (std::vector<int>{1, -4, 3}));
+    EXPECT_EQ(updated_tags(true), (std::vector<int>{-1, 3, 4}));
+}
+
+// setDiagnosticTruePoints only counts: an association of a tagged landmark with a feature whose
+// true point is elsewhere is wrong, one at the same point is not; the poses are unchanged.
+TEST(FastSlam, DiagnosticTruePointsCountWrongAssociations) {
+    auto run = [](bool tags, const Eigen::Vector3f& feature_point, Health& h) {
+        FastSlamParams p = smallParams(1);
+        p.max_new_landmarks_per_frame = 0;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        Landmark lm = groundLandmark(f, 10.0, 0.0, 1);
+        lm.diag_point = Eigen::Vector3f(10.0f, 0.0f, 0.0f);
+        EXPECT_TRUE(f.addLandmark(0, lm));
+        std::vector<Observation> obs{featureOf(f, poseAt(0, 0), lm)};
+        const std::vector<Eigen::Vector3f> points{feature_point};
+        if (tags) f.setDiagnosticTruePoints(points, f.params().camera.t_body_m, 0.01);
+        EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 0.5));
+        EXPECT_TRUE(f.observe(obs));
+        h = f.health();
+        return f.particlePose(0).position_m;
+    };
+    Health plain, same, other;
+    const Eigen::Vector3d p0 = run(false, Eigen::Vector3f::Zero(), plain);
+    // 10 cm farther, 0.5 mrad off the ray from the camera; and 1 m to the side (0.1 rad).
+    const Eigen::Vector3d p1 = run(true, Eigen::Vector3f(10.1f, 0.0f, 0.0f), same);
+    const Eigen::Vector3d p2 = run(true, Eigen::Vector3f(10.0f, 1.0f, 0.0f), other);
+    EXPECT_EQ(plain.diag_associations_checked, 0u);
+    EXPECT_EQ(same.diag_associations_checked, 1u);
+    EXPECT_EQ(same.diag_associations_wrong, 0u);
+    EXPECT_EQ(other.diag_associations_checked, 1u);
+    EXPECT_EQ(other.diag_associations_wrong, 1u);
+    EXPECT_EQ(p0, p1);
+    EXPECT_EQ(p0, p2);
+}
+
 // Exact ground landmarks (tiny covariance) 6-30 m ahead of a rover at the origin facing east,
 // in particle n's map, and their features seen from the true pose.
 void seedExactLandmarks(FastSlam& f, int n, std::vector<Observation>& obs) {
@@ -373,6 +437,37 @@ TEST(FastSlam, ProposalMovesParticlesBackToTheTruthAndKeepsWeightsEven) {
     }
     EXPECT_LT(err, 0.07);
     EXPECT_LT(yaw, 0.1);
+}
+
+// proposal_sample_scale: the pose sample is the mode plus that fraction of the proposal's draw
+// (the same draws, so 0.5 lands exactly halfway between the mode and the full sample).
+TEST(FastSlam, ProposalSampleScaleShrinksTheDrawAroundTheMode) {
+    const int kN = 6;
+    auto poses = [](double scale) {
+        FastSlamParams p = proposalParams(kN, true);
+        p.proposal_sample_scale = scale;
+        FastSlam f(p);
+        std::vector<Observation> obs;
+        offsetParticlesWithExactMaps(f, kN, obs);
+        EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+        EXPECT_TRUE(f.observe(obs));
+        EXPECT_EQ(f.health().resamples, 0u);
+        std::vector<Eigen::Matrix<double, 6, 1>> out;
+        for (int n = 0; n < kN; ++n) {
+            const Pose& q = f.particlePose(n);
+            Eigen::Matrix<double, 6, 1> v;
+            v << q.position_m, rollPitchYaw(q.orientation);
+            out.push_back(v);
+        }
+        return out;
+    };
+    const auto mode = poses(0.0), half = poses(0.5), full = poses(1.0);
+    double spread = 0.0;
+    for (int n = 0; n < kN; ++n) {
+        spread = std::max(spread, (full[n] - mode[n]).head<3>().norm());
+        EXPECT_LT((half[n] - mode[n] - 0.5 * (full[n] - mode[n])).norm(), 1e-6) << n;
+    }
+    EXPECT_GT(spread, 1e-3);  // the full sample does move off the mode
 }
 
 // proposal_min_landmark_updates: landmarks never updated (the seeded maps, like new ones) do
@@ -598,14 +693,10 @@ TEST(FastSlam, AttitudeMeasurementRemovesTheTurnsCentripetalAcceleration) {
     }
 }
 
-// The map frame's scale and yaw (map_scale_* / map_yaw_*): the particles' own map says the
-// rover drove east at the commanded 1 m/s; the fixes (1 m sigma) show it 4 % faster on a
-// heading 6 degrees left of that, then 90 degrees later (so offset rate, scale and yaw are
-// told apart). The frame filter learns the scale and the yaw from the track, the estimate's
-// heading and position follow, the poses stay in their map.
-TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
-    const int kN = 8;
-    FastSlamParams p = proposalParams(kN, true);
+// Exact odometry (no motion noise but a small position walk) and a map frame with offset, scale
+// and yaw walks: only the fixes move the frame.
+FastSlamParams mapFrameParams(int particles) {
+    FastSlamParams p = proposalParams(particles, true);
     p.position_sigma_m_per_sqrt_s = 0.01;
     p.z_sigma_m_per_sqrt_s = 0.01;
     p.yaw_sigma_rad_per_sqrt_s = 0.0;
@@ -616,7 +707,17 @@ TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
     p.map_offset_sigma_m_per_sqrt_s = 0.02;
     p.map_scale_sigma_per_sqrt_s = 0.002;
     p.map_yaw_sigma_rad_per_sqrt_s = 0.2 * kPi / 180;
-    FastSlam f(p);
+    return p;
+}
+
+// The map frame's scale and yaw (map_scale_* / map_yaw_*): the particles' own map says the
+// rover drove east at the commanded 1 m/s; the fixes (1 m sigma) show it 4 % faster on a
+// heading 6 degrees left of that, then 90 degrees later (so offset rate, scale and yaw are
+// told apart). The frame filter learns the scale and the yaw from the track, the estimate's
+// heading and position follow, the poses stay in their map.
+TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
+    const int kN = 8;
+    FastSlam f(mapFrameParams(kN));
     f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
     std::mt19937_64 rng(3);
     std::normal_distribution<double> n01(0.0, 1.0);
@@ -643,6 +744,67 @@ TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
                 1.0 * kPi / 180);
     EXPECT_LT((e.mean.position_m.head<2>() - truth).norm(), 1.0);
     EXPECT_GT(e.covariance(5, 5), 0.0);  // the frame's yaw variance is in the estimate
+}
+
+// Track slip shortens the executed turn like the executed distance (bicycle model: yaw rate =
+// speed / radius). The map frame's scale learns the distance ratio from the fixes on the first
+// straight; with turn_rate_from_map_scale the 180-degree turn that follows is predicted that
+// much shorter, so the particles' heading in their map ends near the truth (without it: 5 %
+// of 180 degrees, 9 degrees, over-turned).
+TEST(FastSlam, MapScaleShortensTheCommandedTurn) {
+    auto run = [](bool on) {
+        const int kN = 6;
+        FastSlamParams p = mapFrameParams(kN);
+        p.turn_rate_from_map_scale = on;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        std::mt19937_64 rng(4);
+        std::normal_distribution<double> n01(0.0, 1.0);
+        const double ratio = 0.95, dt = 0.1, turn_rps = 0.2;
+        const int turn_steps = static_cast<int>(std::lround(kPi / (turn_rps * dt)));  // 180 deg commanded
+        Eigen::Vector2d truth(0, 0);
+        double heading = 0.0;  // the true heading
+        for (int k = 1; k <= 1600; ++k) {
+            const double w = (k > 1200 && k <= 1200 + turn_steps) ? turn_rps : 0.0;
+            EXPECT_TRUE(f.predict(Control{1.0, w}, dt));
+            heading += ratio * w * dt;
+            truth += ratio * dt * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+            if (k % 10 == 0) {
+                EXPECT_TRUE(f.observeGpsEnu(Eigen::Vector3d(truth.x() + n01(rng), truth.y() + n01(rng), 0.0),
+                                            Eigen::Vector3d(1, 1, 0)));
+            }
+        }
+        double worst = 0.0;
+        for (int n = 0; n < kN; ++n) {
+            const double err = std::remainder(rollPitchYaw(f.particlePose(n).orientation)[2] - heading, 2 * kPi);
+            worst = std::max(worst, std::abs(err) * 180 / kPi);
+        }
+        return worst;
+    };
+    const double off = run(false), on = run(true);
+    std::printf("map heading error after the turn: %.2f deg with the map scale, %.2f without\n", on, off);
+    EXPECT_GT(off, 8.0);
+    EXPECT_LT(on, 1.5);
+}
+
+// The map frame's rotation walks with the rover's turning: sigma^2 per radian turned, nothing
+// on a straight, on top of the time walk.
+TEST(FastSlam, MapYawWalksWithTheTurnedAngle) {
+    auto yaw_var = [](double turn_sigma, double w) {
+        FastSlamParams p = smallParams(4);
+        p.map_offset_sigma_m_per_sqrt_s = 0.05;
+        p.map_yaw_sigma_rad_per_sqrt_s = 0.5 * kPi / 180;
+        p.map_yaw_turn_sigma_rad_per_sqrt_rad = turn_sigma;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        for (int k = 0; k < 100; ++k) EXPECT_TRUE(f.predict(Control{1.0, w}, 0.1));
+        return f.estimate().covariance(5, 5);
+    };
+    const double sigma = 3.5 * kPi / 180;
+    // 10 s at 0.2 rad/s: 2 rad turned (either direction).
+    EXPECT_NEAR(yaw_var(sigma, 0.2) - yaw_var(0.0, 0.2), sigma * sigma * 2.0, 1e-9);
+    EXPECT_NEAR(yaw_var(sigma, -0.2) - yaw_var(0.0, -0.2), sigma * sigma * 2.0, 1e-9);
+    EXPECT_EQ(yaw_var(sigma, 0.0), yaw_var(0.0, 0.0));
 }
 
 // Drives a synthetic traverse (straight, turn, straight) with a speed bias and a yaw-rate bias
@@ -929,6 +1091,14 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     runClosedLoop(g, 10.0, &allocs, true);
     EXPECT_EQ(allocs, 0u);
     EXPECT_GT(g.health().attitude_updates, 0u);
+    // The turn rate from the map frame's scale instead of the frames' speed ratio.
+    p.frame_speed_scale_sigma = 0.0;
+    p.frame_speed_scale_sigma_per_sqrt_s = 0.0;
+    p.turn_rate_from_map_scale = true;
+    FastSlam t(p);
+    allocs = 99;
+    runClosedLoop(t, 10.0, &allocs, true);
+    EXPECT_EQ(allocs, 0u);
 }
 
 }  // namespace
