@@ -46,6 +46,11 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.extend.jump_penalty = h.jump_penalty;
     p.extend.support_gain = h.support_gain;
     p.extend.max_slope = h.max_segment_slope;
+    p.climb.max_px = static_cast<int>(h.mountain_climb_px);
+    p.climb.step_levels = h.mountain_step_levels;
+    p.climb.max_edge_density = h.mountain_max_edge_density;
+    p.climb.brighter = h.mountain_brighter;
+    p.climb.median_halfwidth_px = static_cast<int>(h.mountain_median_halfwidth_px);
     p.min_confidence = h.min_confidence;
     return p;
 }

@@ -62,6 +62,9 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     params_.cues.sigma_px = std::max(1.0, params.predicted_sigma_frac * work_size_.height);
     params_.cues.sky_band_rows =
         static_cast<int>(std::lround(params.sky_band_frac * work_size_.height));
+    params_.climb.gap_px = params.cues.band_gap_px;
+    params_.climb.band_px = params.cues.band_height_px;
+    params_.cues.gray_prefix = params.climb.max_px > 0;
     params_.cues.sigma_below_px =
         params.below_sigma_frac > 0.0 ? std::max(1.0, params.below_sigma_frac * work_size_.height)
                                       : 0.0;
@@ -90,6 +93,7 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     used_.reserve(max_seg);
     order_.reserve(max_seg);
     trial_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
+    climb_scratch_.reserve(static_cast<size_t>(2 * work_size_.width + 2 * std::max(0, params.climb.median_halfwidth_px) + 1));
     result_.rows.assign(static_cast<size_t>(size_.width), 0.0F);
     result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
     first_ground_.assign(static_cast<size_t>(size_.width), 0);
@@ -177,6 +181,7 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
         result_.fallback = false;
         best = rerank(best);
         extend(best);
+        climb();
         fillRows(path_);
     }
     fillMask();
@@ -248,6 +253,15 @@ int HorizonDetector::rerank(int best) {
         }
     }
     return chosen;
+}
+
+void HorizonDetector::climb() {
+    if (params_.climb.max_px <= 0) return;
+    pathRows(path_, trial_rows_);
+    if (climbToBandTop(trial_rows_, *scorer_, params_.climb, climb_scratch_) == 0) return;
+    path_.clear();
+    for (size_t x = 0; x < trial_rows_.size(); ++x)
+        path_.emplace_back(static_cast<float>(x), trial_rows_[x]);
 }
 
 void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {

@@ -206,7 +206,7 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
         below = c;
     }
     // The rise cue's column sums of gray from the top (255 x 4096 rows fit an int32).
-    rise_ = params.rise_levels > 0.0;
+    rise_ = params.rise_levels > 0.0 || params.gray_prefix;
     if (rise_) {
         int32_t* above = gray_above_.ptr<int32_t>(0);
         std::fill(above, above + w, 0);
@@ -476,7 +476,7 @@ float SegmentScorer::weightRise(Segment& s) const {
     // true horizon has the lower rise in 76-87 % of the wrongly seeded frames of three
     // scenarios and 96 % of the real ones.
     s.rise = 0.0F;
-    if (!rise_) return 1.0F;
+    if (params_.rise_levels <= 0.0 || !rise_) return 1.0F;
     const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
     const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
     const int gap = params_.band_gap_px;
@@ -497,6 +497,85 @@ float SegmentScorer::weightRise(Segment& s) const {
                         static_cast<double>(sum_band) / static_cast<double>(n_band);
     s.rise = static_cast<float>(rise);
     return clampWeight(std::exp(-std::max(0.0, rise) / params_.rise_levels), params_.weight_floor);
+}
+
+int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const ClimbParams& p,
+                   std::vector<float>& scratch) {
+    // The thesis' HL cuts the traversable foreground from "the sky, clouds and mountains", so
+    // eq. 13 favours the foot of a distant mountain (dark above, the seed's snow below); the
+    // land masks the bench scores against (and Horizon-UAV's) count the mountain as land. A
+    // distant mountain is a smooth band darker than the sky above it and (fogged, unlit) than
+    // the near snow below: the climb looks for the top of such a band right above the horizon.
+    const cv::Mat& g = scorer.grayPrefix();
+    const cv::Mat& e = scorer.edgePrefix();
+    const int w = static_cast<int>(rows.size());
+    const int h = g.rows - 1;
+    if (p.max_px <= 0 || !scorer.hasGrayPrefix() || w == 0 || g.cols != w) return 0;
+    const int k_med = std::max(0, p.median_halfwidth_px);
+    scratch.assign(static_cast<size_t>(2 * w + 2 * k_med + 1), 0.0F);
+    float* climb = scratch.data();
+    float* window = scratch.data() + w;
+    const bool check_edges = scorer.hasEdges();
+    const auto mean = [](const cv::Mat& prefix, int y0, int y1, int x) {
+        return static_cast<double>(columnSum(prefix, y0, y1, x)) / std::max(1, y1 - y0);
+    };
+    for (int x = 0; x < w; ++x) {
+        const int r = static_cast<int>(std::floor(rows[static_cast<size_t>(x)]));
+        if (r < 0 || r >= h) continue;
+        const Bands below = bandsAt(r, p.gap_px, p.band_px, h);
+        if (below.b1 <= below.b0) continue;
+        const double terrain = mean(g, below.b0, below.b1, x);
+        // The rows with the largest step form a plateau 2 gap_px rows high around the
+        // band's top (the bands skip gap_px rows either side): its middle is the top.
+        double best = -1.0;
+        int best_hi = -1, best_lo = -1;
+        for (int y = r - 2 * p.gap_px - 1; y >= std::max(0, r - p.max_px); --y) {
+            const Bands sky_b = bandsAt(y, p.gap_px, p.band_px, h);
+            if (sky_b.a1 - sky_b.a0 < p.band_px) break;  // no full sky band above
+            // The band between: rows [y + gap, r - gap] (the horizon's own edge blur left out).
+            const int m0 = y + p.gap_px;
+            const int m1 = r - p.gap_px + 1;
+            if (m1 <= m0) continue;
+            const double band = mean(g, m0, m1, x);
+            double step = mean(g, sky_b.a0, sky_b.a1, x) - band;
+            if (step >= p.step_levels && terrain - band >= p.step_levels) {
+                // A dark (fogged, rocky) mountain between the sky and the snow.
+            } else if (p.brighter && -step >= p.step_levels) {
+                step = -step;  // a snow-covered peak over a darker sky, as white as the snow
+            } else {
+                continue;
+            }
+            if (check_edges && static_cast<double>(columnSum(e, m0, m1, x)) >
+                                   p.max_edge_density * (m1 - m0))
+                continue;
+            if (step > best + 1e-9) {
+                best = step;
+                best_hi = best_lo = y;
+            } else if (step > best - 1e-9 && y == best_lo - 1) {
+                best_lo = y;
+            }
+        }
+        if (best_hi >= 0)
+            climb[x] = rows[static_cast<size_t>(x)] - 0.5F * static_cast<float>(best_hi + best_lo);
+    }
+    // Median over the column window: a lone column's climb is noise, a mountain spans many.
+    int moved = 0;
+    const int k = std::max(0, p.median_halfwidth_px);
+    float* filtered = window + (2 * k + 1);
+    for (int x = 0; x < w; ++x) {
+        const int x0 = std::max(0, x - k);
+        const int x1 = std::min(w - 1, x + k);
+        const int n = x1 - x0 + 1;
+        std::copy(climb + x0, climb + x1 + 1, window);
+        std::nth_element(window, window + n / 2, window + n);
+        filtered[x] = window[n / 2];
+    }
+    for (int x = 0; x < w; ++x) {
+        if (filtered[x] <= 0.0F) continue;
+        rows[static_cast<size_t>(x)] -= filtered[x];
+        ++moved;
+    }
+    return moved;
 }
 
 void SegmentScorer::score(Segment& s, const HorizonLine& predicted) const {

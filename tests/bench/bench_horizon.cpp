@@ -370,28 +370,75 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
         vdiff = nd > 0 ? sd / nd : -1.0;
         mean_above = nm > 0 ? sm / nm : -1.0;
     };
+    // The signed step across the candidate's line, d(x) = g(y + 2) - g(y - 2) (below minus
+    // above), on the segment's own columns and on its straight extension by `ext` columns to
+    // either side (clipped to the image): the share of the extension's columns whose step has
+    // the segment's sign and at least half its mean size, and the extension's signed mean step
+    // over the segment's mean |step|, to see whether the line goes on beyond the segment.
+    auto lineSupport = [&](const vision::Segment& c, int ext, double& share, double& ratio) {
+        auto step = [&](int x, float y) {
+            const int yc = static_cast<int>(std::lround(y));
+            if (yc - 2 < 0 || yc + 2 >= w.rows) return 0.0;
+            return double(w.at<uint8_t>(yc + 2, x)) - double(w.at<uint8_t>(yc - 2, x));
+        };
+        const int x0 = std::max(0, static_cast<int>(std::ceil(c.a.x)));
+        const int x1 = std::min(w.cols - 1, static_cast<int>(c.b.x));
+        double sum = 0.0, sum_abs = 0.0;
+        int n = 0;
+        for (int x = x0; x <= x1; ++x) {
+            const double d = step(x, c.rowAt(static_cast<float>(x)));
+            sum += d;
+            sum_abs += std::abs(d);
+            ++n;
+        }
+        share = 0.0;
+        ratio = 0.0;
+        if (n == 0) return;
+        const double sgn = sum >= 0.0 ? 1.0 : -1.0;
+        const double mean_abs = sum_abs / n;
+        int ne = 0, ok = 0;
+        double se = 0.0;
+        for (int x = std::max(0, x0 - ext); x <= std::min(w.cols - 1, x1 + ext); ++x) {
+            if (x >= x0 && x <= x1) continue;
+            const double d = sgn * step(x, c.rowAt(static_cast<float>(x)));
+            se += d;
+            ok += d >= 0.5 * mean_abs ? 1 : 0;
+            ++ne;
+        }
+        if (ne > 0) {
+            share = static_cast<double>(ok) / ne;
+            ratio = se / ne / (mean_abs + 1.0);
+        }
+    };
     const auto& cands = hl.candidates();
     for (size_t i = 0; i < cands.size(); ++i) {
         const vision::Segment& c = cands[i];
-        double dev = 0.0;
+        double dev = 0.0, dev_signed = 0.0;
         int n = 0;
         for (int xw = static_cast<int>(std::ceil(c.a.x)); xw <= static_cast<int>(c.b.x); ++xw) {
             const int xc = std::clamp(xw, 0, w.cols - 1);
-            dev += std::abs(top[static_cast<size_t>(xc)] * sc - static_cast<double>(c.rowAt(static_cast<float>(xw))));
+            const double dy = static_cast<double>(c.rowAt(static_cast<float>(xw))) - top[static_cast<size_t>(xc)] * sc;
+            dev += std::abs(dy);
+            dev_signed += dy;
             ++n;
         }
         const bool is_true = n > 0 && dev / n < 2.0;
+        double share16 = 0.0, ratio16 = 0.0, share48 = 0.0, ratio48 = 0.0;
+        lineSupport(c, 16, share16, ratio16);
+        lineSupport(c, 48, share48, ratio48);
         double vdiff = 0.0, mabove = 0.0;
         colAbove(c, vdiff, mabove);
         std::fprintf(out,
                      "%s,%s,%.3f,%zu,%d,%.1f,%.1f,%.1f,%.1f,%.6g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,"
-                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.3f,%.2f\n",
+                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.3f,%.2f,%.4g,%.4g,%.2f,%.3f,%.3f,%.3f,%.3f\n",
                      dataset.c_str(), name.c_str(), err_pct, i, is_true ? 1 : 0, double(c.a.x),
                      double(c.a.y), double(c.b.x), double(c.b.y), double(c.weight), double(c.w_len),
                      double(c.w_below), double(c.w_above), double(c.w_column), double(c.w_dist),
                      double(c.w_texture), double(c.rho_above), double(c.rho_below),
                      band(c, -7, -1), band(c, -19, -7), band(c, -40, -19), band(c, 2, 8),
-                     band(c, -2, -1), band(c, 2, 3), band(c, -4, -3), band(c, 4, 5), vdiff, mabove);
+                     band(c, -2, -1), band(c, 2, 3), band(c, -4, -3), band(c, 4, 5), vdiff, mabove,
+                     double(c.w_rise), double(c.rise), n > 0 ? dev_signed / n : 0.0, share16,
+                     ratio16, share48, ratio48);
     }
 }
 
@@ -642,7 +689,8 @@ int benchHorizon(const Args& args) {
         }
         std::fprintf(cand_out,
                      "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
-                     "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above\n");
+                     "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above,"
+                     "rise_w,rise,dev,ext16_share,ext16_ratio,ext48_share,ext48_ratio\n");
     }
     std::string sim_truth;
     if (!optionString(args, "--sim-truth", "land", sim_truth) ||

@@ -62,6 +62,10 @@ struct HorizonParams {
     int rerank_count = 0;
     double rerank_exponent = 2.0;
     int rerank_window_px = 16;
+    // Distant mountains as land: after the extension, the horizon climbs to the top of a
+    // smooth dark band above it (climbToBandTop; climb.max_px 0 = off). Its gap and band
+    // heights follow cues.band_gap_px and cues.band_height_px.
+    ClimbParams climb;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
     double min_confidence = 0.0004;
 };
@@ -125,6 +129,7 @@ class HorizonDetector {
     void fillRows(const std::vector<cv::Point2f>& path_work);
     bool extend(int seed);
     int rerank(int best);
+    void climb();
     void fillRowsFromLine(const HorizonLine& line);
     void fillMask();
 
@@ -149,6 +154,7 @@ class HorizonDetector {
     std::vector<cv::Point2f> path_;
     std::vector<int> order_;
     std::vector<float> trial_rows_;
+    std::vector<float> climb_scratch_;
     std::unique_ptr<HorizonPath> path_dp_;
     std::vector<float> path_rows_;
     std::vector<float> prior_rows_;

@@ -119,6 +119,9 @@ struct CueParams {
     // rise_levels): above a crest lies darker terrain under the brighter sky, above the
     // horizon the sky itself. rise_levels <= 0 = off (W_rise = 1).
     double rise_levels = 0.0;
+    // Also keep the column sums of gray (the rise cue's table) without the rise cue, for
+    // climbToBandTop.
+    bool gray_prefix = false;
 };
 
 // Per-frame state of the weights: the seed statistics, the image the colour cues read and
@@ -145,6 +148,10 @@ class SegmentScorer {
     // HorizonPath).
     bool hasEdges() const { return edges_; }
     const cv::Mat& edgePrefix() const { return edge_above_; }
+    // Whether setFrame kept the column sums of gray (rise cue or CueParams::gray_prefix), and
+    // the table: CV_32S (rows+1) x cols, entry (y, x) = sum of gray of column x in rows 0..y-1.
+    bool hasGrayPrefix() const { return rise_; }
+    const cv::Mat& grayPrefix() const { return gray_above_; }
     const CueParams& params() const { return params_; }
 
     // Fills the weights of `s` (eq. 11-16, the split and the texture cue) and their product. `predicted` is the horizon predicted
@@ -212,6 +219,39 @@ void pathRows(const std::vector<cv::Point2f>& path, std::vector<float>& rows);
 // image (a row outside it has empty bands, ratio 0.5). 0 when rows or the table is empty.
 float pathTextureContrast(const std::vector<float>& rows, const cv::Mat& edge_prefix, int gap_px,
                           int band_px, double eps, int window_px);
+
+struct ClimbParams {
+    // Rows above the horizon the climb may search, working pixels; 0 = off.
+    int max_px = 0;
+    // Least gray step from the band of band_px rows above a row (the sky) down to the band
+    // between that row and the horizon (the mountain), and from the band below the horizon
+    // (the terrain) up to the same band, gray levels.
+    double step_levels = 6.0;
+    // Largest edge density (edge pixels per pixel) of the band between, so the climb does not
+    // cross the textured clouds; needs the edge table (texture cue), else not checked.
+    double max_edge_density = 0.05;
+    // Also a band brighter than the sky above it by step_levels (a snow-covered peak, about as
+    // white as the snow in front, so without the terrain test).
+    bool brighter = false;
+    // Half width of the median filter over the columns' climbs, working pixels.
+    int median_halfwidth_px = 8;
+    int gap_px = 2;   // rows skipped next to a boundary (band_gap_px)
+    int band_px = 6;  // height of the sky and terrain bands (band_height_px)
+};
+
+// Distant mountains as land (the labels' convention: Horizon-UAV's land masks and the
+// simulator's land_mask count them as ground, while the thesis' cues, eq. 13-15, put HL at
+// their foot): moves the horizon row of each column up, by at most max_px, to the top of a
+// smooth band that is darker than both the sky above it and the terrain below the horizon
+// (with `brighter`, also one brighter than the sky), i.e. to row y in [rows[x] - max_px,
+// rows[x] - 2 gap_px - 1] maximising the step |sky(y) - band(y)| among the rows where it and
+// terrain - band(y) reach step_levels (a brighter band: the step alone) and the band's edge
+// density stays under max_edge_density (the middle of the rows that tie); the climbs (rows[x] - y, 0 where none qualifies) are
+// then median filtered over 2 median_halfwidth_px + 1 columns. `scorer` must hold the gray
+// column sums (hasGrayPrefix); else rows stay unchanged. `scratch` needs capacity 2 x
+// rows.size() + 2 median_halfwidth_px + 1. Returns the number of columns moved. Hot path, no allocation.
+int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const ClimbParams& p,
+                   std::vector<float>& scratch);
 
 struct PathParams {
     // Cost per row of vertical step between neighbouring columns (total variation of y(x)),

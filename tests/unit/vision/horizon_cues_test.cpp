@@ -364,6 +364,82 @@ TEST_F(WeightsTest, RiseIsHowMuchBrighterTheColumnAboveIsThanBandA) {
     EXPECT_FLOAT_EQ(crest.rise, 0.0F);
 }
 
+TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
+    // Sky 200 in rows 0..59, terrain 220 from row 80; in columns 100..219 a distant mountain
+    // 150 in rows 60..79, elsewhere sky down to row 79. HL found the terrain's edge, row 79.5.
+    cv::Mat img(size_, CV_8UC1, cv::Scalar(200));
+    img.rowRange(80, 240).setTo(220);
+    img(cv::Rect(100, 60, 120, 20)).setTo(150);
+    CueParams p = params_;
+    p.gray_prefix = true;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    ClimbParams c;
+    c.max_px = 30;
+    c.step_levels = 6.0;
+    c.median_halfwidth_px = 8;
+    c.gap_px = 2;
+    c.band_px = 6;
+    std::vector<float> rows(320, 79.5F), scratch;
+    scratch.reserve(2 * 320 + 17);
+    // In a mountain column (r = 79; terrain band rows 81..86, 220) the step from the sky band
+    // (rows y-7..y-2) to the band between (rows y+2..77) is 200 - 150 = 50 for y = 58..61 and
+    // less elsewhere (y = 62: (5 x 200 + 150) / 6 - 150 = 41.7; y = 57: 200 - (200 + 19 x 150)
+    // / 20 = 47.5): the plateau's middle, 59.5, is the mountain's top. In the other columns the
+    // band between is sky (no step). The median over 17 columns keeps exactly columns 100..219
+    // (at x = 100 nine of the 17 climb, at x = 99 eight).
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[99], 79.5F);
+    EXPECT_FLOAT_EQ(rows[100], 59.5F);
+    EXPECT_FLOAT_EQ(rows[160], 59.5F);
+    EXPECT_FLOAT_EQ(rows[219], 59.5F);
+    EXPECT_FLOAT_EQ(rows[220], 79.5F);
+    // max_px 0 is off.
+    c.max_px = 0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    c.max_px = 30;
+    // A band not darker than the terrain by step_levels (terrain 154): no climb.
+    cv::Mat dim = img.clone();
+    dim.rowRange(80, 240).setTo(154);
+    ASSERT_TRUE(scorer_.setFrame(dim, seed_, p));
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    // A mountain narrower than the median's majority (8 columns of 17): no climb.
+    cv::Mat narrow(size_, CV_8UC1, cv::Scalar(200));
+    narrow.rowRange(80, 240).setTo(220);
+    narrow(cv::Rect(100, 60, 8, 20)).setTo(150);
+    ASSERT_TRUE(scorer_.setFrame(narrow, seed_, p));
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    // A textured band (edge pixels on every other row: density 0.5 > 0.05) is the clouds: no
+    // climb; with the limit at 1, the climb is back.
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    cv::Mat edges(size_, CV_8UC1, cv::Scalar(0));
+    for (int y = 60; y < 80; y += 2) edges.row(y).setTo(255);
+    scorer_.setEdges(edges);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    c.max_edge_density = 1.0;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 59.5F);
+    // A snow-covered peak (250) over the sky (200), as white as the snow (250): only with
+    // `brighter`, to the same top (step 50 for y = 58..61).
+    c.max_edge_density = 0.05;
+    cv::Mat peak(size_, CV_8UC1, cv::Scalar(200));
+    peak.rowRange(80, 240).setTo(250);
+    peak(cv::Rect(100, 60, 120, 20)).setTo(250);
+    ASSERT_TRUE(scorer_.setFrame(peak, seed_, p));
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    c.brighter = true;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 59.5F);
+    EXPECT_FLOAT_EQ(rows[99], 79.5F);
+    // Without the gray column sums (no rise cue, no gray_prefix) nothing moves.
+    p.gray_prefix = false;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    EXPECT_FLOAT_EQ(rows[160], 79.5F);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});
