@@ -373,12 +373,8 @@ TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
     CueParams p = params_;
     p.gray_prefix = true;
     ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
-    ClimbParams c;
-    c.max_px = 30;
-    c.step_levels = 6.0;
-    c.median_halfwidth_px = 8;
-    c.gap_px = 2;
-    c.band_px = 6;
+    ClimbParams c{.max_px = 30, .step_levels = 6.0, .max_edge_density = 0.05, .brighter = false,
+                  .median_halfwidth_px = 8, .gap_px = 2, .band_px = 6};
     std::vector<float> rows(320, 79.5F), scratch;
     scratch.reserve(2 * 320 + 17);
     // In a mountain column (r = 79; terrain band rows 81..86, 220) the step from the sky band
