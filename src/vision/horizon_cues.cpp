@@ -206,8 +206,8 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
         below = c;
     }
     // The rise cue's column sums of gray from the top (255 x 4096 rows fit an int32).
-    rise_ = params.rise_levels > 0.0 || params.gray_prefix;
-    if (rise_) {
+    gray_prefix_ = params.rise_levels > 0.0 || params.gray_prefix;
+    if (gray_prefix_) {
         int32_t* above = gray_above_.ptr<int32_t>(0);
         std::fill(above, above + w, 0);
         for (int y = 0; y < size_.height; ++y) {
@@ -476,7 +476,7 @@ float SegmentScorer::weightRise(Segment& s) const {
     // true horizon has the lower rise in 76-87 % of the wrongly seeded frames of three
     // scenarios and 96 % of the real ones.
     s.rise = 0.0F;
-    if (params_.rise_levels <= 0.0 || !rise_) return 1.0F;
+    if (params_.rise_levels <= 0.0 || !gray_prefix_) return 1.0F;
     const int x0 = std::max(0, static_cast<int>(std::ceil(s.a.x)));
     const int x1 = std::min(size_.width - 1, static_cast<int>(std::floor(s.b.x)));
     const int gap = params_.band_gap_px;
@@ -511,8 +511,8 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
     const int w = static_cast<int>(rows.size());
     const int h = g.rows - 1;
     if (p.max_px <= 0 || !scorer.hasGrayPrefix() || w == 0 || g.cols != w) return 0;
-    const int k_med = std::max(0, p.median_halfwidth_px);
-    scratch.assign(static_cast<size_t>(2 * w + 2 * k_med + 1), 0.0F);
+    const int k = std::max(0, p.median_halfwidth_px);  // the median window's half-width
+    scratch.assign(static_cast<size_t>(2 * w + 2 * k + 1), 0.0F);
     float* climb = scratch.data();
     float* window = scratch.data() + w;
     const bool check_edges = scorer.hasEdges();
@@ -560,7 +560,6 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
     }
     // Median over the column window: a lone column's climb is noise, a mountain spans many.
     int moved = 0;
-    const int k = std::max(0, p.median_halfwidth_px);
     float* filtered = window + (2 * k + 1);
     for (int x = 0; x < w; ++x) {
         const int x0 = std::max(0, x - k);

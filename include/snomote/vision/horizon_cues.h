@@ -150,7 +150,7 @@ class SegmentScorer {
     const cv::Mat& edgePrefix() const { return edge_above_; }
     // Whether setFrame kept the column sums of gray (rise cue or CueParams::gray_prefix), and
     // the table: CV_32S (rows+1) x cols, entry (y, x) = sum of gray of column x in rows 0..y-1.
-    bool hasGrayPrefix() const { return rise_; }
+    bool hasGrayPrefix() const { return gray_prefix_; }
     const cv::Mat& grayPrefix() const { return gray_above_; }
     const CueParams& params() const { return params_; }
 
@@ -181,7 +181,7 @@ class SegmentScorer {
     cv::Mat ground_below_;  // CV_32S (rows+1) x cols: ground-like pixels in rows y..rows-1
     cv::Mat edge_above_;    // CV_32S (rows+1) x cols: edge pixels in rows 0..y-1
     cv::Mat gray_above_;    // CV_32S (rows+1) x cols: sum of gray in rows 0..y-1
-    bool rise_ = false;
+    bool gray_prefix_ = false;  // gray_above_ is built (the rise cue or the mountain climb)
     bool edges_ = false;
     std::array<uint8_t, 256> sky_lut_{};
     bool regions_ = false;
