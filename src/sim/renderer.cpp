@@ -29,6 +29,7 @@ AppearanceParams AppearanceParams::fromConfig(const core::Config& cfg) {
     a.exposure = cfg.sim.exposure;
     a.noise_gray = cfg.sim.noise_gray;
     a.highlight_knee_gray = cfg.sim.highlight_knee_gray;
+    a.pixel_samples = static_cast<int>(cfg.sim.pixel_samples);
     a.mountain_ring_deg = cfg.sim.mountain_ring_deg;
     return a;
 }
@@ -564,6 +565,58 @@ void Renderer::renderColumns(int u0, int u1) {
     const double scale = 255.0 * a_.exposure * kGain;
     const double knee = a_.highlight_knee_gray, head = 255.0 - knee;
     const uint64_t frame_key = mix64(a_.seed ^ (m.frame * 0x9E3779B97F4A7C15ull));
+    const int samples = std::max(1, a_.pixel_samples);
+    const Eigen::Vector3d cam_x = m.cam.r_world_cam.col(0), cam_y = m.cam.r_world_cam.col(1);
+    // Radiance of the terrain at p seen along d from range t, its texture faded for a footprint
+    // of fp metres per pixel (laterally); `inside`: on the DEM grid (gradient and ice known).
+    auto shade = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& d, double t, bool inside, double fp) {
+        Eigen::Vector2d g = inside ? T.gradient(p.x(), p.y()) : Eigen::Vector2d::Zero();
+        double ice = 0.0;
+        if (inside) {
+            const double x = std::clamp((p.x() - T.minEast()) / T.resolution(), 0.0, T.cols() - 1.001);
+            const double y = std::clamp((p.y() - T.minNorth()) / T.resolution(), 0.0, T.rows() - 1.001);
+            const int i = static_cast<int>(x), j = static_cast<int>(y);
+            const double ax = x - i, ay = y - j;
+            const double c00 = m.ice.at<float>(j, i), c01 = m.ice.at<float>(j, i + 1);
+            const double c10 = m.ice.at<float>(j + 1, i), c11 = m.ice.at<float>(j + 1, i + 1);
+            ice = (1 - ay) * ((1 - ax) * c00 + ax * c01) + ay * ((1 - ax) * c10 + ax * c11);
+        }
+        // Footprint along the image's vertical: the lateral one over the grazing
+        // angle. A layer fades out before its shortest wavelength spans less than
+        // two footprints in either direction (it would alias into a pattern whose
+        // orientation has nothing to do with the terrain).
+        const double graze = std::abs(d.dot(Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized()));
+        const double fpv = fp / std::max(graze, 0.01);
+        Eigen::Vector2d gm(0.0, 0.0);
+        double cav = 0.0;
+        for (const ReliefLayer& L2 : m.layers) {
+            if (L2.grad.empty()) continue;
+            const double wgt = std::min(std::clamp((L2.lambda_m / fp - 3.0) / 3.0, 0.0, 1.0),
+                                        std::clamp((L2.lambda_m / fpv - 2.0) / 2.0, 0.0, 1.0));
+            if (wgt <= 0.0) continue;
+            const cv::Vec3f s = sampleWrap3(L2.grad, (p.x() + L2.off_e) / L2.texel_m,
+                                            (p.y() + L2.off_n) / L2.texel_m);
+            gm += wgt * Eigen::Vector2d(s[0], s[1]);
+            cav += wgt * static_cast<double>(s[2]);
+        }
+        double relief = m.micro_scale * (1.0 - 0.75 * ice);
+        if (!m.patch.empty())
+            relief *= static_cast<double>(
+                sampleWrap1(m.patch, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m));
+        // The overcast sky lights the terrain's own slope; the relief under it shows
+        // by its hollows (occluded, darker) and crests, an isotropic cue, while the sun
+        // shades the relief's facets (a directional one).
+        const Eigen::Vector3d nt = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
+        g += gm * relief;
+        const Eigen::Vector3d n = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
+        const double occlusion = std::clamp(1.0 - kCavityGain * relief * cav, 0.5, 1.2);
+        const double alb_var = sampleWrap1(m.albedo, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m);
+        const double albedo = (1.0 - ice) * (0.95 + 0.012 * alb_var) + ice * 0.64;
+        const double L = albedo * (m.diffuse * (0.75 + 0.25 * nt.dot(m.sky)) * occlusion +
+                                   m.direct * std::max(0.0, n.dot(m.sun)));
+        const double f = 1.0 - std::exp(-t / m.fog_m);
+        return (1.0 - f) * L + f * m.haze;
+    };
     for (int u = u0; u < u1; ++u) {
         double t_prev = 0.0;
         bool terrain_missed = false;
@@ -589,53 +642,27 @@ void Renderer::renderColumns(int u0, int u1) {
             Eigen::Vector3d p = o;
             if (cls == kTerrain) {
                 p = o + t * d;
-                const double fp = t / fov_px;  // metres per pixel at the hit
-                Eigen::Vector2d g = inside ? T.gradient(p.x(), p.y()) : Eigen::Vector2d::Zero();
-                double ice = 0.0;
-                if (inside) {
-                    const double x = std::clamp((p.x() - T.minEast()) / T.resolution(), 0.0, T.cols() - 1.001);
-                    const double y = std::clamp((p.y() - T.minNorth()) / T.resolution(), 0.0, T.rows() - 1.001);
-                    const int i = static_cast<int>(x), j = static_cast<int>(y);
-                    const double ax = x - i, ay = y - j;
-                    const double c00 = m.ice.at<float>(j, i), c01 = m.ice.at<float>(j, i + 1);
-                    const double c10 = m.ice.at<float>(j + 1, i), c11 = m.ice.at<float>(j + 1, i + 1);
-                    ice = (1 - ay) * ((1 - ax) * c00 + ax * c01) + ay * ((1 - ax) * c10 + ax * c11);
+                if (samples == 1) {
+                    L = shade(p, d, t, inside, t / fov_px);
+                } else {
+                    // K x K sub-pixel rays on the tangent plane of the centre hit (the relief's
+                    // DEM is smooth at the pixel's scale), each shaded at its own footprint.
+                    const Eigen::Vector2d gc = inside ? T.gradient(p.x(), p.y()) : Eigen::Vector2d::Zero();
+                    const Eigen::Vector3d nc(-gc.x(), -gc.y(), 1.0);
+                    const double pn = (p - o).dot(nc);
+                    const double fps = t / fov_px / samples;
+                    L = 0.0;
+                    for (int j = 0; j < samples; ++j)
+                        for (int i = 0; i < samples; ++i) {
+                            const double du = (i + 0.5) / samples - 0.5, dv = (j + 0.5) / samples - 0.5;
+                            const Eigen::Vector3d ds = (d + cam_x * (du / k_.fx) + cam_y * (dv / k_.fy)).normalized();
+                            const double dn = ds.dot(nc);
+                            double ts = dn < 0.0 ? pn / dn : t;
+                            if (!(ts > 0.5 * t && ts < 2.0 * t)) ts = t;  // grazing: the centre's depth
+                            L += shade(o + ts * ds, ds, ts, inside, fps * ts / t);
+                        }
+                    L /= samples * samples;
                 }
-                // Footprint along the image's vertical: the lateral one over the grazing
-                // angle. A layer fades out before its shortest wavelength spans less than
-                // two footprints in either direction (it would alias into a pattern whose
-                // orientation has nothing to do with the terrain).
-                const double graze = std::abs(d.dot(Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized()));
-                const double fpv = fp / std::max(graze, 0.01);
-                Eigen::Vector2d gm(0.0, 0.0);
-                double cav = 0.0;
-                for (const ReliefLayer& L2 : m.layers) {
-                    if (L2.grad.empty()) continue;
-                    const double wgt = std::min(std::clamp((L2.lambda_m / fp - 3.0) / 3.0, 0.0, 1.0),
-                                                std::clamp((L2.lambda_m / fpv - 2.0) / 2.0, 0.0, 1.0));
-                    if (wgt <= 0.0) continue;
-                    const cv::Vec3f s = sampleWrap3(L2.grad, (p.x() + L2.off_e) / L2.texel_m,
-                                                    (p.y() + L2.off_n) / L2.texel_m);
-                    gm += wgt * Eigen::Vector2d(s[0], s[1]);
-                    cav += wgt * static_cast<double>(s[2]);
-                }
-                double relief = m.micro_scale * (1.0 - 0.75 * ice);
-                if (!m.patch.empty())
-                    relief *= static_cast<double>(
-                        sampleWrap1(m.patch, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m));
-                // The overcast sky lights the terrain's own slope; the relief under it shows
-                // by its hollows (occluded, darker) and crests, an isotropic cue, while the sun
-                // shades the relief's facets (a directional one).
-                const Eigen::Vector3d nt = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
-                g += gm * relief;
-                const Eigen::Vector3d n = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
-                const double occlusion = std::clamp(1.0 - kCavityGain * relief * cav, 0.5, 1.2);
-                const double alb_var = sampleWrap1(m.albedo, p.x() / m.albedo_texel_m, p.y() / m.albedo_texel_m);
-                const double albedo = (1.0 - ice) * (0.95 + 0.012 * alb_var) + ice * 0.64;
-                L = albedo * (m.diffuse * (0.75 + 0.25 * nt.dot(m.sky)) * occlusion +
-                              m.direct * std::max(0.0, n.dot(m.sun)));
-                const double f = 1.0 - std::exp(-t / m.fog_m);
-                L = (1.0 - f) * L + f * m.haze;
             } else {
                 L = m.panoAt(std::atan2(d.x(), d.y()), std::asin(std::clamp(d.z(), -1.0, 1.0)) / kDeg);
             }

@@ -33,10 +33,13 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <numeric>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "bench.h"
 #include "json.h"
@@ -58,6 +61,122 @@ constexpr double kPi = std::numbers::pi;
 
 double wrapDeg(double rad) { return std::remainder(rad, 2 * kPi) * 180.0 / kPi; }
 
+// --diag-repeat: the corners' repeatability on the surface, split by range and response rank.
+// Each corner's true surface point is the renderer's world_enu interpolated bilinearly at its
+// sub-pixel position (invalid across a depth edge or off terrain); it is projected with the
+// next frame's true camera and scored by the distance to the nearest corner of that frame, when
+// it lands inside the corners' border and is not hidden (the next frame's range there agrees).
+struct RepeatCorner {
+    Eigen::Vector3d p;
+    double range_m = 0.0;
+    int rank = 0;  // by Harris response, 0 = strongest of the frame
+};
+
+struct RepeatStats {
+    static constexpr int kRanges = 5, kRanks = 3;
+    static constexpr double kRangeTop[kRanges] = {2.0, 4.0, 8.0, 16.0, 1e9};
+    static constexpr int kRankTop[kRanks] = {100, 200, 1 << 30};
+    long n[kRanges][kRanks] = {}, in1[kRanges][kRanks] = {}, in3[kRanges][kRanks] = {};
+    double offset3 = 0.0;  // sum of the distances under 3 px
+
+    void add(double range_m, int rank, double d) {
+        int r = 0, k = 0;
+        while (r + 1 < kRanges && range_m >= kRangeTop[r]) ++r;
+        while (k + 1 < kRanks && rank >= kRankTop[k]) ++k;
+        ++n[r][k];
+        if (d < 1.0) ++in1[r][k];
+        if (d < 3.0) {
+            ++in3[r][k];
+            offset3 += d;
+        }
+    }
+    void print(JsonLine& line, const std::string& prefix) const {
+        long tn = 0, t1 = 0, t3 = 0;
+        long rn[kRanges] = {}, r1[kRanges] = {}, r3[kRanges] = {}, kn[kRanks] = {}, k1[kRanks] = {}, k3[kRanks] = {};
+        for (int r = 0; r < kRanges; ++r)
+            for (int k = 0; k < kRanks; ++k) {
+                tn += n[r][k], t1 += in1[r][k], t3 += in3[r][k];
+                rn[r] += n[r][k], r1[r] += in1[r][k], r3[r] += in3[r][k];
+                kn[k] += n[r][k], k1[k] += in1[r][k], k3[k] += in3[r][k];
+            }
+        auto frac = [](long a, long b) { return b ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+        line.add(prefix + "_n", static_cast<double>(tn))
+            .add(prefix + "_1px", frac(t1, tn))
+            .add(prefix + "_3px", frac(t3, tn))
+            .add(prefix + "_mean_offset_3px", t3 ? offset3 / static_cast<double>(t3) : 0.0);
+        const char* range_names[kRanges] = {"0_2m", "2_4m", "4_8m", "8_16m", "16m_"};
+        for (int r = 0; r < kRanges; ++r)
+            line.add(prefix + "_" + range_names[r] + "_n", static_cast<double>(rn[r]))
+                .add(prefix + "_" + range_names[r] + "_1px", frac(r1[r], rn[r]))
+                .add(prefix + "_" + range_names[r] + "_3px", frac(r3[r], rn[r]));
+        const char* rank_names[kRanks] = {"rank0_99", "rank100_199", "rank200_"};
+        for (int k = 0; k < kRanks; ++k)
+            line.add(prefix + "_" + rank_names[k] + "_n", static_cast<double>(kn[k]))
+                .add(prefix + "_" + rank_names[k] + "_1px", frac(k1[k], kn[k]))
+                .add(prefix + "_" + rank_names[k] + "_3px", frac(k3[k], kn[k]));
+    }
+};
+
+// The true surface point under the sub-pixel position (u, v).
+bool surfacePoint(const sim::GroundTruth& t, double u, double v, Eigen::Vector3d& p, double& range_m) {
+    const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(v));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= t.world_enu.cols || y0 + 1 >= t.world_enu.rows) return false;
+    const double ax = u - x0, ay = v - y0;
+    p.setZero();
+    range_m = 0.0;
+    double lo = 1e30, hi = 0.0;
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) {
+            const cv::Vec3f w = t.world_enu.at<cv::Vec3f>(y0 + j, x0 + i);
+            const float r = t.range_m.at<float>(y0 + j, x0 + i);
+            if (!std::isfinite(w[0]) || !std::isfinite(r)) return false;
+            const double wt = (i ? ax : 1.0 - ax) * (j ? ay : 1.0 - ay);
+            p += wt * Eigen::Vector3d(w[0], w[1], w[2]);
+            range_m += wt * static_cast<double>(r);
+            lo = std::min(lo, static_cast<double>(r));
+            hi = std::max(hi, static_cast<double>(r));
+        }
+    return hi < 1.05 * lo;  // no depth edge inside the four pixels
+}
+
+void collectRepeat(const sim::GroundTruth& t, std::span<const slam::Observation> obs,
+                   std::span<const float> response, std::vector<RepeatCorner>& out) {
+    std::vector<int> order(obs.size());
+    std::iota(order.begin(), order.end(), 0);
+    if (response.size() == obs.size())
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+            return response[static_cast<size_t>(a)] > response[static_cast<size_t>(b)];
+        });
+    out.clear();
+    for (size_t r = 0; r < order.size(); ++r) {
+        const slam::Observation& o = obs[static_cast<size_t>(order[r])];
+        RepeatCorner c;
+        c.rank = static_cast<int>(r);
+        if (surfacePoint(t, o.u_px, o.v_px, c.p, c.range_m)) out.push_back(c);
+    }
+}
+
+// Scores `prev` against the corners `obs` of a frame seen from `cam` (`range` that frame's
+// true range image, for the occlusion test).
+void scoreRepeat(const std::vector<RepeatCorner>& prev, const sim::CameraIntrinsics& k,
+                 const sim::CameraPose& cam, const cv::Mat& range, std::span<const slam::Observation> obs,
+                 RepeatStats& stats) {
+    const double border = features::CornerExtractor::kBorderPx;
+    for (const RepeatCorner& c : prev) {
+        Eigen::Vector2d px;
+        if (!sim::project(k, cam, c.p, px)) continue;
+        if (px.x() < border || px.y() < border || px.x() > k.width - 1 - border || px.y() > k.height - 1 - border)
+            continue;
+        const float r = range.at<float>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x())));
+        const double dist = (c.p - cam.center_enu).norm();
+        if (!std::isfinite(r) || std::abs(static_cast<double>(r) - dist) > 0.03 * dist + 0.02) continue;
+        double best = 1e9;
+        for (const slam::Observation& o : obs)
+            best = std::min(best, std::hypot(static_cast<double>(o.u_px) - px.x(), static_cast<double>(o.v_px) - px.y()));
+        stats.add(c.range_m, c.rank, best);
+    }
+}
+
 }  // namespace
 
 int benchSlam(const Args& args) {
@@ -72,6 +191,15 @@ int benchSlam(const Args& args) {
     bool true_init_depth = false;  // --diag-true-init-depth (error budget only)
     bool diag_association = false;  // --diag-association (error budget only, changes nothing)
     double diag_association_px = 3.0;  // --diag-association-px: its "wrong" radius
+    // --diag-repeat: the corners' repeatability split by range and rank (diag_repeat_*);
+    // --diag-repeat-same-pose: also each frame against a second rendering of the same pose
+    // (new sensor noise only: diag_same_pose_*); --diag-repeat-shift-px P: that second
+    // rendering with the camera turned by P pixels (the sampling phase, diag_shift_*);
+    // --diag-supersample K: frames rendered at K x K the resolution with K times the noise and
+    // averaged down (a camera integrating over the pixel instead of point sampling).
+    bool diag_repeat = false, diag_repeat_same_pose = false;
+    double diag_repeat_shift_px = 0.0;
+    int diag_supersample = 1;
     std::string overrides;
     std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
@@ -96,6 +224,10 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--diag-true-init-depth") true_init_depth = true;
         else if (args[i] == "--diag-association") diag_association = true;
         else if (args[i] == "--diag-association-px" && has) diag_association_px = std::atof(args[++i].c_str());
+        else if (args[i] == "--diag-repeat") diag_repeat = true;
+        else if (args[i] == "--diag-repeat-same-pose") diag_repeat_same_pose = true;
+        else if (args[i] == "--diag-repeat-shift-px" && has) diag_repeat_shift_px = std::atof(args[++i].c_str());
+        else if (args[i] == "--diag-supersample" && has) diag_supersample = std::atoi(args[++i].c_str());
         else if (args[i] == "--oracle-pose") oracle = true;
         else if (args[i] == "--frame-weight-cap" && has) frame_cap = std::atof(args[++i].c_str());
         else if (args[i] == "--legs" && has) legs = std::atoi(args[++i].c_str());
@@ -203,6 +335,35 @@ int benchSlam(const Args& args) {
     vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), frame_size);
     features::CornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size);
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
+    std::vector<slam::Observation> obs2(obs.size());
+    std::vector<float> responses(obs.size());
+    std::vector<RepeatCorner> repeat_prev, repeat_now;
+    RepeatStats repeat_stats, same_pose_stats;
+    const sim::CameraIntrinsics intrinsics = world->intrinsics();
+    std::unique_ptr<sim::Renderer> hires;
+    cv::Mat big, gray2;
+    sim::CameraIntrinsics k_hi = intrinsics;
+    if (diag_supersample > 1) {
+        const int ss = diag_supersample;
+        k_hi.width *= ss;
+        k_hi.height *= ss;
+        k_hi.fx *= ss;
+        k_hi.fy *= ss;
+        k_hi.cx = ss * (intrinsics.cx + 0.5) - 0.5;
+        k_hi.cy = ss * (intrinsics.cy + 0.5) - 0.5;
+        sim::AppearanceParams ap = sim::AppearanceParams::fromConfig(cfg);
+        ap.noise_gray *= ss;
+        hires = std::make_unique<sim::Renderer>(world->terrain(), k_hi, ap, 2);
+    }
+    // A frame of `cam` as the bench sees it (supersampled or not), into `out`.
+    auto renderAt = [&](const sim::CameraPose& cam, uint64_t index, cv::Mat& out) {
+        if (hires) {
+            hires->render(cam, index, big, nullptr);
+            cv::resize(big, out, cv::Size(intrinsics.width, intrinsics.height), 0, 0, cv::INTER_AREA);
+        } else {
+            world->renderer().render(cam, index, out, nullptr);
+        }
+    };
     std::vector<float> true_range(obs.size());
     std::vector<Eigen::Vector3f> true_point(obs.size()), prev_point;
     // The corners' own repeatability (--diag-association, no filter involved): for each corner of
@@ -301,6 +462,7 @@ int benchSlam(const Args& args) {
         if (world->framesDue() != frames_seen) {
             frames_seen = world->framesDue();
             world->renderDueFrame(gray, &truth);
+            if (hires) renderAt(truth.camera, world->framesDue(), gray);
             auto f0 = std::chrono::steady_clock::now();
             size_t n = 0;
             if (daemon_path) {
@@ -311,6 +473,24 @@ int benchSlam(const Args& args) {
                 n = extractor.extract(enhanced, truth.terrain_mask, obs);
             }
             feat_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
+            if (diag_repeat) {
+                for (size_t k = 0; k < n; ++k) responses[k] = daemon_path ? corners.lastResponse(k) : 0.0f;
+                const std::span<const slam::Observation> now(obs.data(), n);
+                scoreRepeat(repeat_prev, intrinsics, truth.camera, truth.range_m, now, repeat_stats);
+                collectRepeat(truth, now, std::span<const float>(responses.data(), daemon_path ? n : 0), repeat_now);
+                std::swap(repeat_prev, repeat_now);
+                if (diag_repeat_same_pose && daemon_path) {
+                    // The same pose again with new sensor noise (and turned by the shift).
+                    sim::CameraPose cam2 = truth.camera;
+                    const double a = diag_repeat_shift_px / intrinsics.fx;
+                    cam2.r_world_cam = cam2.r_world_cam * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+                    renderAt(cam2, world->framesDue() + (1ull << 40), gray2);
+                    enhancer.apply(gray2);
+                    const size_t n2 = corners.extract(enhancer.output(), truth.terrain_mask, obs2);
+                    scoreRepeat(repeat_prev, intrinsics, cam2, truth.range_m,
+                                std::span<const slam::Observation>(obs2.data(), n2), same_pose_stats);
+                }
+            }
             t0 = std::chrono::steady_clock::now();
             if (oracle) {
                 slam::Pose tp;
@@ -492,6 +672,8 @@ int benchSlam(const Args& args) {
         .add("diag_checked_assoc_per_frame",
              updates ? static_cast<double>(diag_checked[0] + diag_checked[1]) / static_cast<double>(updates) : 0.0)
         .add("frames_hz", frames_hz)
+        .add("diag_supersample", diag_supersample)
+        .add("diag_repeat_shift_px", diag_repeat_shift_px)
         .add("width_px", width)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)
@@ -500,6 +682,8 @@ int benchSlam(const Args& args) {
         .add("detector", detector_name)
         .add("optimal_proposal", slam_params.optimal_proposal)
         .add("reached", wp >= wp_end);
+    if (diag_repeat) repeat_stats.print(line, "diag_repeat");
+    if (diag_repeat_same_pose) same_pose_stats.print(line, diag_repeat_shift_px != 0.0 ? "diag_shift" : "diag_same_pose");
     line.print();
     return 0;
 }

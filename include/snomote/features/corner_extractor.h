@@ -80,6 +80,8 @@ public:
     // Corners that passed the threshold and the minimum distance on the last frame (before
     // bucketing), and whether the candidate table overflowed (its weakest were not seen).
     size_t lastCandidates() const { return accepted_.size(); }
+    // Harris response of the last frame's corner i (as written to `out`; diagnostics).
+    float lastResponse(size_t i) const { return accepted_[static_cast<size_t>(kept_[i])].response; }
     bool lastOverflowed() const { return overflowed_; }
     // The absolute response floor used on the last frame (0 = none), its noise sigma, and the
     // response of a unit-sigma noise frame at the false-alarm rate (c(alpha); 0 = no floor).

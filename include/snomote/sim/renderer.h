@@ -41,6 +41,13 @@ struct AppearanceParams {
     // linear exposure clipped at 255): above the knee, gray = knee + (255 - knee)(1 - e^-x) with
     // x = (linear - knee) / (255 - knee), slope 1 at the knee, never clipping.
     double highlight_knee_gray = 0.0;
+    // Terrain texture samples per pixel along each axis (1 = one point sample at the pixel
+    // centre): K x K rays spread over the pixel, intersected with the terrain's tangent plane at
+    // the centre ray's hit, shaded and averaged before the sensor noise (a camera integrates
+    // the radiance over its pixel). The relief layers then fade against the sub-sample's
+    // footprint, so texture finer than the pixel blurs instead of disappearing. The ground
+    // truth stays the centre ray's.
+    int pixel_samples = 1;
     double mountain_ring_deg = 3.0;  // 0 = no mountains
     // Scale of the directional relief (wind ripples, sastrugi) against its default share;
     // 0 = isotropic snow only (the slope estimator's controlled experiment).

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "snomote/sim/terrain.h"
 
@@ -248,6 +249,45 @@ TEST(RendererTest, ReliefPatchinessGivesAHeavyTailOfCrispPatches) {
     EXPECT_NEAR(q(0.5), 1.0, 0.35);  // the typical patch as before
     EXPECT_GT(q(0.9), 1.5);          // crisp patches
     EXPECT_LT(q(0.1), 0.75);         // and softer ones
+}
+
+// sim.pixel_samples: K x K samples per pixel on the terrain's tangent plane give what a K-times
+// finer point-sampled camera averaged over each K x K block gives (a camera integrating over
+// its pixel, whose texture blurs with range instead of fading out), and leave the sky alone.
+TEST(RendererTest, PixelSamplesIntegrateOverThePixel) {
+    const Terrain t = procedural200();
+    const CameraIntrinsics k = cameraOf(160, 120);
+    CameraIntrinsics fine = cameraOf(640, 480);
+    fine.fx = fine.fy = 4.0 * k.fx;
+    fine.cx = 4.0 * (k.cx + 0.5) - 0.5;
+    fine.cy = 4.0 * (k.cy + 0.5) - 0.5;
+    AppearanceParams point = noMountains();
+    point.noise_gray = 0.0;
+    AppearanceParams integrated = point;
+    integrated.pixel_samples = 4;
+    Renderer r1(t, k, point, 1), r4(t, k, integrated, 1), rf(t, fine, point, 1);
+    const CameraPose cam = cameraPose(makePose(0, Eigen::Vector3d(0, 0, 0), 0.0, 0.0, 0.3), CameraMount{});
+    cv::Mat a, b, big, avg;
+    GroundTruth truth;
+    r1.render(cam, 1, a, &truth);
+    r4.render(cam, 1, b, nullptr);
+    rf.render(cam, 1, big, nullptr);
+    cv::resize(big, avg, cv::Size(k.width, k.height), 0, 0, cv::INTER_AREA);
+    // Terrain pixels away from the horizon (sub-samples there may see the sky).
+    cv::Mat ground;
+    cv::erode(truth.terrain_mask, ground, cv::Mat::ones(5, 5, CV_8U));
+    ASSERT_GT(cv::countNonZero(ground), k.width * k.height / 3);
+    cv::Mat da, db;
+    cv::absdiff(a, avg, da);
+    cv::absdiff(b, avg, db);
+    const double point_err = cv::mean(da, ground)[0], integrated_err = cv::mean(db, ground)[0];
+    EXPECT_LT(integrated_err, 0.6);
+    EXPECT_GT(point_err, 2.0 * integrated_err);
+    EXPECT_GT(cv::norm(a, b, cv::NORM_INF, ground), 0.0);
+    // Sky: the same pixels.
+    cv::Mat sky = truth.land_mask == 0;
+    ASSERT_GT(cv::countNonZero(sky), 0);
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF, sky), 0.0);
 }
 
 }  // namespace
