@@ -3,7 +3,7 @@
 //   Exploring (figures of record use none of them): [--quality Q] (Harris/GFTT/harris-brief
 //   relative threshold), [--noise-gray S] [--false-alarm A] [--noise-from-frame]
 //   (harris-brief's absolute noise floor, CornerParams), [--sim-noise-gray S]
-//   [--sim-texture-contrast C] [--sim-exposure E] [--sim-knee G] (the simulator's image
+//   [--sim-texture-contrast C] [--sim-exposure E] [--sim-knee G] [--sim-pixel-samples K] (the simulator's image
 //   formation over the scenario's); --image-stats [--images DIR --masks DIR] prints
 //   ground-region statistics of the frames (or of a folder of real frames) instead.
 //
@@ -118,11 +118,11 @@ std::vector<std::string> listScenarios(const std::string& dir) {
 }
 
 // Renders `frames` consecutive frames of `scenario` while the rover drives.
-// --sim-noise-gray, --sim-texture-contrast, --sim-exposure, --sim-knee: the simulator's image formation
+// --sim-noise-gray, --sim-texture-contrast, --sim-exposure, --sim-knee, --sim-pixel-samples: the simulator's image formation
 // over the scenario's (< 0 = the scenario's), for src/features/README.md's realism figures; the
 // figures of record use the scenarios as they are.
 struct SimOverrides {
-    double noise_gray = -1.0, texture_contrast = -1.0, exposure = -1.0, knee = -1.0;
+    double noise_gray = -1.0, texture_contrast = -1.0, exposure = -1.0, knee = -1.0, pixel_samples = -1.0;
 };
 SimOverrides g_sim;
 
@@ -142,6 +142,7 @@ bool renderSequence(const std::string& scenario, int frames, int width, double f
     if (g_sim.texture_contrast >= 0) cfg.sim.texture_contrast = g_sim.texture_contrast;
     if (g_sim.exposure >= 0) cfg.sim.exposure = g_sim.exposure;
     if (g_sim.knee >= 0) cfg.sim.highlight_knee_gray = g_sim.knee;
+    if (g_sim.pixel_samples >= 1) cfg.sim.pixel_samples = std::lround(g_sim.pixel_samples);
     if (frames_hz > 0) cfg.sim.camera_rate_hz = frames_hz;
     if (width > 0 && width != cfg.sim.camera_width_px) {
         const double s = static_cast<double>(width) / static_cast<double>(cfg.sim.camera_width_px);
@@ -500,7 +501,8 @@ int benchFeatures(const Args& args) {
     if (!optionDouble(args, "--sim-noise-gray", -1.0, g_sim.noise_gray) ||
         !optionDouble(args, "--sim-texture-contrast", -1.0, g_sim.texture_contrast) ||
         !optionDouble(args, "--sim-exposure", -1.0, g_sim.exposure) ||
-        !optionDouble(args, "--sim-knee", -1.0, g_sim.knee))
+        !optionDouble(args, "--sim-knee", -1.0, g_sim.knee) ||
+        !optionDouble(args, "--sim-pixel-samples", -1.0, g_sim.pixel_samples))
         return 2;
     if (hasFlag(args, "--image-stats")) return imageStats(args, static_cast<int>(frames));
     std::vector<features::Detector> dets;

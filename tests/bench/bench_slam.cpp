@@ -24,10 +24,14 @@
 // than --diag-association-px (3) off the feature's true ray (FastSlam::setDiagnosticTruePoints:
 // counts only, the filter's results are unchanged; diag_wrong_assoc_* in the bench line, also
 // split by turning |omega| > 2 deg/s or not), and the bench the corners' own repeatability from
-// frame to frame (diag_corner_repeat_*).
+// frame to frame (diag_corner_repeat_*). --diag-repeat: that repeatability at sub-pixel
+// positions, split by range and response rank (diag_repeat_*; with --no-vision a quick corners-
+// only run), with the controls --diag-repeat-same-pose, --diag-repeat-shift-px P and
+// --diag-supersample K (src/features/README.md, branch feat10).
 #include <time.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -70,7 +74,14 @@ struct RepeatCorner {
     Eigen::Vector3d p;
     double range_m = 0.0;
     int rank = 0;  // by Harris response, 0 = strongest of the frame
+    slam::Descriptor descriptor{};
 };
+
+int hamming(const slam::Descriptor& a, const slam::Descriptor& b) {
+    int d = 0;
+    for (size_t i = 0; i < a.size(); ++i) d += std::popcount(static_cast<unsigned>(a[i] ^ b[i]));
+    return d;
+}
 
 struct RepeatStats {
     static constexpr int kRanges = 5, kRanks = 3;
@@ -78,8 +89,16 @@ struct RepeatStats {
     static constexpr int kRankTop[kRanks] = {100, 200, 1 << 30};
     long n[kRanges][kRanks] = {}, in1[kRanges][kRanks] = {}, in3[kRanges][kRanks] = {};
     double offset3 = 0.0;  // sum of the distances under 3 px
+    // Of those under 3 px: the descriptor distance to that corner, and how many are within the
+    // filter's slam.max_descriptor_distance of it.
+    double hamming3 = 0.0;
+    long match3 = 0;
 
-    void add(double range_m, int rank, double d) {
+    void add(double range_m, int rank, double d, int hamming_d, int max_hamming) {
+        if (d < 3.0) {
+            hamming3 += hamming_d;
+            if (hamming_d <= max_hamming) ++match3;
+        }
         int r = 0, k = 0;
         while (r + 1 < kRanges && range_m >= kRangeTop[r]) ++r;
         while (k + 1 < kRanks && rank >= kRankTop[k]) ++k;
@@ -103,7 +122,9 @@ struct RepeatStats {
         line.add(prefix + "_n", static_cast<double>(tn))
             .add(prefix + "_1px", frac(t1, tn))
             .add(prefix + "_3px", frac(t3, tn))
-            .add(prefix + "_mean_offset_3px", t3 ? offset3 / static_cast<double>(t3) : 0.0);
+            .add(prefix + "_mean_offset_3px", t3 ? offset3 / static_cast<double>(t3) : 0.0)
+            .add(prefix + "_mean_hamming_3px", t3 ? hamming3 / static_cast<double>(t3) : 0.0)
+            .add(prefix + "_3px_descriptor_match", frac(match3, tn));
         const char* range_names[kRanges] = {"0_2m", "2_4m", "4_8m", "8_16m", "16m_"};
         for (int r = 0; r < kRanges; ++r)
             line.add(prefix + "_" + range_names[r] + "_n", static_cast<double>(rn[r]))
@@ -152,6 +173,7 @@ void collectRepeat(const sim::GroundTruth& t, std::span<const slam::Observation>
         const slam::Observation& o = obs[static_cast<size_t>(order[r])];
         RepeatCorner c;
         c.rank = static_cast<int>(r);
+        c.descriptor = o.descriptor;
         if (surfacePoint(t, o.u_px, o.v_px, c.p, c.range_m)) out.push_back(c);
     }
 }
@@ -160,7 +182,7 @@ void collectRepeat(const sim::GroundTruth& t, std::span<const slam::Observation>
 // true range image, for the occlusion test).
 void scoreRepeat(const std::vector<RepeatCorner>& prev, const sim::CameraIntrinsics& k,
                  const sim::CameraPose& cam, const cv::Mat& range, std::span<const slam::Observation> obs,
-                 RepeatStats& stats) {
+                 int max_hamming, RepeatStats& stats) {
     const double border = features::CornerExtractor::kBorderPx;
     for (const RepeatCorner& c : prev) {
         Eigen::Vector2d px;
@@ -171,9 +193,15 @@ void scoreRepeat(const std::vector<RepeatCorner>& prev, const sim::CameraIntrins
         const double dist = (c.p - cam.center_enu).norm();
         if (!std::isfinite(r) || std::abs(static_cast<double>(r) - dist) > 0.03 * dist + 0.02) continue;
         double best = 1e9;
-        for (const slam::Observation& o : obs)
-            best = std::min(best, std::hypot(static_cast<double>(o.u_px) - px.x(), static_cast<double>(o.v_px) - px.y()));
-        stats.add(c.range_m, c.rank, best);
+        const slam::Observation* nearest = nullptr;
+        for (const slam::Observation& o : obs) {
+            const double dist_px = std::hypot(static_cast<double>(o.u_px) - px.x(), static_cast<double>(o.v_px) - px.y());
+            if (dist_px < best) {
+                best = dist_px;
+                nearest = &o;
+            }
+        }
+        stats.add(c.range_m, c.rank, best, nearest ? hamming(c.descriptor, nearest->descriptor) : 256, max_hamming);
     }
 }
 
@@ -339,6 +367,7 @@ int benchSlam(const Args& args) {
     std::vector<float> responses(obs.size());
     std::vector<RepeatCorner> repeat_prev, repeat_now;
     RepeatStats repeat_stats, same_pose_stats;
+    const int max_hamming = static_cast<int>(cfg.slam.max_descriptor_distance);
     const sim::CameraIntrinsics intrinsics = world->intrinsics();
     std::unique_ptr<sim::Renderer> hires;
     cv::Mat big, gray2;
@@ -476,7 +505,7 @@ int benchSlam(const Args& args) {
             if (diag_repeat) {
                 for (size_t k = 0; k < n; ++k) responses[k] = daemon_path ? corners.lastResponse(k) : 0.0f;
                 const std::span<const slam::Observation> now(obs.data(), n);
-                scoreRepeat(repeat_prev, intrinsics, truth.camera, truth.range_m, now, repeat_stats);
+                scoreRepeat(repeat_prev, intrinsics, truth.camera, truth.range_m, now, max_hamming, repeat_stats);
                 collectRepeat(truth, now, std::span<const float>(responses.data(), daemon_path ? n : 0), repeat_now);
                 std::swap(repeat_prev, repeat_now);
                 if (diag_repeat_same_pose && daemon_path) {
@@ -488,7 +517,7 @@ int benchSlam(const Args& args) {
                     enhancer.apply(gray2);
                     const size_t n2 = corners.extract(enhancer.output(), truth.terrain_mask, obs2);
                     scoreRepeat(repeat_prev, intrinsics, cam2, truth.range_m,
-                                std::span<const slam::Observation>(obs2.data(), n2), same_pose_stats);
+                                std::span<const slam::Observation>(obs2.data(), n2), max_hamming, same_pose_stats);
                 }
             }
             t0 = std::chrono::steady_clock::now();
