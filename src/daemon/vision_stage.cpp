@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "snomote/core/log.h"
-#include "snomote/features/corner_extractor.h"
+#include "snomote/features/level_corners.h"
 #include "snomote/hal/camera.h"
 #include "snomote/vision/enhance.h"
 
@@ -54,7 +54,8 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
     v->grid_.allocate(w, h, dp.spacing_px);
     if (cfg.features.enabled) {
         const features::CornerParams cp = features::cornerParamsFromConfig(cfg);
-        v->corners_ = std::make_unique<features::CornerExtractor>(cp, size);
+        v->corners_ = std::make_unique<features::LevelCornerExtractor>(
+            cp, size, features::pyramidLevelFromConfig(cfg));
         v->observations_.resize(static_cast<size_t>(cp.capacity));
     }
     return v;
@@ -63,6 +64,8 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
 VisionStage::~VisionStage() = default;
 
 const cv::Mat& VisionStage::enhanced() const { return enhancer_->output(); }
+
+int VisionStage::cornerLevel() const { return corners_ ? corners_->level() : -1; }
 
 uint64_t VisionStage::framesDropped() const { return camera_ ? camera_->framesDropped() : 0; }
 

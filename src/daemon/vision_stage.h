@@ -7,7 +7,8 @@
 //   horizon  horizon line and ground mask (thesis 3.1.4), the prediction from the attitude
 //   slope    dense visual slope grid over the ground (thesis 3.2.3) for slope avoidance
 //   features Harris corners with BRIEF descriptors on the enhanced ground (thesis 4.2), the
-//            localizer's camera measurements (features.enabled)
+//            localizer's camera measurements (features.enabled), found on pyramid level
+//            features.pyramid_level and returned in frame pixels
 //
 // The attitude (roll, pitch of the chassis) comes from the accelerometer of the sensor package:
 // it places the predicted horizon and turns the camera-relative slopes into terrain slopes.
@@ -34,7 +35,7 @@ namespace snomote::vision {
 class Enhancer;
 }
 namespace snomote::features {
-class CornerExtractor;
+class LevelCornerExtractor;
 }
 
 namespace snomote::daemon {
@@ -89,6 +90,8 @@ public:
     uint64_t horizonFallbacks() const { return fallbacks_; }
     // Corners of the last frame (0 with features.enabled = false).
     size_t lastCorners() const { return corner_count_; }
+    // The pyramid level the corners are found on (features.pyramid_level; -1 without features).
+    int cornerLevel() const;
     uint64_t framesDropped() const;
 
 private:
@@ -104,7 +107,8 @@ private:
     slope::DenseSlopeEstimator dense_;
     slope::SlopeGrid grid_;
     bool grid_valid_ = false;
-    std::unique_ptr<features::CornerExtractor> corners_;  // null: features.enabled = false
+    // On features.pyramid_level; null: features.enabled = false.
+    std::unique_ptr<features::LevelCornerExtractor> corners_;
     std::vector<slam::Observation> observations_;
     size_t corner_count_ = 0;
     bool new_frame_ = false;

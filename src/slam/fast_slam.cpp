@@ -22,6 +22,7 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr double kGravityMps2 = 9.80665;
+constexpr int kDescriptorBits = 256;
 constexpr int kCellPx = 32;  // feature grid cell: a gate a few pixels wide touches 1-4 cells
 // Added to the proposal's prior covariance so a particle without pending motion noise (set by
 // setParticle, two measurements in one tick) still has an invertible prior: it barely moves.
@@ -194,9 +195,12 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.attitude_turn_compensation = s.accel_turn_compensation;
     p.p_new = s.p_new;
     p.p_missing = s.p_missing;
-    p.pixel_sigma_px = s.pixel_sigma_px;
+    // Corners found on pyramid level L (features.pyramid_level) come back in frame pixels with
+    // 2^L times the error they have in the level's own pixels.
+    p.pixel_sigma_px = s.pixel_sigma_px * static_cast<double>(int64_t{1} << cfg.features.pyramid_level);
     p.gate_sigma = s.gate_sigma;
     p.max_descriptor_distance = static_cast<int>(s.max_descriptor_distance);
+    p.descriptor_ratio = s.descriptor_ratio;
     p.speed_sigma_frac = s.speed_sigma_frac;
     p.speed_sigma_min_mps = s.speed_sigma_min_mps;
     p.speed_scale_sigma = s.speed_scale_sigma;
@@ -600,6 +604,7 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         const int r0 = std::clamp(static_cast<int>((uv.y() - hh) / kCellPx), 0, grid_rows_ - 1);
         const int r1 = std::clamp(static_cast<int>((uv.y() + hh) / kCellPx), 0, grid_rows_ - 1);
         int best = -1, best_dist = params_.max_descriptor_distance + 1;
+        int second_dist = kDescriptorBits + 1;  // the next best in the gate (ratio test)
         double best_d2 = 0.0;
         for (int r = r0; r <= r1; ++r) {
             for (int c = c0; c <= c1; ++c) {
@@ -612,12 +617,20 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
                     if (d2 > g2) continue;
                     const int dist = hamming(obs_[k].descriptor, lm.descriptor);
                     if (dist < best_dist || (dist == best_dist && d2 < best_d2)) {
+                        if (best >= 0) second_dist = std::min(second_dist, best_dist);
                         best = static_cast<int>(k);
                         best_dist = dist;
                         best_d2 = d2;
+                    } else {
+                        second_dist = std::min(second_dist, dist);
                     }
                 }
             }
+        }
+        if (best >= 0 && params_.descriptor_ratio > 0.0 && second_dist <= kDescriptorBits &&
+            best_dist > params_.descriptor_ratio * second_dist) {
+            ++counters_.ambiguous_associations;
+            continue;  // ambiguous: neither observed nor missed (status 0), the feature free
         }
         if (best < 0) {
             lm_status_[i] = 2;

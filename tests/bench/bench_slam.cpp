@@ -1,8 +1,9 @@
 // snomote-bench slam [--scenario NAME] [--particles N] [--frames-hz F] [--width W]: the thesis'
 // experiment (4.4) in the simulator: a switchback traverse of about 550 m over the procedural
 // rolling-hills terrain, driven by a waypoint follower through the rover's direct command;
-// frames rendered at F Hz, the daemon's corners (vision::Enhancer + features::CornerExtractor,
-// harris-brief; --detector NAME: an OpenCV detector instead) inside the terrain mask, FastSLAM
+// frames rendered at F Hz and W px wide (default: the daemon's slam.camera_width_px, 640; the
+// same camera scaled), the daemon's corners (vision::Enhancer + features::LevelCornerExtractor on
+// features.pyramid_level, harris-brief; --detector NAME: an OpenCV detector instead) inside the terrain mask, FastSLAM
 // fed with the commanded (v, omega) at 10 Hz and the simulated GPS fixes (1 Hz). Figures
 // against ground truth and against the GPS fixes alone (BENCH.md keys). --no-vision: motion +
 // GPS only; --oracle-pose: every particle set to the true pose before each frame (isolates
@@ -43,6 +44,7 @@
 #include "snomote/core/config.h"
 #include "snomote/features/corner_extractor.h"
 #include "snomote/features/extractor.h"
+#include "snomote/features/level_corners.h"
 #include "snomote/msg/gps_fix.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
@@ -62,7 +64,7 @@ double wrapDeg(double rad) { return std::remainder(rad, 2 * kPi) * 180.0 / kPi; 
 
 int benchSlam(const Args& args) {
     std::string scenario = "rolling-hills", gps_model = "thesis";
-    int particles = 100, width = 320;
+    int particles = 100, width = 0;  // 0: the daemon's camera (config/sim.toml slam.camera_width_px)
     double frames_hz = 2.0;
     bool vision = true, oracle = false;  // oracle: particles set to the frame's true pose
     bool gps_on = true;  // --no-gps: dead reckoning on vision + odometry (+ accelerometer)
@@ -133,11 +135,6 @@ int benchSlam(const Args& args) {
         std::fprintf(stderr, "slam: unknown scenario '%s' (have: rolling-hills)\n", scenario.c_str());
         return 2;
     }
-    if (particles < 1 || particles > 2000 || legs < 1 || legs > 5 || !(frames_hz > 0.0) || width < 80 ||
-        (gps_model != "thesis" && gps_model != "realistic")) {
-        std::fprintf(stderr, "slam: bad option value\n");
-        return 2;
-    }
     core::Config cfg;
     core::ConfigError cerr;
     const std::string path = std::string(SNOMOTE_SOURCE_DIR) + "/config/sim.toml";
@@ -171,6 +168,12 @@ int benchSlam(const Args& args) {
         }
     }
     if (seed >= 0) cfg.slam.seed = seed;
+    if (width == 0) width = static_cast<int>(cfg.slam.camera_width_px);
+    if (particles < 1 || particles > 2000 || legs < 1 || legs > 5 || !(frames_hz > 0.0) || width < 80 ||
+        (gps_model != "thesis" && gps_model != "realistic")) {
+        std::fprintf(stderr, "slam: bad option value\n");
+        return 2;
+    }
     const double scale = width / 640.0;
     cfg.sim.enabled = true;
     cfg.sim.gps_model = gps_model;
@@ -201,7 +204,9 @@ int benchSlam(const Args& args) {
     xp.detector = detector;
     features::FeatureExtractor extractor(xp);  // the OpenCV comparison path only
     vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), frame_size);
-    features::CornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size);
+    // The daemon's VisionStage: corners on features.pyramid_level, in frame pixels.
+    features::LevelCornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size,
+                                           features::pyramidLevelFromConfig(cfg));
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
     std::vector<float> true_range(obs.size());
     std::vector<Eigen::Vector3f> true_point(obs.size()), prev_point;
@@ -471,6 +476,8 @@ int benchSlam(const Args& args) {
                             std::max(1.0, static_cast<double>(h.frames) * particles -
                                               static_cast<double>(h.shared_particle_updates))
                       : 0.0)
+        .add("descriptor_ratio", slam_params.descriptor_ratio)
+        .add("ambiguous_per_frame", updates ? static_cast<double>(h.ambiguous_associations) / updates : 0.0)
         .add("frame_log_likelihood_divisor", slam_params.frame_log_likelihood_divisor)
         .add("proposal_min_step_mahalanobis2", slam_params.proposal_min_step_mahalanobis2)
         .add("attitude_updates", static_cast<double>(accel_updates))
@@ -493,6 +500,8 @@ int benchSlam(const Args& args) {
              updates ? static_cast<double>(diag_checked[0] + diag_checked[1]) / static_cast<double>(updates) : 0.0)
         .add("frames_hz", frames_hz)
         .add("width_px", width)
+        .add("pyramid_level", corners.level())
+        .add("pixel_sigma_frame_px", slam_params.pixel_sigma_px)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)
         .add("seed", static_cast<double>(cfg.slam.seed))

@@ -152,6 +152,11 @@ struct FastSlamParams {
     double pixel_sigma_px = 1.5;
     double gate_sigma = 3.0;
     int max_descriptor_distance = 80;
+    // Ratio test (Lowe) in the gate: a landmark takes its best feature only if that one's
+    // Hamming distance is at most this fraction of the next best feature's in the gate (any
+    // distance); otherwise the landmark is ambiguous this frame: neither observed nor missed,
+    // and the feature stays free. 0 = off.
+    double descriptor_ratio = 0.0;
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
     // Each particle's executed/commanded speed ratio (track slip, a slowly varying bias the
     // per-step speed noise cannot represent): drawn around 1 at reset with the first sigma,

@@ -64,6 +64,9 @@ struct Health {
     uint64_t guarded_updates = 0;     // updates whose likelihood would have annihilated particles
     uint64_t pool_exhausted = 0;      // new landmarks not created for lack of slots
     uint64_t observations_dropped = 0;  // features beyond max_observations
+    // Landmarks whose gate failed the ratio test (descriptor_ratio), in the association passes
+    // (copies replay theirs).
+    uint64_t ambiguous_associations = 0;
     // Bench-only (setDiagnosticTruePoints): associations of tagged landmarks with tagged
     // features in the association passes (copies replay theirs), and those whose true points
     // differ.

@@ -196,6 +196,61 @@ TEST(VisionStage, GivesTheLocalizerCornersOnTheGroundOfEachNewFrameOnly) {
     EXPECT_TRUE(off->newObservations().empty());
 }
 
+// features.pyramid_level = 1 (the shipped configs'): the daemon's 640x480 frame gives corners
+// found on its half-resolution level, in the frame's own pixels (where the level-0 corners of
+// the same frame are), on the ground.
+TEST(VisionStage, FindsTheLocalizersCornersOnThePyramidLevelInFramePixels) {
+    core::Config cfg = smallCameraConfig();
+    cfg.slam.camera_width_px = 640;
+    cfg.slam.camera_height_px = 480;
+    cfg.slam.camera_fx_px = cfg.slam.camera_fy_px = 560.0;
+    cfg.slam.camera_cx_px = 319.5;
+    cfg.slam.camera_cy_px = 239.5;
+    cfg.features.enabled = true;
+    const int horizon_row = 160;
+    const cv::Mat frame = blobScene(cv::Size(640, 480), horizon_row);
+    std::vector<slam::Observation> level0;
+    for (int level : {0, 1}) {
+        cfg.features.pyramid_level = level;
+        ScriptedCamera cam;
+        std::string error;
+        auto v = daemon::VisionStage::create(cfg, &cam, error);
+        ASSERT_TRUE(v) << error;
+        EXPECT_EQ(v->cornerLevel(), level);
+        cam.frames_.push_back(frame.clone());
+        ASSERT_TRUE(v->capture(0, 0.0, 0.0));
+        v->enhance();
+        v->horizon();
+        v->slope();
+        v->features();
+        const std::span<const slam::Observation> corners = v->newObservations();
+        ASSERT_GT(corners.size(), 100u) << "level " << level;
+        const cv::Mat& ground = v->horizonResult().ground_mask;
+        float max_u = 0.0f, max_v = 0.0f;
+        for (const slam::Observation& o : corners) {
+            EXPECT_GT(o.v_px, horizon_row);
+            EXPECT_EQ(ground.at<uint8_t>(static_cast<int>(o.v_px), static_cast<int>(o.u_px)), 255);
+            max_u = std::max(max_u, o.u_px);
+            max_v = std::max(max_v, o.v_px);
+        }
+        EXPECT_GT(max_u, 480.0f);  // the whole frame, not the level's 320x240
+        EXPECT_GT(max_v, 360.0f);
+        if (level == 0) {
+            level0.assign(corners.begin(), corners.end());
+            continue;
+        }
+        // Most level-1 corners sit on a level-0 corner of the same blob (2 frame px).
+        size_t near = 0;
+        for (const slam::Observation& o : corners) {
+            double best = 1e9;
+            for (const slam::Observation& q : level0)
+                best = std::min(best, static_cast<double>(std::hypot(o.u_px - q.u_px, o.v_px - q.v_px)));
+            if (best <= 2.0) ++near;
+        }
+        EXPECT_GT(near, corners.size() / 2);
+    }
+}
+
 TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {
     core::Config cfg = smallCameraConfig();
     cfg.slam.camera_width_px = 2;  // below what the config's ranges allow: the guard itself

@@ -328,6 +328,45 @@ TEST(FastSlam, OldestLandmarkFirstTakesASharedFeature) {
     EXPECT_EQ(updated_tags(true), (std::vector<int>{-1, 3, 4}));
 }
 
+// descriptor_ratio: with two features in a landmark's gate, the best is taken only when its
+// Hamming distance is clearly smaller than the other's; otherwise the landmark is ambiguous
+// (not associated, and not counted as missed: it survives max_missed_frames such frames).
+TEST(FastSlam, DescriptorRatioTestLeavesAmbiguousLandmarksUnmatchedButNotMissed) {
+    auto run = [](double ratio, int best_bits, int second_bits, Health& h) {
+        FastSlamParams p = smallParams(1);
+        p.descriptor_ratio = ratio;
+        p.max_new_landmarks_per_frame = 0;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        const Landmark lm = groundLandmark(f, 10.0, 0.0, 0);
+        EXPECT_TRUE(f.addLandmark(0, lm));
+        auto flipped = [](Observation o, int bits) {
+            for (int b = 0; b < bits; ++b) o.descriptor[static_cast<size_t>(b / 8)] |= static_cast<uint8_t>(1u << (b % 8));
+            return o;
+        };
+        Observation near = flipped(featureOf(f, poseAt(0, 0), lm), best_bits);
+        Observation other = flipped(featureOf(f, poseAt(0, 0), lm), second_bits);
+        other.u_px += 1.0f;
+        const std::vector<Observation> obs{near, other};
+        int associations = 0;
+        for (int k = 0; k <= p.max_missed_frames; ++k) {
+            EXPECT_TRUE(f.observe(obs));
+            associations += f.health().associations;
+        }
+        h = f.health();
+        EXPECT_EQ(f.landmarkCount(0), 1);
+        return associations;
+    };
+    Health h;
+    const int frames = FastSlamParams{}.max_missed_frames + 1;
+    EXPECT_EQ(run(0.0, 30, 32, h), frames);  // off: the nearer descriptor wins
+    EXPECT_EQ(h.ambiguous_associations, 0u);
+    EXPECT_EQ(run(0.8, 10, 40, h), frames);  // 10 <= 0.8 x 40: distinct
+    EXPECT_EQ(h.ambiguous_associations, 0u);
+    EXPECT_EQ(run(0.8, 30, 32, h), 0);       // 30 > 0.8 x 32: ambiguous every frame
+    EXPECT_EQ(h.ambiguous_associations, static_cast<uint64_t>(frames));
+}
+
 // setDiagnosticTruePoints only counts: an association of a tagged landmark with a feature whose
 // true point is elsewhere is wrong, one at the same point is not; the poses are unchanged.
 TEST(FastSlam, DiagnosticTruePointsCountWrongAssociations) {
