@@ -155,6 +155,16 @@ cv::Mat blobScene(cv::Size size, int horizon_row) {
     return img;
 }
 
+// One tick of the camera stages on the queued frame; false when there was none.
+bool processFrame(daemon::VisionStage& v) {
+    if (!v.capture(0, 0.0, 0.0)) return false;
+    v.enhance();
+    v.horizon();
+    v.slope();
+    v.features();
+    return true;
+}
+
 TEST(VisionStage, GivesTheLocalizerCornersOnTheGroundOfEachNewFrameOnly) {
     core::Config cfg = smallCameraConfig();
     cfg.features.enabled = true;
@@ -165,11 +175,7 @@ TEST(VisionStage, GivesTheLocalizerCornersOnTheGroundOfEachNewFrameOnly) {
     ASSERT_TRUE(v) << error;
     const int horizon_row = 80;
     cam.frames_.push_back(blobScene(cv::Size(320, 240), horizon_row));
-    ASSERT_TRUE(v->capture(0, 0.0, 0.0));
-    v->enhance();
-    v->horizon();
-    v->slope();
-    v->features();
+    ASSERT_TRUE(processFrame(*v));
     const std::span<const slam::Observation> corners = v->newObservations();
     EXPECT_GT(corners.size(), 60u);
     EXPECT_LE(corners.size(), 150u);
@@ -218,11 +224,7 @@ TEST(VisionStage, FindsTheLocalizersCornersOnThePyramidLevelInFramePixels) {
         ASSERT_TRUE(v) << error;
         EXPECT_EQ(v->cornerLevel(), level);
         cam.frames_.push_back(frame.clone());
-        ASSERT_TRUE(v->capture(0, 0.0, 0.0));
-        v->enhance();
-        v->horizon();
-        v->slope();
-        v->features();
+        ASSERT_TRUE(processFrame(*v));
         const std::span<const slam::Observation> corners = v->newObservations();
         ASSERT_GT(corners.size(), 100u) << "level " << level;
         const cv::Mat& ground = v->horizonResult().ground_mask;
