@@ -37,6 +37,9 @@ std::string config(bool replay, const std::string& rec) {
     cfg = patchToml(cfg, "slam", "camera_cy_px", "59.5");
     // The localizer with the camera path, whatever the shipped default.
     cfg = patchToml(cfg, "features", "enabled", "true");
+    // Frames a quarter of the daemon's: corners on the frame itself (level 1 of 160x120 would
+    // leave an 80x60 image).
+    cfg = patchToml(cfg, "features", "pyramid_level", "0");
     if (replay) {
         cfg = patchToml(cfg, "sim", "enabled", "false");
         cfg = patchToml(cfg, "record", "dir", "\"" + rec + "\"");
