@@ -508,7 +508,7 @@ int benchSlam(const Args& args) {
             }
             feat_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
             if (diag_repeat) {
-                for (size_t k = 0; k < n; ++k) responses[k] = daemon_path ? corners.lastResponse(k) : 0.0f;
+                for (size_t k = 0; k < n; ++k) responses[k] = daemon_path ? corners.extractor().lastResponse(k) : 0.0f;
                 const std::span<const slam::Observation> now(obs.data(), n);
                 scoreRepeat(repeat_prev, intrinsics, truth.camera, truth.range_m, now, max_hamming, repeat_stats);
                 collectRepeat(truth, now, std::span<const float>(responses.data(), daemon_path ? n : 0), repeat_now);
