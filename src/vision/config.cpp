@@ -52,6 +52,11 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.climb.brighter = h.mountain_brighter;
     p.climb.median_halfwidth_px = static_cast<int>(h.mountain_median_halfwidth_px);
     p.min_confidence = h.min_confidence;
+    p.prior_weight = h.prior_weight;
+    p.prior_sigma_frac = h.prior_sigma_frac;
+    p.prior_agree_frac = h.prior_agree_frac;
+    p.prior_decay = h.prior_decay;
+    p.prior_min_strength = h.prior_min_strength;
     return p;
 }
 

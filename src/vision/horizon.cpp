@@ -90,6 +90,8 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     if (params_.path_extension) path_dp_ = std::make_unique<HorizonPath>(work_size_);
     path_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     prior_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
+    last_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
+    temporal_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     used_.reserve(max_seg);
     order_.reserve(max_seg);
     trial_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
@@ -135,6 +137,17 @@ void HorizonDetector::buildSegments() {
 }
 
 bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) {
+    return detect(gray, predicted, 0.0);
+}
+
+void HorizonDetector::resetPrior() {
+    prior_valid_ = false;
+    prior_strength_ = 0.0;
+    prior_lambda_ = 0.0;
+}
+
+bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted,
+                             double prior_shift_x_px) {
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
     const cv::Mat* src = &gray;
     // The front end is the project's own (edge_front.h): OpenCV's resize, GaussianBlur and
@@ -154,10 +167,12 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
     result_.candidates = 0;
     result_.joined = 0;
     result_.confidence = 0.0;
+    if (params_.prior_weight > 0.0 && prior_valid_) movePrior(pred_work, prior_shift_x_px * scale_);
     if (!quartilesFromHistogram(hist, q_s)) {
         result_.fallback = true;
         fillRowsFromLine(predicted);
         fillMask();
+        updatePrior(false, -1, pred_work);
         return true;
     }
     scorer_->setFrame(blurred_, q_s, params_.cues);
@@ -173,19 +188,112 @@ bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) 
     result_.candidates = static_cast<int>(segments_.size());
     result_.confidence =
         best >= 0 ? static_cast<double>(segments_[static_cast<size_t>(best)].weight) : 0.0;
-    if (best < 0 || result_.confidence < params_.min_confidence) {
-        // Nothing credible (full whiteout): say so and keep the predicted horizon.
+    const bool accepted = best >= 0 && result_.confidence >= params_.min_confidence;
+    if (!accepted) {
+        // Nothing credible (full whiteout): say so and keep the predicted horizon. The
+        // temporal prior is not asked: it may only choose among credible candidates.
         result_.fallback = true;
         fillRowsFromLine(predicted);
     } else {
         result_.fallback = false;
-        best = rerank(best);
-        extend(best);
+        const int seed = applyPrior(best);
+        extend(rerank(seed));
         climb();
         fillRows(path_);
     }
     fillMask();
+    updatePrior(accepted, best, pred_work);
     return true;
+}
+
+float HorizonDetector::priorKernel(const Segment& s) const {
+    // Eq. 16's kernel around the temporal prior's rows instead of the predicted line.
+    const double sigma = std::max(1.0, params_.prior_sigma_frac * work_size_.height);
+    const double inv2s2 = 1.0 / (2.0 * sigma * sigma);
+    const int w = work_size_.width;
+    const int x0 = std::clamp(static_cast<int>(std::ceil(s.a.x)), 0, w - 1);
+    const int x1 = std::clamp(static_cast<int>(std::floor(s.b.x)), x0, w - 1);
+    double sum = 0.0;
+    for (int x = x0; x <= x1; ++x) {
+        const double d = static_cast<double>(temporal_[static_cast<size_t>(x)] -
+                                             s.rowAt(static_cast<float>(x)));
+        sum += std::exp(-d * d * inv2s2);
+    }
+    return static_cast<float>(sum / (x1 - x0 + 1));
+}
+
+void HorizonDetector::movePrior(const HorizonLine& pred_work, double shift_work) {
+    // The last horizon moved into this frame: shifted by the heading change and by the
+    // change of the predicted horizon (roll and pitch), per column; beyond the last frame's
+    // edges its edge row.
+    const int w = work_size_.width;
+    for (int x = 0; x < w; ++x) {
+        const double xs = std::clamp(static_cast<double>(x) - shift_work, 0.0,
+                                     static_cast<double>(w - 1));
+        const int i0 = static_cast<int>(xs);
+        const int i1 = std::min(i0 + 1, w - 1);
+        const auto t = static_cast<float>(xs - i0);
+        const float prev = last_rows_[static_cast<size_t>(i0)] * (1.0F - t) +
+                           last_rows_[static_cast<size_t>(i1)] * t;
+        const double dy = pred_work.rowAt(x) - last_pred_work_.rowAt(xs);
+        temporal_[static_cast<size_t>(x)] = prev + static_cast<float>(dy);
+    }
+}
+
+int HorizonDetector::applyPrior(int best_flat) {
+    prior_lambda_ = 0.0;
+    if (params_.prior_weight <= 0.0 || !prior_valid_) return best_flat;
+    prior_lambda_ = std::clamp(params_.prior_weight * prior_strength_, 0.0, 1.0);
+    const auto lambda = static_cast<float>(prior_lambda_);
+    const auto min_conf = static_cast<float>(params_.min_confidence);
+    int best = -1;
+    for (size_t i = 0; i < segments_.size(); ++i) {
+        Segment& s = segments_[i];
+        const float flat = s.weight;
+        const float mixed = (1.0F - lambda) * s.w_dist + lambda * priorKernel(s);
+        // Only the eq. 16 factor changes; the other factors' product is the weight / w_dist.
+        s.weight = s.w_dist > 0.0F ? flat / s.w_dist * mixed : 0.0F;
+        s.w_dist = mixed;
+        // A candidate that is not credible on its own may not seed: the prior chooses among
+        // the candidates, it never invents one.
+        if (flat >= min_conf && (best < 0 || s.weight > segments_[static_cast<size_t>(best)].weight))
+            best = static_cast<int>(i);
+    }
+    return best >= 0 ? best : best_flat;
+}
+
+void HorizonDetector::updatePrior(bool accepted, int best_flat, const HorizonLine& pred_work) {
+    if (params_.prior_weight <= 0.0) return;
+    if (!accepted) {
+        // A fallback frame carries the prior on, moved into this frame and weaker.
+        if (prior_valid_) {
+            last_rows_.swap(temporal_);
+            last_pred_work_ = pred_work;
+            prior_strength_ *= params_.prior_decay;
+            if (prior_strength_ < params_.prior_min_strength) resetPrior();
+        }
+        return;
+    }
+    pathRows(path_, last_rows_);
+    last_pred_work_ = pred_work;
+    // Did eq. 16 alone agree with the result? (The heaviest candidate without the prior lies
+    // on the found horizon.) If the prior overruled it, the prior weakens: a wrong lock is
+    // released after a few frames that contradict it.
+    bool agree = true;
+    if (prior_valid_ && best_flat >= 0) {
+        const Segment& s = segments_[static_cast<size_t>(best_flat)];
+        const int w = work_size_.width;
+        const int x0 = std::clamp(static_cast<int>(std::ceil(s.a.x)), 0, w - 1);
+        const int x1 = std::clamp(static_cast<int>(std::floor(s.b.x)), x0, w - 1);
+        double dev = 0.0;
+        for (int x = x0; x <= x1; ++x)
+            dev += std::abs(static_cast<double>(last_rows_[static_cast<size_t>(x)] -
+                                                s.rowAt(static_cast<float>(x))));
+        agree = dev / (x1 - x0 + 1) <= params_.prior_agree_frac * work_size_.height;
+    }
+    prior_strength_ = !prior_valid_ || agree ? 1.0 : prior_strength_ * params_.prior_decay;
+    prior_valid_ = prior_strength_ >= params_.prior_min_strength;
+    if (!prior_valid_) resetPrior();
 }
 
 bool HorizonDetector::extend(int seed) {

@@ -188,6 +188,11 @@ struct Labelled {
     cv::Mat truth;
     vision::HorizonLine predicted;
     std::string name;
+    // Sequences (--sequence): false on a frame that continues the previous one, whose HL
+    // then keeps its temporal prior; the scene's shift to the right since that frame (the
+    // heading change as the rover would measure it, frame pixels). Independent frames: true.
+    bool sequence_start = true;
+    double prior_shift_x_px = 0.0;
 };
 
 // A dataset's frames, one at a time: fills `out` for frame i in [0, count()); false when the
@@ -322,6 +327,119 @@ class SimSource : public FrameSource {
     sim::GroundTruth truth_;
 };
 
+// A simulator scenario driven (--sequence): `drives` drives of `frames` consecutive frames
+// each, at the camera rate the daemon's vision stage runs at (camera.rate_hz of
+// config/sim.toml, 2 Hz) and the cruise speed (control.cruise_speed_mps), starting at a seeded point along
+// and around the traverse (as SimSource draws them) with a heading along it +-40 deg. The yaw
+// rate is a random walk (0.7 of the last frame's plus N(0, 5 deg/s), within
+// control.max_yaw_rate_dps), turning back inside where the drive nears the terrain's edge. The
+// chassis is settled on the terrain at every frame; the prediction gets the same
+// accelerometer-like N(0, 1 deg) roll and pitch errors, independent per frame, and the heading
+// change handed to HL is the true one plus N(0, 1 deg) (odometry or gyro).
+class SeqSource : public FrameSource {
+  public:
+    static std::unique_ptr<SeqSource> create(const std::string& scenario, int drives, int frames,
+                                             bool terrain_truth, std::string& err) {
+        const std::string src = SNOMOTE_SOURCE_DIR;
+        core::Config cfg, scen;
+        core::ConfigError cerr;
+        if (!core::loadConfig(src + "/config/sim.toml", cfg, cerr) ||
+            !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, cerr)) {
+            err = cerr.message;
+            return nullptr;
+        }
+        cfg.sim = scen.sim;
+        auto world = sim::World::create(cfg, err);
+        if (!world) return nullptr;
+        auto out = std::unique_ptr<SeqSource>(new SeqSource(std::move(world), cfg, drives, frames));
+        out->terrain_truth_ = terrain_truth;
+        return out;
+    }
+    int count() const override { return static_cast<int>(draws_.size()); }
+    bool get(int i, Labelled& out) override {
+        const Draw& d = draws_[static_cast<size_t>(i)];
+        const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
+        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
+        world_->renderer().render(cam, static_cast<uint64_t>(i) + 1, out.gray, &truth_);
+        (terrain_truth_ ? truth_.terrain_mask : truth_.land_mask).copyTo(out.truth);
+        const Eigen::Matrix3d err =
+            (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
+             Eigen::AngleAxisd(d.pitch_err_rad, Eigen::Vector3d::UnitX()))
+                .toRotationMatrix();
+        const Eigen::Vector3d up = err * (cam.r_world_cam.transpose() * Eigen::Vector3d::UnitZ());
+        const sim::CameraIntrinsics& k = world_->intrinsics();
+        out.predicted =
+            vision::predictHorizonFromUp(cv::Vec3d(up.x(), up.y(), up.z()), k.fx, k.fy, k.cx, k.cy);
+        out.sequence_start = d.start;
+        out.prior_shift_x_px = k.fx * d.yaw_step_meas_rad;
+        char name[32];
+        std::snprintf(name, sizeof name, "d%d_%04d", d.drive, d.step);
+        out.name = name;
+        return true;
+    }
+
+  private:
+    struct Draw {
+        double east_m, north_m, yaw_rad, roll_err_rad, pitch_err_rad, yaw_step_meas_rad;
+        int drive, step;
+        bool start;
+    };
+    SeqSource(std::unique_ptr<sim::World> world, const core::Config& cfg, int drives, int frames)
+        : world_(std::move(world)) {
+        const sim::Terrain& t = world_->terrain();
+        const Eigen::Vector2d goal(cfg.sim.goal_east_m, cfg.sim.goal_north_m);
+        const double len = std::max(1.0, goal.norm());
+        const Eigen::Vector2d along = goal / len;
+        const Eigen::Vector2d side(-along.y(), along.x());
+        const double heading = std::atan2(along.y(), along.x());
+        constexpr double kDeg = std::numbers::pi / 180.0;
+        const double dt = 1.0 / std::max(0.1, cfg.camera.rate_hz);
+        const double v = cfg.control.cruise_speed_mps;
+        const double max_rate = cfg.control.max_yaw_rate_dps * kDeg;
+        constexpr double kMarginM = 15.0;
+        const Eigen::Vector2d centre(0.5 * (t.minEast() + t.maxEast()),
+                                     0.5 * (t.minNorth() + t.maxNorth()));
+        for (int dr = 0; dr < drives; ++dr) {
+            std::mt19937_64 rng(static_cast<uint64_t>(cfg.sim.seed) * 0x9E3779B97F4A7C15ULL +
+                                1000u + static_cast<uint64_t>(dr));
+            std::uniform_real_distribution<double> u01(0.0, 1.0);
+            std::uniform_real_distribution<double> lateral(-25.0, 25.0);
+            std::uniform_real_distribution<double> turn(-40.0, 40.0);
+            std::normal_distribution<double> n01(0.0, 1.0);
+            Eigen::Vector2d p = u01(rng) * goal + lateral(rng) * side;
+            double yaw = heading + turn(rng) * kDeg;
+            double rate = 0.0;
+            for (int k = 0; k < frames; ++k) {
+                p.x() = std::clamp(p.x(), t.minEast() + kMarginM, t.maxEast() - kMarginM);
+                p.y() = std::clamp(p.y(), t.minNorth() + kMarginM, t.maxNorth() - kMarginM);
+                const double roll_err = n01(rng) * kDeg;
+                const double pitch_err = n01(rng) * kDeg;
+                const double prev_yaw = draws_.empty() || k == 0 ? yaw : draws_.back().yaw_rad;
+                const double meas = yaw - prev_yaw + (k == 0 ? 0.0 : n01(rng) * kDeg);
+                draws_.push_back({p.x(), p.y(), yaw, roll_err, pitch_err, meas, dr, k, k == 0});
+                rate = std::clamp(0.7 * rate + n01(rng) * 5.0 * kDeg, -max_rate, max_rate);
+                // Near the edge: turn toward the centre at the largest rate.
+                const bool near_edge = p.x() < t.minEast() + 2 * kMarginM ||
+                                       p.x() > t.maxEast() - 2 * kMarginM ||
+                                       p.y() < t.minNorth() + 2 * kMarginM ||
+                                       p.y() > t.maxNorth() - 2 * kMarginM;
+                if (near_edge) {
+                    const Eigen::Vector2d to_c = centre - p;
+                    const double want = std::atan2(to_c.y(), to_c.x());
+                    const double diff = std::remainder(want - yaw, 2.0 * std::numbers::pi);
+                    rate = std::clamp(diff / dt, -max_rate, max_rate);
+                }
+                yaw += rate * dt;
+                p += v * dt * Eigen::Vector2d(std::cos(yaw), std::sin(yaw));
+            }
+        }
+    }
+    bool terrain_truth_ = false;
+    std::unique_ptr<sim::World> world_;
+    std::vector<Draw> draws_;
+    sim::GroundTruth truth_;
+};
+
 // --candidates FILE: every HL candidate of every frame with its weights and raw intensity
 // features of the working image around it, one CSV row each, to measure a new cue's
 // separation offline before it becomes a weight.
@@ -444,7 +562,7 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
 
 int runDataset(const std::string& dataset, FrameSource& source,
                const std::vector<std::string>& methods, const std::string& dump_dir,
-               const core::Config& cfg, bool per_frame, std::FILE* cand_out) {
+               const core::Config& cfg, bool per_frame, std::FILE* cand_out, bool heading_known) {
     std::fprintf(stderr, "horizon: %s: %d frames\n", dataset.c_str(), source.count());
     const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
     const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
@@ -467,7 +585,8 @@ int runDataset(const std::string& dataset, FrameSource& source,
             const auto t0 = std::chrono::steady_clock::now();
             const cv::Mat* pred = nullptr;
             if (m == "HL") {
-                seg.hl->detect(f.gray, f.predicted);
+                if (f.sequence_start) seg.hl->resetPrior();
+                seg.hl->detect(f.gray, f.predicted, heading_known ? f.prior_shift_x_px : 0.0);
                 pred = &seg.hl->result().ground_mask;
             } else if (m == "AHT") {
                 seg.base->aht(f.gray);
@@ -698,18 +817,40 @@ int benchHorizon(const Args& args) {
         std::fprintf(stderr, "horizon: --sim-truth must be land or terrain\n");
         return 2;
     }
+    // --sequence: each scenario as `--drives` (3) drives of --sim-frames consecutive frames
+    // (SeqSource), HL keeping its temporal prior within a drive; the folders stay independent.
+    const bool sequence = hasFlag(args, "--sequence");
+    // --no-heading: HL is not told the heading change (the prior moves with roll and pitch only).
+    const bool heading_known = !hasFlag(args, "--no-heading");
+    double drives = 3.0;
+    if (!optionDouble(args, "--drives", 3.0, drives)) return 2;
+    if (drives < 1.0) {
+        std::fprintf(stderr, "horizon: --drives must be >= 1\n");
+        return 2;
+    }
     int rc = 0;
     for (const std::string& sc : scenarios) {
         std::string err;
         const int n = limit > 0.0 ? std::min(static_cast<int>(limit), static_cast<int>(sim_frames))
                                   : static_cast<int>(sim_frames);
+        if (sequence) {
+            std::unique_ptr<SeqSource> seq =
+                SeqSource::create(sc, static_cast<int>(drives), n, sim_truth == "terrain", err);
+            if (!seq) {
+                std::fprintf(stderr, "horizon: scenario %s: %s\n", sc.c_str(), err.c_str());
+                rc = 1;
+                continue;
+            }
+            rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
+            continue;
+        }
         std::unique_ptr<SimSource> src = SimSource::create(sc, n, sim_truth == "terrain", err);
         if (!src) {
             std::fprintf(stderr, "horizon: scenario %s: %s\n", sc.c_str(), err.c_str());
             rc = 1;
             continue;
         }
-        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out);
+        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
     }
     for (const Dataset& ds : datasets) {
         int missing = 0;
@@ -726,7 +867,7 @@ int benchHorizon(const Args& args) {
         if (limit > 0 && static_cast<double>(frames.size()) > limit)
             frames.resize(static_cast<size_t>(limit));
         FolderSource src(std::move(frames), force);
-        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out);
+        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
     }
     if (cand_out) std::fclose(cand_out);
     return rc;

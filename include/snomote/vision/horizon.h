@@ -68,6 +68,23 @@ struct HorizonParams {
     ClimbParams climb;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
     double min_confidence = 0.0004;
+    // Temporal prior (not in the thesis; eq. 16 allows "the current terrain map"): on a
+    // sequence, the previous frame's accepted horizon, moved by the change of the predicted
+    // horizon (the attitude) and by detect()'s horizontal shift (the heading), mixed into eq. 16:
+    // W_dist' = (1 - lambda) W_dist + lambda W_prior, lambda = prior_weight x strength, W_prior
+    // the mean over the segment's columns of a Gaussian (sigma prior_sigma_frac of the height)
+    // of its distance to the prior. The strength is 1 after a frame whose heaviest candidate by
+    // eq. 16 alone lies on the found horizon (within prior_agree_frac of the height, mean over
+    // its columns) and is multiplied by prior_decay after one where the prior overruled it or
+    // that falls back; the
+    // prior is dropped below a strength of prior_min_strength. The prior never decides whether
+    // a horizon is found (the fallback test uses eq. 16 alone) and only candidates that pass
+    // min_confidence on their own may seed. prior_weight 0 = off (the thesis).
+    double prior_weight = 0.0;
+    double prior_sigma_frac = 0.04;
+    double prior_agree_frac = 0.04;
+    double prior_decay = 0.5;
+    double prior_min_strength = 0.1;
 };
 
 // The [horizon] section of the configuration.
@@ -113,6 +130,17 @@ class HorizonDetector {
     // the constructor; about 16.5 million instructions per 640x480 frame (x86-64, GCC 12),
     // all on the calling thread (no OpenCV worker threads).
     bool detect(const cv::Mat& gray, const HorizonLine& predicted);
+    // The same on a sequence: `prior_shift_x_px` (frame pixels) is how far the scene moved to
+    // the right in the image since the previous detect() (the heading change: fx x the yaw to
+    // the left, in radians); with prior_weight > 0 the previous frame's horizon is the temporal
+    // prior (HorizonParams). Call resetPrior() where the sequence breaks.
+    bool detect(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px);
+    // Forgets the temporal prior (the next frame is scored as an independent one).
+    void resetPrior();
+    // The temporal prior's strength for the next frame (0 = no prior).
+    double priorStrength() const { return prior_valid_ ? prior_strength_ : 0.0; }
+    // The temporal prior's rows (working pixels) in the last frame's coordinates.
+    const std::vector<float>& priorRows() const { return last_rows_; }
 
     const HorizonResult& result() const { return result_; }
     // The candidates of the last frame with their weights, in working-resolution pixels.
@@ -132,6 +160,10 @@ class HorizonDetector {
     void climb();
     void fillRowsFromLine(const HorizonLine& line);
     void fillMask();
+    void movePrior(const HorizonLine& pred_work, double shift_work);
+    int applyPrior(int best_flat);
+    void updatePrior(bool accepted, int best_flat, const HorizonLine& pred_work);
+    float priorKernel(const Segment& s) const;
 
     HorizonParams params_;
     cv::Size size_;
@@ -158,6 +190,14 @@ class HorizonDetector {
     std::unique_ptr<HorizonPath> path_dp_;
     std::vector<float> path_rows_;
     std::vector<float> prior_rows_;
+    // The temporal prior: the last accepted horizon (working rows) and the eq. 16 line of its
+    // frame; `temporal_` is the prior moved into the current frame.
+    std::vector<float> last_rows_;
+    std::vector<float> temporal_;
+    HorizonLine last_pred_work_;
+    bool prior_valid_ = false;
+    double prior_strength_ = 0.0;
+    double prior_lambda_ = 0.0;  // lambda of the current frame (0 = no prior used)
     std::vector<uint8_t> used_;
     std::vector<int> first_ground_;
     HorizonResult result_;

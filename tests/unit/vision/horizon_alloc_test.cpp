@@ -27,7 +27,7 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
     // The greedy search, the shortest path after it, the greedy search with the seed
     // re-ranking (five trial extensions per frame), with the rise cue, and with the mountain
     // climb.
-    for (const int mode : {0, 1, 2, 3, 4})
+    for (const int mode : {0, 1, 2, 3, 4, 5})
     for (const cv::Size size : {cv::Size(640, 480), cv::Size(480, 480), cv::Size(320, 240)}) {
         const cv::Mat a = test::scene(
             size, [&](double x) { return 0.42 * size.height + 0.1 * x; }, 200, 2, 120, 8, 1);
@@ -39,17 +39,19 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
         params.rerank_count = mode == 2 ? 5 : 0;
         params.cues.rise_levels = mode == 3 ? 16.0 : 0.0;
         params.climb.max_px = mode == 4 ? 30 : 0;
+        params.prior_weight = mode == 5 ? 0.5 : 0.0;  // the temporal prior, frame to frame
         HorizonDetector det(params, size);
         const HorizonLine pred{0.5 * size.height, 0.0};
-        det.detect(b, pred);
-        det.detect(a, pred);
+        det.detect(b, pred, 3.0);
+        det.detect(a, pred, -2.0);
         det.detect(white, pred);
         snomote::test::AllocCounter counter;
-        ASSERT_TRUE(det.detect(a, pred));
-        ASSERT_TRUE(det.detect(b, pred));
+        ASSERT_TRUE(det.detect(a, pred, 5.0));
+        ASSERT_TRUE(det.detect(b, pred, -4.0));
         ASSERT_TRUE(det.detect(white, pred));
+        det.resetPrior();
         const uint64_t n = counter.count();
-        EXPECT_EQ(n, 0u) << size << (mode == 1 ? " path" : mode == 2 ? " rerank" : mode == 4 ? " climb" : " greedy") << ": largest "
+        EXPECT_EQ(n, 0u) << size << (mode == 1 ? " path" : mode == 2 ? " rerank" : mode == 4 ? " climb" : mode == 5 ? " prior" : " greedy") << ": largest "
                          << counter.largest() << " bytes";
         EXPECT_TRUE(det.result().fallback);
         std::printf("HorizonDetector::detect %dx%d: %llu allocations in 3 frames (malloc %s)\n",

@@ -206,6 +206,168 @@ TEST(HorizonDetector, FullWhiteoutFallsBackToThePrediction) {
     EXPECT_NEAR(det.result().rows[50], 105.0, 1e-4);
 }
 
+// The temporal prior's scenes: a horizon at row 130 (sky 215 over ground 150) and, in the
+// second kind, a dark cloud bank above row 70 whose lower edge is the longer edge.
+cv::Mat priorScene(bool cloud, uint64_t seed) {
+    cv::Mat img = test::scene(kSize, [](double) { return 130.0; }, 215, 2, 150, 8, seed);
+    if (!cloud) return img;
+    cv::RNG rng(seed + 100);
+    for (int y = 0; y < 70; ++y)
+        for (int x = 0; x < kSize.width; ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
+    return img;
+}
+
+double meanRowOffset(const HorizonResult& r, double row) {
+    double sum = 0.0;
+    for (const float v : r.rows) sum += std::abs(static_cast<double>(v) - row);
+    return sum / static_cast<double>(r.rows.size());
+}
+
+TEST(HorizonDetector, TemporalPriorKeepsThePreviousHorizonAgainstABetterPredictedEdge) {
+    // A prediction 50 rows above the horizon (a pose error) puts the horizon under eq. 16's
+    // narrow kernel below and favours the cloud edge near it. Alone, the frame with the cloud
+    // follows the cloud edge; after a frame that had only the horizon, the prior holds it.
+    const HorizonLine pred{80.0, 0.0};
+    HorizonParams p;
+    p.prior_weight = 0.5;
+    HorizonDetector det(p, kSize);
+    ASSERT_TRUE(det.detect(priorScene(true, 3), pred, 0.0));
+    EXPECT_FALSE(det.result().fallback);
+    EXPECT_LT(meanRowOffset(det.result(), 70.0), 3.0) << "no prior yet: the cloud edge wins";
+    det.resetPrior();
+    EXPECT_EQ(det.priorStrength(), 0.0);
+    ASSERT_TRUE(det.detect(priorScene(false, 4), pred, 0.0));
+    EXPECT_LT(meanRowOffset(det.result(), 130.0), 3.0);
+    EXPECT_EQ(det.priorStrength(), 1.0);
+    ASSERT_TRUE(det.detect(priorScene(true, 5), pred, 0.0));
+    EXPECT_FALSE(det.result().fallback);
+    EXPECT_LT(meanRowOffset(det.result(), 130.0), 3.0) << "the prior keeps the horizon";
+    // Eq. 16 alone still prefers the cloud edge, so the prior weakens.
+    EXPECT_DOUBLE_EQ(det.priorStrength(), 0.5);
+    // Off (the thesis), the same sequence follows the cloud edge.
+    HorizonDetector off(HorizonParams{}, kSize);
+    ASSERT_TRUE(off.detect(priorScene(false, 4), pred, 0.0));
+    ASSERT_TRUE(off.detect(priorScene(true, 5), pred, 0.0));
+    EXPECT_LT(meanRowOffset(off.result(), 70.0), 3.0);
+    EXPECT_EQ(off.priorStrength(), 0.0);
+}
+
+TEST(HorizonDetector, TemporalPriorMovesWithTheAttitudeAndTheHeading) {
+    // A horizon stepping from row 110 (left) to row 140 (right of x = 160). Two frames later
+    // the prediction is 20 rows lower (the camera pitched up) and the scene has moved 40 px to
+    // the right (a turn to the left), over a fallback frame in between; the third frame adds a
+    // dark band whose lower edge (row 100) lies near the prediction. The prior, moved by both,
+    // keeps the step where the scene put it.
+    auto step = [](double shift, double down) {
+        return [=](double x) { return (x < 160.0 + shift ? 110.0 : 140.0) + down; };
+    };
+    cv::Mat img = test::scene(kSize, step(40, 20), 215, 2, 150, 8, 33);
+    cv::RNG rng(35);
+    for (int y = 0; y < 100; ++y)
+        for (int x = 0; x < kSize.width; ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
+    const cv::Mat first = test::scene(kSize, step(0, 0), 215, 2, 150, 8, 31);
+    const cv::Mat blank(kSize, CV_8UC1, cv::Scalar(215));
+    double mean = 0, worst = 0;
+    HorizonDetector off(HorizonParams{}, kSize);
+    ASSERT_TRUE(off.detect(img, HorizonLine{105.0, 0.0}));
+    rowError(off.result(), step(40, 20), mean, worst);
+    EXPECT_GT(mean, 10.0) << "alone, the band's edge wins";
+    HorizonParams p;
+    p.prior_weight = 1.0;
+    double mean_by_shift[2] = {0.0, 0.0};
+    for (const int with_shift : {0, 1}) {
+        HorizonDetector det(p, kSize);
+        ASSERT_TRUE(det.detect(first, HorizonLine{85.0, 0.0}, 0.0));
+        rowError(det.result(), step(0, 0), mean, worst);
+        ASSERT_LT(mean, 3.0);
+        ASSERT_TRUE(det.detect(blank, HorizonLine{105.0, 0.0}, with_shift ? 40.0 : 0.0));
+        EXPECT_TRUE(det.result().fallback);
+        EXPECT_NEAR(det.result().rows[10], 105.0, 1e-4) << "a fallback frame outputs the prediction";
+        EXPECT_DOUBLE_EQ(det.priorStrength(), 0.5);
+        // The carried prior (working pixels = frame pixels here): moved 20 rows down and, with
+        // the heading, 40 columns to the right.
+        const std::vector<float>& prior = det.priorRows();
+        for (const int x : {20, 100, 180, 240, 300}) {
+            const double want = with_shift ? step(40, 20)(x) : step(0, 20)(x);
+            EXPECT_NEAR(prior[static_cast<size_t>(x)], want, 3.0) << x << " shift " << with_shift;
+        }
+        ASSERT_TRUE(det.detect(img, HorizonLine{105.0, 0.0}, 0.0));
+        rowError(det.result(), step(40, 20), mean_by_shift[with_shift], worst);
+    }
+    EXPECT_LT(mean_by_shift[1], 3.0);
+}
+
+TEST(HorizonDetector, TemporalPriorReleasesAWrongLock) {
+    // A first frame whose only edge is the cloud bank's lower edge (no land in view) locks the
+    // prior there, at full weight. The next frames show the cloud edge and a clear horizon
+    // that eq. 16 (a correct pose) prefers: the lock holds one frame, weakens by prior_decay
+    // while eq. 16 alone contradicts it, and the horizon wins from the third frame on.
+    HorizonParams p;
+    p.prior_weight = 1.0;
+    HorizonDetector det(p, kSize);
+    cv::Mat first(kSize, CV_8UC1);
+    cv::RNG rng(41);
+    for (int y = 0; y < kSize.height; ++y)
+        for (int x = 0; x < kSize.width; ++x)
+            first.at<uint8_t>(y, x) =
+                cv::saturate_cast<uint8_t>((y < 70 ? 70.0 : 215.0) + rng.gaussian(y < 70 ? 4 : 2));
+    const HorizonLine pred{125.0, 0.0};
+    ASSERT_TRUE(det.detect(first, pred, 0.0));
+    ASSERT_FALSE(det.result().fallback);
+    ASSERT_LT(meanRowOffset(det.result(), 70.0), 3.0);
+    int found_at = -1;
+    for (int k = 0; k < 6; ++k) {
+        ASSERT_TRUE(det.detect(priorScene(true, 50 + k), pred, 0.0));
+        if (found_at < 0 && meanRowOffset(det.result(), 130.0) < 3.0) found_at = k;
+        if (found_at >= 0) {
+            EXPECT_LT(meanRowOffset(det.result(), 130.0), 3.0) << k;
+        }
+    }
+    EXPECT_GE(found_at, 0) << "the wrong lock was never released";
+    EXPECT_LE(found_at, 3);
+    EXPECT_EQ(det.priorStrength(), 1.0);
+}
+
+TEST(HorizonDetector, TemporalPriorNeverInventsAHorizonInAWhiteout) {
+    // After good frames, a full whiteout falls back to the prediction exactly as without the
+    // prior; after a few such frames the prior is gone.
+    HorizonParams p;
+    p.prior_weight = 1.0;
+    HorizonDetector det(p, kSize);
+    const HorizonLine pred{125.0, 0.0};
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE(det.detect(priorScene(false, 60 + k), pred, 0.0));
+    ASSERT_EQ(det.priorStrength(), 1.0);
+    const cv::Mat white = test::scene(kSize, [](double) { return -1.0; }, 215, 2, 215, 2, 13);
+    HorizonDetector off(HorizonParams{}, kSize);
+    const HorizonLine wpred{100.0, 0.1};
+    for (int k = 0; k < 5; ++k) {
+        ASSERT_TRUE(det.detect(white, wpred, 0.0));
+        ASSERT_TRUE(off.detect(white, wpred));
+        EXPECT_TRUE(det.result().fallback) << k;
+        EXPECT_EQ(det.result().confidence, off.result().confidence) << k;
+        EXPECT_EQ(det.result().rows, off.result().rows) << k;
+    }
+    EXPECT_EQ(det.priorStrength(), 0.0);
+}
+
+TEST(HorizonDetector, TemporalPriorOffOrResetIsBitIdentical) {
+    // prior_weight 0, or a reset before every frame: the same rows as the thesis' detector.
+    HorizonParams p;
+    p.prior_weight = 0.8;
+    HorizonDetector on(p, kSize), off(HorizonParams{}, kSize);
+    const HorizonLine pred{80.0, 0.0};
+    for (int k = 0; k < 4; ++k) {
+        const cv::Mat img = priorScene(k % 2 == 1, 70 + k);
+        on.resetPrior();
+        ASSERT_TRUE(on.detect(img, pred, 13.0));
+        ASSERT_TRUE(off.detect(img, pred, 13.0));
+        EXPECT_EQ(on.result().rows, off.result().rows) << k;
+        EXPECT_EQ(on.result().confidence, off.result().confidence) << k;
+    }
+}
+
 TEST(HorizonDetector, CutsASnowCappedMountainOffAtItsFoot) {
     // Snow below row 150, a dark rock mountain (gray 95) rising to row 60 between x = 110 and
     // 210 with a snow cap above row 85, overcast sky above. The mountain's outline and the
