@@ -57,6 +57,7 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.prior_agree_frac = h.prior_agree_frac;
     p.prior_decay = h.prior_decay;
     p.prior_min_strength = h.prior_min_strength;
+    p.prior_min_confidence = h.prior_min_confidence;
     return p;
 }
 

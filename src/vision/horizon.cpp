@@ -264,8 +264,9 @@ int HorizonDetector::applyPrior(int best_flat) {
 
 void HorizonDetector::updatePrior(bool accepted, int best_flat, const HorizonLine& pred_work) {
     if (params_.prior_weight <= 0.0) return;
-    if (!accepted) {
-        // A fallback frame carries the prior on, moved into this frame and weaker.
+    if (!accepted || result_.confidence < params_.prior_min_confidence) {
+        // A fallback frame (or one not confident enough to teach the prior) carries the prior
+        // on, moved into this frame and weaker.
         if (prior_valid_) {
             last_rows_.swap(temporal_);
             last_pred_work_ = pred_work;

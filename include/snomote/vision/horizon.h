@@ -85,6 +85,9 @@ struct HorizonParams {
     double prior_agree_frac = 0.04;
     double prior_decay = 0.5;
     double prior_min_strength = 0.1;
+    // Only a frame whose seed weight (eq. 16 alone) reaches this sets the prior; a less
+    // confident one carries it on as a fallback frame does.
+    double prior_min_confidence = 0.0;
 };
 
 // The [horizon] section of the configuration.
