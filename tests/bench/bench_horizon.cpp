@@ -239,6 +239,40 @@ class FolderSource : public FrameSource {
     cv::Mat color_, truth_raw_;
 };
 
+// A scenario's world: config/sim.toml with the scenario's [sim] section (into `cfg`).
+std::unique_ptr<sim::World> loadScenario(const std::string& scenario, core::Config& cfg,
+                                         std::string& err) {
+    const std::string src = SNOMOTE_SOURCE_DIR;
+    core::Config scen;
+    core::ConfigError cerr;
+    if (!core::loadConfig(src + "/config/sim.toml", cfg, cerr) ||
+        !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, cerr)) {
+        err = cerr.message;
+        return nullptr;
+    }
+    cfg.sim = scen.sim;
+    return sim::World::create(cfg, err);
+}
+
+// Frame `index` at the chassis pose (settled on the terrain) with its true mask and the
+// flat-ground horizon of the camera pose tilted by the attitude error (as an accelerometer
+// would measure it).
+void renderPose(sim::World& world, double east_m, double north_m, double yaw_rad,
+                double roll_err_rad, double pitch_err_rad, int index, bool terrain_truth,
+                sim::GroundTruth& truth, Labelled& out) {
+    const sim::Pose pose = world.rover().settle(0, east_m, north_m, yaw_rad);
+    const sim::CameraPose cam = sim::cameraPose(pose, world.mount());
+    world.renderer().render(cam, static_cast<uint64_t>(index) + 1, out.gray, &truth);
+    (terrain_truth ? truth.terrain_mask : truth.land_mask).copyTo(out.truth);
+    const Eigen::Matrix3d err = (Eigen::AngleAxisd(roll_err_rad, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(pitch_err_rad, Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
+    const Eigen::Vector3d up = err * (cam.r_world_cam.transpose() * Eigen::Vector3d::UnitZ());
+    const sim::CameraIntrinsics& k = world.intrinsics();
+    out.predicted =
+        vision::predictHorizonFromUp(cv::Vec3d(up.x(), up.y(), up.z()), k.fx, k.fy, k.cx, k.cy);
+}
+
 // A simulator scenario: `frames` poses drawn (seeded by the scenario's seed) along and around
 // the straight traverse from the base camp to the goal: a point at a uniform fraction of the
 // way, up to +-25 m to either side, heading along the traverse +-40 deg, every fourth frame
@@ -253,16 +287,8 @@ class SimSource : public FrameSource {
     // traversable foreground) instead of the land mask (the Horizon-UAV convention).
     static std::unique_ptr<SimSource> create(const std::string& scenario, int frames,
                                              bool terrain_truth, std::string& err) {
-        const std::string src = SNOMOTE_SOURCE_DIR;
-        core::Config cfg, scen;
-        core::ConfigError cerr;
-        if (!core::loadConfig(src + "/config/sim.toml", cfg, cerr) ||
-            !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, cerr)) {
-            err = cerr.message;
-            return nullptr;
-        }
-        cfg.sim = scen.sim;
-        auto world = sim::World::create(cfg, err);
+        core::Config cfg;
+        auto world = loadScenario(scenario, cfg, err);
         if (!world) return nullptr;
         auto out = std::unique_ptr<SimSource>(new SimSource(std::move(world), cfg, frames));
         out->terrain_truth_ = terrain_truth;
@@ -271,19 +297,8 @@ class SimSource : public FrameSource {
     int count() const override { return frames_; }
     bool get(int i, Labelled& out) override {
         const Draw& d = draws_[static_cast<size_t>(i)];
-        const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
-        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
-        world_->renderer().render(cam, static_cast<uint64_t>(i) + 1, out.gray, &truth_);
-        (terrain_truth_ ? truth_.terrain_mask : truth_.land_mask).copyTo(out.truth);
-        // Up in camera coordinates, tilted by the simulated attitude error.
-        const Eigen::Matrix3d err =
-            (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
-             Eigen::AngleAxisd(d.pitch_err_rad, Eigen::Vector3d::UnitX()))
-                .toRotationMatrix();
-        const Eigen::Vector3d up = err * (cam.r_world_cam.transpose() * Eigen::Vector3d::UnitZ());
-        const sim::CameraIntrinsics& k = world_->intrinsics();
-        out.predicted =
-            vision::predictHorizonFromUp(cv::Vec3d(up.x(), up.y(), up.z()), k.fx, k.fy, k.cx, k.cy);
+        renderPose(*world_, d.east_m, d.north_m, d.yaw_rad, d.roll_err_rad, d.pitch_err_rad, i,
+                   terrain_truth_, truth_, out);
         char name[32];
         std::snprintf(name, sizeof name, "%06d", i);
         out.name = name;
@@ -340,16 +355,8 @@ class SeqSource : public FrameSource {
   public:
     static std::unique_ptr<SeqSource> create(const std::string& scenario, int drives, int frames,
                                              bool terrain_truth, std::string& err) {
-        const std::string src = SNOMOTE_SOURCE_DIR;
-        core::Config cfg, scen;
-        core::ConfigError cerr;
-        if (!core::loadConfig(src + "/config/sim.toml", cfg, cerr) ||
-            !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, cerr)) {
-            err = cerr.message;
-            return nullptr;
-        }
-        cfg.sim = scen.sim;
-        auto world = sim::World::create(cfg, err);
+        core::Config cfg;
+        auto world = loadScenario(scenario, cfg, err);
         if (!world) return nullptr;
         auto out = std::unique_ptr<SeqSource>(new SeqSource(std::move(world), cfg, drives, frames));
         out->terrain_truth_ = terrain_truth;
@@ -358,20 +365,10 @@ class SeqSource : public FrameSource {
     int count() const override { return static_cast<int>(draws_.size()); }
     bool get(int i, Labelled& out) override {
         const Draw& d = draws_[static_cast<size_t>(i)];
-        const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
-        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
-        world_->renderer().render(cam, static_cast<uint64_t>(i) + 1, out.gray, &truth_);
-        (terrain_truth_ ? truth_.terrain_mask : truth_.land_mask).copyTo(out.truth);
-        const Eigen::Matrix3d err =
-            (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
-             Eigen::AngleAxisd(d.pitch_err_rad, Eigen::Vector3d::UnitX()))
-                .toRotationMatrix();
-        const Eigen::Vector3d up = err * (cam.r_world_cam.transpose() * Eigen::Vector3d::UnitZ());
-        const sim::CameraIntrinsics& k = world_->intrinsics();
-        out.predicted =
-            vision::predictHorizonFromUp(cv::Vec3d(up.x(), up.y(), up.z()), k.fx, k.fy, k.cx, k.cy);
+        renderPose(*world_, d.east_m, d.north_m, d.yaw_rad, d.roll_err_rad, d.pitch_err_rad, i,
+                   terrain_truth_, truth_, out);
         out.sequence_start = d.start;
-        out.prior_shift_x_px = k.fx * d.yaw_step_meas_rad;
+        out.prior_shift_x_px = world_->intrinsics().fx * d.yaw_step_meas_rad;
         char name[32];
         std::snprintf(name, sizeof name, "d%d_%04d", d.drive, d.step);
         out.name = name;
