@@ -137,7 +137,12 @@ void HorizonDetector::buildSegments() {
 }
 
 bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) {
-    return detect(gray, predicted, 0.0);
+    return runFrame(gray, predicted, 0.0);
+}
+
+bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted,
+                             double prior_shift_x_px) {
+    return runFrame(gray, predicted, prior_shift_x_px);
 }
 
 void HorizonDetector::resetPrior() {
@@ -146,8 +151,10 @@ void HorizonDetector::resetPrior() {
     prior_lambda_ = 0.0;
 }
 
-bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted,
-                             double prior_shift_x_px) {
+bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted,
+                               double prior_shift_x_px) {
+    // Neither detect() calls the other: callgrind's --toggle-collect='...::detect*' (the
+    // budget command of tests/bench/README.md) would stop collecting in a nested match.
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
     const cv::Mat* src = &gray;
     // The front end is the project's own (edge_front.h): OpenCV's resize, GaussianBlur and

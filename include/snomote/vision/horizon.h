@@ -156,6 +156,7 @@ class HorizonDetector {
     const HorizonParams& params() const { return params_; }
 
   private:
+    bool runFrame(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px);
     void buildSegments();
     void fillRows(const std::vector<cv::Point2f>& path_work);
     bool extend(int seed);
