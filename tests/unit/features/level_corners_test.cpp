@@ -72,8 +72,8 @@ TEST(LevelCornerExtractor, ReturnsCornersInFramePixels) {
             int k = 0;
             for (const slam::Observation& o : obs)
                 if (std::abs(o.u_px - c.x) < 80.0f && std::abs(o.v_px - c.y) < 80.0f) {
-                    su += o.u_px;
-                    sv += o.v_px;
+                    su += static_cast<double>(o.u_px);
+                    sv += static_cast<double>(o.v_px);
                     ++k;
                 }
             ASSERT_EQ(k, 4) << "level " << level;
