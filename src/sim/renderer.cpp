@@ -532,6 +532,12 @@ bool Renderer::castTerrain(const Eigen::Vector3d& o, const Eigen::Vector3d& d, d
     return false;
 }
 
+double Renderer::mountainRingDeg(double az_rad) const {
+    return a_.mountain_ring_deg > 0.0 ? impl_->ringAt(az_rad) : 0.0;
+}
+
+double Renderer::mountainRingDistanceM() { return kRingDistanceM; }
+
 PixelClass Renderer::classify(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                               double t_start, double& t) const {
     if (castTerrain(o, d, t_start, t)) return kTerrain;

@@ -58,6 +58,9 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.prior_decay = h.prior_decay;
     p.prior_min_strength = h.prior_min_strength;
     p.prior_min_confidence = h.prior_min_confidence;
+    p.dem_sigma_frac = h.dem_sigma_frac;
+    p.dem_sigma_below_frac = h.dem_sigma_below_frac;
+    p.dem_weight = h.dem_weight;
     return p;
 }
 

@@ -68,6 +68,12 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     params_.cues.sigma_below_px =
         params.below_sigma_frac > 0.0 ? std::max(1.0, params.below_sigma_frac * work_size_.height)
                                       : 0.0;
+    params_.cues.terrain_sigma_px = std::max(1.0, params.dem_sigma_frac * work_size_.height);
+    params_.cues.terrain_sigma_below_px =
+        params.dem_sigma_below_frac > 0.0
+            ? std::max(1.0, params.dem_sigma_below_frac * work_size_.height)
+            : 0.0;
+    params_.cues.terrain_weight = std::clamp(params.dem_weight, 0.0, 1.0);
     seed_full_ = makeSeed(params_, size_);
     seed_work_ = makeSeed(params_, work_size_);
     small_.create(work_size_, CV_8UC1);
@@ -92,6 +98,7 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     prior_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     last_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     temporal_.assign(static_cast<size_t>(work_size_.width), 0.0F);
+    terrain_work_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     used_.reserve(max_seg);
     order_.reserve(max_seg);
     trial_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
@@ -137,12 +144,19 @@ void HorizonDetector::buildSegments() {
 }
 
 bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted) {
-    return runFrame(gray, predicted, 0.0);
+    return runFrame(gray, predicted, 0.0, nullptr);
 }
 
 bool HorizonDetector::detect(const cv::Mat& gray, const HorizonLine& predicted,
                              double prior_shift_x_px) {
-    return runFrame(gray, predicted, prior_shift_x_px);
+    return runFrame(gray, predicted, prior_shift_x_px, nullptr);
+}
+
+bool HorizonDetector::detectOverTerrain(const cv::Mat& gray, const HorizonLine& predicted,
+                                        const std::vector<float>& terrain_rows,
+                                        double prior_shift_x_px) {
+    if (static_cast<int>(terrain_rows.size()) != size_.width) return false;
+    return runFrame(gray, predicted, prior_shift_x_px, &terrain_rows);
 }
 
 void HorizonDetector::resetPrior() {
@@ -152,7 +166,7 @@ void HorizonDetector::resetPrior() {
 }
 
 bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted,
-                               double prior_shift_x_px) {
+                               double prior_shift_x_px, const std::vector<float>* terrain_rows) {
     // Neither detect() calls the other: callgrind's --toggle-collect='...::detect*' (the
     // budget command of tests/bench/README.md) would stop collecting in a nested match.
     if (gray.type() != CV_8UC1 || gray.size() != size_) return false;
@@ -177,12 +191,16 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
     if (params_.prior_weight > 0.0 && prior_valid_) movePrior(pred_work, prior_shift_x_px * scale_);
     if (!quartilesFromHistogram(hist, q_s)) {
         result_.fallback = true;
-        fillRowsFromLine(predicted);
+        fillFallback(predicted, terrain_rows);
         fillMask();
         updatePrior(false, -1, pred_work);
         return true;
     }
     scorer_->setFrame(blurred_, q_s, params_.cues);
+    if (terrain_rows != nullptr) {
+        workTerrainRows(*terrain_rows);
+        scorer_->setPredictedRows(terrain_work_.data());
+    }
     scorer_->setRegionModels(hist);
     scorer_->setEdges(edges_);
     buildSegments();
@@ -200,7 +218,7 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
         // Nothing credible (full whiteout): say so and keep the predicted horizon. The
         // temporal prior is not asked: it may only choose among credible candidates.
         result_.fallback = true;
-        fillRowsFromLine(predicted);
+        fillFallback(predicted, terrain_rows);
     } else {
         result_.fallback = false;
         const int seed = applyPrior(best);
@@ -397,6 +415,29 @@ void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {
             yw = p.y + t * (q.y - p.y);
         }
         result_.rows[static_cast<size_t>(x)] = (yw + 0.5F) / s - 0.5F;
+    }
+}
+
+void HorizonDetector::fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows) {
+    if (terrain_rows == nullptr) {
+        fillRowsFromLine(line);
+        return;
+    }
+    std::copy(terrain_rows->begin(), terrain_rows->end(), result_.rows.begin());
+}
+
+void HorizonDetector::workTerrainRows(const std::vector<float>& rows) {
+    // Frame rows to working rows: pixel centres map as x_w = (x + 0.5) s - 0.5 both ways.
+    const auto s = static_cast<float>(scale_);
+    const int last = size_.width - 1;
+    for (int xw = 0; xw < work_size_.width; ++xw) {
+        const float xf = std::clamp((static_cast<float>(xw) + 0.5F) / s - 0.5F, 0.0F,
+                                    static_cast<float>(last));
+        const int i = std::min(static_cast<int>(xf), std::max(0, last - 1));
+        const float a = std::min(xf - static_cast<float>(i), 1.0F);
+        const float r = rows[static_cast<size_t>(i)] * (1.0F - a) +
+                        rows[static_cast<size_t>(std::min(i + 1, last))] * a;
+        terrain_work_[static_cast<size_t>(xw)] = (r + 0.5F) * s - 0.5F;
     }
 }
 

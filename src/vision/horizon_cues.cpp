@@ -190,6 +190,7 @@ bool SegmentScorer::setFrame(const cv::Mat& gray, const Quartiles& seed, const C
     params_ = params;
     regions_ = false;
     edges_ = false;
+    terrain_rows_ = nullptr;
     // Eq. 14: A(i, j) = 1 inside the centre 50% range of the seed, (Q_S(1), Q_S(3)), widened
     // by a small margin so that an 8-bit quantised, very uniform seed keeps a usable range.
     // col_count_(y, x) = sum of A over rows y..height-1 of column x, so eq. 15 costs one
@@ -388,6 +389,32 @@ float SegmentScorer::weightDistance(const Segment& s, const HorizonLine& predict
     auto kernel = [&](double d) { return std::exp(-d * d * (d < 0.0 ? inv2s2_below : inv2s2)); };
     double sum = 0.0;
     int n = 0;
+    if (terrain_rows_ != nullptr) {
+        // Over the terrain map: the same kernel around the per-column prediction, with its
+        // own sigmas, mixed into the flat-ground one.
+        const double st = params_.terrain_sigma_px;
+        const double stb = params_.terrain_sigma_below_px > 0.0 ? params_.terrain_sigma_below_px : st;
+        const double t_above = 1.0 / (2.0 * st * st), t_below = 1.0 / (2.0 * stb * stb);
+        const double wt = params_.terrain_weight, wf = 1.0 - wt;
+        const int last = size_.width - 1;
+        auto mixed = [&](double x) {
+            const auto xs = static_cast<float>(x);
+            const double y = static_cast<double>(s.rowAt(xs));
+            const int xi = std::clamp(static_cast<int>(std::lround(x)), 0, last);
+            const double dt = static_cast<double>(terrain_rows_[xi]) - y;
+            const double kt = std::exp(-dt * dt * (dt < 0.0 ? t_below : t_above));
+            return wf > 0.0 ? wf * kernel(predicted.rowAt(x) - y) + wt * kt : kt;
+        };
+        for (int x = x0; x <= x1; ++x) {
+            sum += mixed(x);
+            ++n;
+        }
+        if (n == 0) {
+            sum = mixed(0.5 * static_cast<double>(s.a.x + s.b.x));
+            n = 1;
+        }
+        return clampWeight(sum / n, params_.weight_floor);
+    }
     for (int x = x0; x <= x1; ++x) {
         sum += kernel(predicted.rowAt(x) - static_cast<double>(s.rowAt(static_cast<float>(x))));
         ++n;

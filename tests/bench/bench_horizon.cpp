@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -40,6 +42,7 @@
 #include "snomote/sim/world.h"
 #include "snomote/vision/baselines.h"
 #include "snomote/vision/horizon.h"
+#include "snomote/vision/terrain_horizon.h"
 
 namespace snomote::bench {
 namespace {
@@ -193,7 +196,29 @@ struct Labelled {
     // heading change as the rover would measure it, frame pixels). Independent frames: true.
     bool sequence_start = true;
     double prior_shift_x_px = 0.0;
+    // --dem-spacing: the horizon predicted from a degraded elevation model of the scene and
+    // the measured pose (DemOptions), one row per column; HL then scores eq. 16 over it.
+    bool has_terrain = false;
+    std::vector<float> terrain_rows;
 };
+
+// --dem-*: what HL gets as the "current terrain map" of eq. 16 on the simulator, made as a
+// real DEM would be and never the simulator's terrain itself: posts every `spacing_m` (each the
+// mean of the true height over its cell, 3 x 3 samples), N(0, noise_m) added to every post,
+// the plain beyond the simulated grid at its border's height and the distant mountain ring as
+// a ridge at its distance around the base camp (its top at the renderer's elevation angle seen
+// from there). The pose HL is given: the camera position off by N(0, pos_err_m) east and north,
+// its height the DEM's ground at that position plus the camera's height above the ground (the
+// rover stands on it), the heading off by +-yaw_err_deg (random sign), roll and pitch off as
+// for the flat-ground prediction. Saved as an ESRI ASCII grid and loaded through
+// vision::ElevationGrid::loadAsciiGrid, as the daemon would load the field engineer's file.
+struct DemOptions {
+    double spacing_m = 0.0;  // 0 = off (the flat-ground prediction only)
+    double noise_m = 2.0;
+    double yaw_err_deg = 0.0;
+    double pos_err_m = 2.0;
+};
+
 
 // A dataset's frames, one at a time: fills `out` for frame i in [0, count()); false when the
 // frame cannot be read (counted, skipped).
@@ -286,12 +311,14 @@ class SimSource : public FrameSource {
     // terrain_truth: score against the terrain mask (mountains = not ground, the thesis'
     // traversable foreground) instead of the land mask (the Horizon-UAV convention).
     static std::unique_ptr<SimSource> create(const std::string& scenario, int frames,
-                                             bool terrain_truth, std::string& err) {
+                                             bool terrain_truth, const DemOptions& dem,
+                                             const core::Config& run_cfg, std::string& err) {
         core::Config cfg;
         auto world = loadScenario(scenario, cfg, err);
         if (!world) return nullptr;
         auto out = std::unique_ptr<SimSource>(new SimSource(std::move(world), cfg, frames));
         out->terrain_truth_ = terrain_truth;
+        if (dem.spacing_m > 0.0 && !out->makeDem(scenario, dem, cfg, run_cfg, err)) return nullptr;
         return out;
     }
     int count() const override { return frames_; }
@@ -299,6 +326,8 @@ class SimSource : public FrameSource {
         const Draw& d = draws_[static_cast<size_t>(i)];
         renderPose(*world_, d.east_m, d.north_m, d.yaw_rad, d.roll_err_rad, d.pitch_err_rad, i,
                    terrain_truth_, truth_, out);
+        out.has_terrain = predictor_ != nullptr;
+        if (predictor_) predictTerrain(i, d, out);
         char name[32];
         std::snprintf(name, sizeof name, "%06d", i);
         out.name = name;
@@ -309,6 +338,86 @@ class SimSource : public FrameSource {
     struct Draw {
         double east_m, north_m, yaw_rad, roll_err_rad, pitch_err_rad;
     };
+    struct PoseError {
+        double east_m, north_m, yaw_rad;
+    };
+    bool makeDem(const std::string& scenario, const DemOptions& dem, const core::Config& cfg,
+                 const core::Config& run_cfg, std::string& err) {
+        const sim::Terrain& t = world_->terrain();
+        const sim::Renderer& r = world_->renderer();
+        const double ring_m = sim::Renderer::mountainRingDistanceM();
+        const double half = ring_m + 400.0, s = dem.spacing_m;
+        const int n = static_cast<int>(std::ceil(2.0 * half / s)) + 1;
+        cv::Mat h(n, n, CV_32FC1);
+        std::mt19937_64 rng(static_cast<uint64_t>(cfg.sim.seed) * 0x2545F4914F6CDD1DULL + 11u);
+        std::normal_distribution<double> noise(0.0, dem.noise_m);
+        for (int j = 0; j < n; ++j) {
+            for (int i = 0; i < n; ++i) {
+                const double e = -half + i * s, no = -half + j * s;
+                double z = 0.0;
+                for (int a = -1; a <= 1; ++a)
+                    for (int b = -1; b <= 1; ++b) z += t.height(e + a * s / 3.0, no + b * s / 3.0);
+                z /= 9.0;
+                // The ring: a ridge 600 m wide with its crest at ring_m from the base camp.
+                const double rad = std::hypot(e, no);
+                const double top = ring_m * std::tan(r.mountainRingDeg(std::atan2(e, no)) *
+                                                     std::numbers::pi / 180.0);
+                const double u = std::abs(rad - ring_m) / 300.0;
+                if (u < 1.0) z = std::max(z, top * 0.5 * (1.0 + std::cos(std::numbers::pi * u)));
+                h.at<float>(j, i) = static_cast<float>(z + noise(rng));
+            }
+        }
+        const std::string path = (fs::temp_directory_path() /
+                                  ("snomote-bench-dem-" + scenario + "-" + std::to_string(getpid()) + ".asc"))
+                                     .string();
+        if (!vision::ElevationGrid(h, -half, -half, s).saveAsciiGrid(path)) {
+            err = "cannot write " + path;
+            return false;
+        }
+        const bool ok = vision::ElevationGrid::loadAsciiGrid(path, 0.0, dem_, err);
+        fs::remove(path);
+        if (!ok) return false;
+        predictor_ = std::make_unique<vision::TerrainHorizonPredictor>(
+            dem_, vision::terrainHorizonParamsFromConfig(run_cfg),
+            cv::Size(world_->intrinsics().width, world_->intrinsics().height));
+        std::mt19937_64 prng(static_cast<uint64_t>(cfg.sim.seed) * 0x9E3779B97F4A7C15ULL + 17u);
+        std::normal_distribution<double> pos(0.0, dem.pos_err_m);
+        std::uniform_int_distribution<int> sign(0, 1);
+        for (size_t i = 0; i < draws_.size(); ++i) {
+            const double ee = pos(prng), ne = pos(prng);
+            const double ye = (sign(prng) != 0 ? 1.0 : -1.0) * dem.yaw_err_deg * std::numbers::pi / 180.0;
+            pose_err_.push_back({ee, ne, ye});
+        }
+        return true;
+    }
+    void predictTerrain(int i, const Draw& d, Labelled& out) {
+        const sim::Pose pose = world_->rover().settle(0, d.east_m, d.north_m, d.yaw_rad);
+        const sim::CameraPose cam = sim::cameraPose(pose, world_->mount());
+        const PoseError& pe = pose_err_[static_cast<size_t>(i)];
+        const Eigen::Matrix3d err = (Eigen::AngleAxisd(d.roll_err_rad, Eigen::Vector3d::UnitZ()) *
+                                     Eigen::AngleAxisd(d.pitch_err_rad, Eigen::Vector3d::UnitX()))
+                                        .toRotationMatrix();
+        // The flat-ground prediction's up vector is err * R^T z, i.e. R_meas = R err^T; the
+        // heading error turns it about the world's up.
+        const Eigen::Matrix3d rm =
+            Eigen::AngleAxisd(pe.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+            cam.r_world_cam * err.transpose();
+        const Eigen::Vector3d c = cam.center_enu;
+        const double above_ground = c.z() - world_->terrain().height(c.x(), c.y());
+        const double em = c.x() + pe.east_m, nm = c.y() + pe.north_m;
+        const float ground = dem_.heightAt(em, nm);
+        const double zm = (std::isnan(ground) ? 0.0 : static_cast<double>(ground)) + above_ground;
+        cv::Matx33d r;
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) r(a, b) = rm(a, b);
+        const sim::CameraIntrinsics& k = world_->intrinsics();
+        out.terrain_rows.resize(static_cast<size_t>(k.width));
+        out.has_terrain = predictor_->predict(r, cv::Vec3d(em, nm, zm), k.fx, k.fy, k.cx, k.cy,
+                                              out.terrain_rows);
+    }
+    vision::ElevationGrid dem_;
+    std::unique_ptr<vision::TerrainHorizonPredictor> predictor_;
+    std::vector<PoseError> pose_err_;
     bool terrain_truth_ = false;
     SimSource(std::unique_ptr<sim::World> world, const core::Config& cfg, int frames)
         : world_(std::move(world)), frames_(frames) {
@@ -583,7 +692,11 @@ int runDataset(const std::string& dataset, FrameSource& source,
             const cv::Mat* pred = nullptr;
             if (m == "HL") {
                 if (f.sequence_start) seg.hl->resetPrior();
-                seg.hl->detect(f.gray, f.predicted, heading_known ? f.prior_shift_x_px : 0.0);
+                if (f.has_terrain)
+                    seg.hl->detectOverTerrain(f.gray, f.predicted, f.terrain_rows,
+                                              heading_known ? f.prior_shift_x_px : 0.0);
+                else
+                    seg.hl->detect(f.gray, f.predicted, heading_known ? f.prior_shift_x_px : 0.0);
                 pred = &seg.hl->result().ground_mask;
             } else if (m == "AHT") {
                 seg.base->aht(f.gray);
@@ -821,6 +934,18 @@ int benchHorizon(const Args& args) {
     const bool heading_known = !hasFlag(args, "--no-heading");
     double drives = 3.0;
     if (!optionDouble(args, "--drives", 3.0, drives)) return 2;
+    DemOptions dem;
+    if (!optionDouble(args, "--dem-spacing", 0.0, dem.spacing_m) ||
+        !optionDouble(args, "--dem-noise", 2.0, dem.noise_m) ||
+        !optionDouble(args, "--dem-yaw-err", 0.0, dem.yaw_err_deg) ||
+        !optionDouble(args, "--dem-pos-err", 2.0, dem.pos_err_m))
+        return 2;
+    if (dem.spacing_m < 0.0 || (dem.spacing_m > 0.0 && dem.spacing_m < 1.0) || dem.noise_m < 0.0 ||
+        dem.pos_err_m < 0.0 || (dem.spacing_m > 0.0 && sequence)) {
+        std::fprintf(stderr, "horizon: --dem-spacing is 0 (off) or >= 1 m, not with --sequence; "
+                             "--dem-noise and --dem-pos-err >= 0\n");
+        return 2;
+    }
     if (drives < 1.0) {
         std::fprintf(stderr, "horizon: --drives must be >= 1\n");
         return 2;
@@ -841,7 +966,8 @@ int benchHorizon(const Args& args) {
             rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
             continue;
         }
-        std::unique_ptr<SimSource> src = SimSource::create(sc, n, sim_truth == "terrain", err);
+        std::unique_ptr<SimSource> src =
+            SimSource::create(sc, n, sim_truth == "terrain", dem, cfg, err);
         if (!src) {
             std::fprintf(stderr, "horizon: scenario %s: %s\n", sc.c_str(), err.c_str());
             rc = 1;

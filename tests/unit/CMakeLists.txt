@@ -32,6 +32,7 @@ add_dependencies(safe_stop_test snomoted)
 snomote_add_test(enhance_test SOURCES vision/enhance_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
+snomote_add_test(terrain_horizon_test SOURCES vision/terrain_horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
 snomote_add_test(edge_front_test SOURCES vision/edge_front_test.cpp DEPS snomote::vision)
 # The front end's header is private to the module.

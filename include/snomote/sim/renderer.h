@@ -107,6 +107,11 @@ public:
 
     const CameraIntrinsics& intrinsics() const { return k_; }
     const Terrain& terrain() const { return terrain_; }
+    // The distant mountain ring: its top's elevation angle (deg) at azimuth `az_rad`
+    // (clockwise from north, as classify() sees it from any camera; 0 without mountains) and
+    // the distance it stands at (m). For benches that build a DEM of the scene.
+    double mountainRingDeg(double az_rad) const;
+    static double mountainRingDistanceM();
 
 private:
     struct Impl;

@@ -88,6 +88,13 @@ struct HorizonParams {
     // Only a frame whose seed weight (eq. 16 alone) reaches this sets the prior; a less
     // confident one carries it on as a fallback frame does.
     double prior_min_confidence = 0.0;
+    // Eq. 16 over the terrain map (detectOverTerrain, terrain_horizon.h): the Gaussian around
+    // the terrain-predicted rows has sigma dem_sigma_frac of the height above them and
+    // dem_sigma_below_frac (0 = the same) below; W_dist = (1 - dem_weight) x the flat-ground
+    // kernel + dem_weight x the terrain kernel. Unused by detect().
+    double dem_sigma_frac = 0.05;
+    double dem_sigma_below_frac = 0.0;
+    double dem_weight = 1.0;
 };
 
 // The [horizon] section of the configuration.
@@ -138,6 +145,12 @@ class HorizonDetector {
     // the left, in radians); with prior_weight > 0 the previous frame's horizon is the temporal
     // prior (HorizonParams). Call resetPrior() where the sequence breaks.
     bool detect(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px);
+    // The same with eq. 16 over the terrain map: `terrain_rows` (one per frame column, frame
+    // pixels; TerrainHorizonPredictor) is the horizon predicted from the elevation model,
+    // `predicted` the flat-ground one. A fallback frame outputs `terrain_rows`. The temporal
+    // prior still follows `predicted`'s change.
+    bool detectOverTerrain(const cv::Mat& gray, const HorizonLine& predicted,
+                           const std::vector<float>& terrain_rows, double prior_shift_x_px = 0.0);
     // Forgets the temporal prior (the next frame is scored as an independent one).
     void resetPrior();
     // The temporal prior's strength for the next frame (0 = no prior).
@@ -156,13 +169,16 @@ class HorizonDetector {
     const HorizonParams& params() const { return params_; }
 
   private:
-    bool runFrame(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px);
+    bool runFrame(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px,
+                  const std::vector<float>* terrain_rows);
     void buildSegments();
     void fillRows(const std::vector<cv::Point2f>& path_work);
     bool extend(int seed);
     int rerank(int best);
     void climb();
     void fillRowsFromLine(const HorizonLine& line);
+    void fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows);
+    void workTerrainRows(const std::vector<float>& rows);
     void fillMask();
     void movePrior(const HorizonLine& pred_work, double shift_work);
     int applyPrior(int best_flat);
@@ -198,6 +214,7 @@ class HorizonDetector {
     // frame; `temporal_` is the prior moved into the current frame.
     std::vector<float> last_rows_;
     std::vector<float> temporal_;
+    std::vector<float> terrain_work_;  // the terrain-predicted rows at working resolution
     HorizonLine last_pred_work_;
     bool prior_valid_ = false;
     double prior_strength_ = 0.0;

@@ -103,6 +103,11 @@ struct CueParams {
     double sigma_px = 80.0;        // sigma of the Gaussian kernel of eq. 16
     // Sigma of eq. 16 for segments below the predicted horizon; <= 0: sigma_px on both sides.
     double sigma_below_px = 0.0;
+    // Eq. 16 over the terrain map (SegmentScorer::setPredictedRows): sigma above and below the
+    // per-column prediction (<= 0 below: the same), and the terrain kernel's share of W_dist.
+    double terrain_sigma_px = 12.0;
+    double terrain_sigma_below_px = 0.0;
+    double terrain_weight = 1.0;
     // Split cue: rows [0, sky_band_rows) give the sky model (the seed gives the ground model);
     // W_region = (sky-like share above * ground-like share below)^region_exponent; 0 = off.
     int sky_band_rows = 24;
@@ -141,6 +146,11 @@ class SegmentScorer {
     // per-column counts of edge pixels (non-zero in `edges`, the frame's size) that make the
     // texture cue's band densities one lookup per column.
     void setEdges(const cv::Mat& edges);
+    // Hot path, after setFrame: eq. 16 over the terrain map. `rows` (one per column, working
+    // pixels, alive until the frame is scored) is the horizon predicted from an elevation
+    // model; weightDistance then mixes its kernel (CueParams::terrain_*) into the flat one.
+    // nullptr (as after setFrame) = the flat-ground prediction only.
+    void setPredictedRows(const float* rows) { terrain_rows_ = rows; }
     // Whether gray level g is classed sky-like (false: ground-like) by the last models.
     bool skyLike(int g) const { return sky_lut_[static_cast<size_t>(g & 255)] != 0; }
     // Whether setEdges ran for this frame, and its prefix sum: CV_32S (rows+1) x cols, entry
@@ -181,6 +191,7 @@ class SegmentScorer {
     cv::Mat ground_below_;  // CV_32S (rows+1) x cols: ground-like pixels in rows y..rows-1
     cv::Mat edge_above_;    // CV_32S (rows+1) x cols: edge pixels in rows 0..y-1
     cv::Mat gray_above_;    // CV_32S (rows+1) x cols: sum of gray in rows 0..y-1
+    const float* terrain_rows_ = nullptr;  // eq. 16 over the terrain map, or none
     bool gray_prefix_ = false;  // gray_above_ is built (the rise cue or the mountain climb)
     bool edges_ = false;
     std::array<uint8_t, 256> sky_lut_{};
