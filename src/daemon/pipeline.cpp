@@ -150,7 +150,15 @@ void Pipeline::sense(int64_t now_ns) {
 
 void Pipeline::capture(int64_t now_ns) { vision_->capture(now_ns, roll_rad_, pitch_rad_); }
 void Pipeline::enhance() { vision_->enhance(); }
-void Pipeline::horizon() { vision_->horizon(); }
+void Pipeline::horizon() {
+    // Eq. 16 over the terrain map, where one is loaded, from the localizer's last pose.
+    if (vision_->hasTerrainMap() && slam_->initialised()) {
+        const slam::Estimate e = slam_->estimate();
+        vision_->horizon(&e.mean);
+        return;
+    }
+    vision_->horizon();
+}
 void Pipeline::slope() { vision_->slope(); }
 void Pipeline::features() { vision_->features(); }
 

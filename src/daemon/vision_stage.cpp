@@ -6,6 +6,7 @@
 #include "snomote/core/log.h"
 #include "snomote/features/level_corners.h"
 #include "snomote/hal/camera.h"
+#include "snomote/slam/camera_model.h"
 #include "snomote/vision/enhance.h"
 
 namespace snomote::daemon {
@@ -45,6 +46,26 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
     v->enhancer_ = std::make_unique<vision::Enhancer>(vision::enhanceParamsFromConfig(cfg), size);
     v->horizon_ =
         std::make_unique<vision::HorizonDetector>(vision::horizonParamsFromConfig(cfg), size);
+    if (!cfg.horizon.dem_path.empty()) {
+        v->dem_ = std::make_unique<vision::ElevationGrid>();
+        std::string dem_error;
+        if (!vision::ElevationGrid::loadAsciiGrid(cfg.horizon.dem_path, cfg.horizon.dem_origin_height_m,
+                                                  *v->dem_, dem_error)) {
+            error = cfg.source_path + ": horizon.dem_path: " + dem_error;
+            return nullptr;
+        }
+        v->terrain_ = std::make_unique<vision::TerrainHorizonPredictor>(
+            *v->dem_, vision::terrainHorizonParamsFromConfig(cfg), size);
+        v->terrain_rows_.assign(static_cast<size_t>(w), 0.0F);
+        const slam::CameraModel cam = slam::CameraModel::mounted(
+            v->fx_, v->fy_, v->cx_, v->cy_, w, h, cfg.slam.camera_forward_m, cfg.slam.camera_up_m,
+            v->tilt_down_rad_);
+        v->r_body_cam_ = cam.r_body_cam;
+        v->t_body_cam_ = cam.t_body_m;
+        SNOMOTE_INFO(kLog, "horizon over the terrain map %s: %dx%d posts every %.1f m",
+                     cfg.horizon.dem_path.c_str(), v->dem_->cols(), v->dem_->rows(),
+                     v->dem_->spacing());
+    }
     const slope::DenseParams dp = slope::denseParamsFromConfig(cfg);
     if (!v->dense_.init(w, h, dp)) {
         error = cfg.source_path + ": [slope] grid_spacing_px/neighbourhood_px do not fit a " +
@@ -92,12 +113,27 @@ void VisionStage::enhance() {
     if (new_frame_) enhancer_->apply(gray_);
 }
 
-void VisionStage::horizon() {
+void VisionStage::horizon(const slam::Pose* pose) {
     if (!new_frame_) return;
     // Camera pitch up = -(mount tilt down + chassis nose-down pitch); its roll is the chassis'.
     const vision::HorizonLine predicted = vision::predictHorizonFlatGround(
         -(tilt_down_rad_ + pitch_rad_), roll_deg_ * kDegToRad, fx_, fy_, cx_, cy_);
-    horizon_->detect(gray_, predicted);
+    bool over_terrain = false;
+    if (terrain_ && pose != nullptr) {
+        const Eigen::Matrix3d r_wb = pose->orientation.normalized().toRotationMatrix();
+        const Eigen::Matrix3d r_wc = r_wb * r_body_cam_;
+        const Eigen::Vector3d c = pose->position_m + r_wb * t_body_cam_;
+        const cv::Matx33d r(r_wc(0, 0), r_wc(0, 1), r_wc(0, 2), r_wc(1, 0), r_wc(1, 1), r_wc(1, 2),
+                            r_wc(2, 0), r_wc(2, 1), r_wc(2, 2));
+        over_terrain = terrain_->predict(r, cv::Vec3d(c.x(), c.y(), c.z()), fx_, fy_, cx_, cy_,
+                                         terrain_rows_);
+    }
+    if (over_terrain) {
+        horizon_->detectOverTerrain(gray_, predicted, terrain_rows_);
+        ++terrain_frames_;
+    } else {
+        horizon_->detect(gray_, predicted);
+    }
     if (horizon_->result().fallback) ++fallbacks_;
 }
 

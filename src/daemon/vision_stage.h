@@ -27,6 +27,7 @@
 #include "snomote/slam/types.h"
 #include "snomote/slope/slope_map.h"
 #include "snomote/vision/horizon.h"
+#include "snomote/vision/terrain_horizon.h"
 
 namespace snomote::hal {
 class Camera;
@@ -62,7 +63,14 @@ public:
     bool capture(int64_t now_ns, double roll_rad, double pitch_rad);
     void enhance();
     // The horizon predicted over flat ground from the attitude and the mount's tilt, then found.
-    void horizon();
+    // With an elevation model (horizon.dem_path) and `pose` (the localizer's body pose in the
+    // base camp's ENU frame, body x forward, y left, z up), eq. 16 also weighs the distance to
+    // the horizon predicted over the terrain map from that pose and the camera mount ([slam]
+    // camera_*); without a pose, or where the prediction fails, the flat ground alone.
+    void horizon(const slam::Pose* pose = nullptr);
+    // Whether an elevation model was loaded (horizon.dem_path), and the frames that used it.
+    bool hasTerrainMap() const { return terrain_ != nullptr; }
+    uint64_t terrainFrames() const { return terrain_frames_; }
     void slope();
     void features();
     void applyReload(const core::Config& cfg);
@@ -117,6 +125,13 @@ private:
     int64_t processed_ns_ = 0;
     uint64_t frames_ = 0;
     uint64_t fallbacks_ = 0;
+    // Eq. 16 over the terrain map (horizon.dem_path); null = off.
+    std::unique_ptr<vision::ElevationGrid> dem_;
+    std::unique_ptr<vision::TerrainHorizonPredictor> terrain_;
+    std::vector<float> terrain_rows_;
+    Eigen::Matrix3d r_body_cam_ = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t_body_cam_ = Eigen::Vector3d::Zero();
+    uint64_t terrain_frames_ = 0;
 };
 
 }  // namespace snomote::daemon

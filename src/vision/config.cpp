@@ -61,6 +61,8 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.dem_sigma_frac = h.dem_sigma_frac;
     p.dem_sigma_below_frac = h.dem_sigma_below_frac;
     p.dem_weight = h.dem_weight;
+    p.dem_follow_extension = h.dem_follow_extension;
+    p.dem_band_frac = h.dem_band_frac;
     return p;
 }
 

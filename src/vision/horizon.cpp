@@ -90,7 +90,8 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     rdp_stack_.reserve(area);
     const auto max_seg = static_cast<size_t>(std::max(1, params.max_segments));
     segments_.reserve(max_seg);
-    path_.reserve(std::max(2 * max_seg, static_cast<size_t>(work_size_.width)) + 8);
+    // The segments' end points, or a guided extension's point every 4 columns (ExtendParams).
+    path_.reserve(2 * max_seg + static_cast<size_t>(work_size_.width) + 8);
     params_.path.max_step_px =
         std::max(1, static_cast<int>(std::ceil(params.max_segment_slope - 1e-9)));
     if (params_.path_extension) path_dp_ = std::make_unique<HorizonPath>(work_size_);
@@ -197,9 +198,11 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
         return true;
     }
     scorer_->setFrame(blurred_, q_s, params_.cues);
+    params_.extend.guide_rows = nullptr;
     if (terrain_rows != nullptr) {
         workTerrainRows(*terrain_rows);
         scorer_->setPredictedRows(terrain_work_.data());
+        if (params_.dem_follow_extension) params_.extend.guide_rows = terrain_work_.data();
     }
     scorer_->setRegionModels(hist);
     scorer_->setEdges(edges_);
@@ -225,6 +228,14 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
         extend(rerank(seed));
         climb();
         fillRows(path_);
+        if (terrain_rows != nullptr && params_.dem_band_frac > 0.0) {
+            const auto band = static_cast<float>(params_.dem_band_frac * size_.height);
+            for (int x = 0; x < size_.width; ++x) {
+                const float t = (*terrain_rows)[static_cast<size_t>(x)];
+                float& r = result_.rows[static_cast<size_t>(x)];
+                r = std::clamp(r, t - band, t + band);
+            }
+        }
     }
     fillMask();
     updatePrior(accepted, best, pred_work);

@@ -632,6 +632,14 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
     float slope = std::clamp(cands[static_cast<size_t>(seed)].slope(), -max_slope, max_slope);
     int joined = 0;
     constexpr float kOverlapPx = 1.0F;
+    const float* guide = p.guide_rows;
+    auto guideAt = [&](float x) {
+        return guide[std::clamp(static_cast<int>(std::lround(x)), 0, width - 1)];
+    };
+    // The trajectory's row at column x from the current end point.
+    auto traj = [&](float x) {
+        return guide != nullptr ? pos.y + guideAt(x) - guideAt(pos.x) : pos.y + slope * (x - pos.x);
+    };
     while ((edge_x - pos.x) * static_cast<float>(dir) > 0.5F) {
         int best = -1;
         float best_cost = 0.0F;
@@ -643,12 +651,11 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
             // Only candidates ahead of the current end point.
             if ((near.x - pos.x) * static_cast<float>(dir) < -kOverlapPx) continue;
             if ((far.x - pos.x) * static_cast<float>(dir) < 1.0F) continue;
-            const float traj_y = pos.y + slope * (near.x - pos.x);
+            const float traj_y = traj(near.x);
             const float conn = std::hypot(near.x - pos.x, near.y - pos.y);
             // How far the path would leave the trajectory: at the link and at the candidate's
             // far end (a candidate bending away from the trajectory redirects the horizon).
-            const float jump = std::abs(near.y - traj_y) +
-                               std::abs(far.y - (pos.y + slope * (far.x - pos.x)));
+            const float jump = std::abs(near.y - traj_y) + std::abs(far.y - traj(far.x));
             // Connecting: the unsupported link plus its deviation from the trajectory, plus
             // the candidate's own course, which counts as supported only in proportion to its
             // weight relative to the seed's, minus that relative weight. A weak candidate thus
@@ -660,8 +667,10 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
                     inv_w -
                 static_cast<float>(p.support_gain) * rel;
             // Extending the trajectory, unsupported, to the candidate's far end point.
-            const float cost_extend =
-                std::abs(far.x - pos.x) * std::sqrt(1.0F + slope * slope) * inv_w;
+            const float ts = guide != nullptr && std::abs(far.x - pos.x) > 1e-3F
+                                 ? (traj(far.x) - pos.y) / (far.x - pos.x)
+                                 : slope;
+            const float cost_extend = std::abs(far.x - pos.x) * std::sqrt(1.0F + ts * ts) * inv_w;
             if (cost_connect >= cost_extend) continue;
             if (best < 0 || cost_connect < best_cost) {
                 best = static_cast<int>(i);
@@ -669,7 +678,14 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
             }
         }
         if (best < 0) {
-            path.emplace_back(edge_x, pos.y + slope * (edge_x - pos.x));
+            if (guide != nullptr) {
+                // Along the prediction's course, every 4 columns, to the image edge.
+                constexpr float kStepPx = 4.0F;
+                for (float x = pos.x + kStepPx * static_cast<float>(dir);
+                     (edge_x - x) * static_cast<float>(dir) > 0.5F; x += kStepPx * static_cast<float>(dir))
+                    path.emplace_back(x, traj(x));
+            }
+            path.emplace_back(edge_x, traj(edge_x));
             break;
         }
         const Segment& c = cands[static_cast<size_t>(best)];

@@ -60,7 +60,9 @@ struct Frame {
     fs::path mask;
 };
 
-const char* const kMethods[] = {"HL", "AHT", "AHT-S", "RG"};
+// PRED: the predicted horizon alone (over the --dem-* terrain map where given, else the
+// flat-ground line) as the ground mask: what eq. 16's prediction is worth without the image.
+const char* const kMethods[] = {"HL", "AHT", "AHT-S", "RG", "PRED"};
 
 bool isDataset(const fs::path& dir) {
     std::error_code ec;
@@ -119,7 +121,9 @@ struct Segmenters {
     cv::Size size;
     std::unique_ptr<vision::HorizonDetector> hl;
     std::unique_ptr<vision::GroundBaselines> base;
+    cv::Mat pred_mask;  // PRED
 };
+
 
 bool parseMethods(const std::string& list, std::vector<std::string>& out) {
     std::stringstream ss(list);
@@ -127,7 +131,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out) {
     while (std::getline(ss, m, ',')) {
         if (std::find_if(std::begin(kMethods), std::end(kMethods),
                          [&](const char* k) { return m == k; }) == std::end(kMethods)) {
-            std::fprintf(stderr, "horizon: unknown method '%s' (HL, AHT, AHT-S, RG)\n", m.c_str());
+            std::fprintf(stderr, "horizon: unknown method '%s' (HL, AHT, AHT-S, RG, PRED)\n", m.c_str());
             return false;
         }
         out.push_back(m);
@@ -156,8 +160,10 @@ void writeOverlay(const fs::path& dir, const std::string& name, const cv::Mat& g
 
 // The gray image with the true sky/land boundary (green), HL's horizon (red) and HL's
 // candidate segments (yellow, brighter = heavier), to see which edge HL followed and why.
+// `terrain_rows`: the terrain-predicted horizon (--dem-*), drawn in blue, or null.
 void writeLines(const fs::path& dir, const std::string& name, const cv::Mat& gray,
-                const cv::Mat& truth, const vision::HorizonDetector& hl) {
+                const cv::Mat& truth, const vision::HorizonDetector& hl,
+                const std::vector<float>* terrain_rows) {
     cv::Mat bgr;
     cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
     const std::vector<vision::Segment>& cands = hl.candidates();
@@ -175,6 +181,10 @@ void writeLines(const fs::path& dir, const std::string& name, const cv::Mat& gra
         for (int y = 1; y < gray.rows; ++y)
             if (truth.at<uint8_t>(y, x) != truth.at<uint8_t>(y - 1, x))
                 bgr.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 200, 0);
+        if (terrain_rows != nullptr) {
+            const int t = cvRound((*terrain_rows)[static_cast<size_t>(x)]);
+            if (t >= 0 && t < gray.rows) bgr.at<cv::Vec3b>(t, x) = cv::Vec3b(255, 80, 0);
+        }
         const int r = cvRound(hl.result().rows[static_cast<size_t>(x)]);
         if (r >= 0 && r < gray.rows) bgr.at<cv::Vec3b>(r, x) = cv::Vec3b(0, 0, 255);
     }
@@ -341,9 +351,23 @@ class SimSource : public FrameSource {
     struct PoseError {
         double east_m, north_m, yaw_rad;
     };
+    // The simulated terrain inside its grid; beyond it the renderer's plain, at the height of
+    // the border where a ray from the grid's centre leaves it (the renderer continues each ray
+    // at the height of its own exit point; clamping to the nearest border instead would carry
+    // a high border, e.g. mountain-edge's, sideways as a ridge the renderer does not draw).
+    double plainHeight(double e, double n) const {
+        const sim::Terrain& t = world_->terrain();
+        const double ce = 0.5 * (t.minEast() + t.maxEast()), cn = 0.5 * (t.minNorth() + t.maxNorth());
+        double k = 1.0;
+        const double de = e - ce, dn = n - cn;
+        if (e > t.maxEast()) k = std::min(k, (t.maxEast() - ce) / de);
+        if (e < t.minEast()) k = std::min(k, (t.minEast() - ce) / de);
+        if (n > t.maxNorth()) k = std::min(k, (t.maxNorth() - cn) / dn);
+        if (n < t.minNorth()) k = std::min(k, (t.minNorth() - cn) / dn);
+        return t.height(ce + k * de, cn + k * dn);
+    }
     bool makeDem(const std::string& scenario, const DemOptions& dem, const core::Config& cfg,
                  const core::Config& run_cfg, std::string& err) {
-        const sim::Terrain& t = world_->terrain();
         const sim::Renderer& r = world_->renderer();
         const double ring_m = sim::Renderer::mountainRingDistanceM();
         const double half = ring_m + 400.0, s = dem.spacing_m;
@@ -356,7 +380,7 @@ class SimSource : public FrameSource {
                 const double e = -half + i * s, no = -half + j * s;
                 double z = 0.0;
                 for (int a = -1; a <= 1; ++a)
-                    for (int b = -1; b <= 1; ++b) z += t.height(e + a * s / 3.0, no + b * s / 3.0);
+                    for (int b = -1; b <= 1; ++b) z += plainHeight(e + a * s / 3.0, no + b * s / 3.0);
                 z /= 9.0;
                 // The ring: a ridge 600 m wide with its crest at ring_m from the base camp.
                 const double rad = std::hypot(e, no);
@@ -666,6 +690,16 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
     }
 }
 
+// PRED's mask: ground = pixel centre below the predicted row (HorizonDetector's convention).
+void predictionMask(const Labelled& f, cv::Mat& mask) {
+    mask.create(f.gray.size(), CV_8UC1);
+    for (int x = 0; x < mask.cols; ++x) {
+        const double r = f.has_terrain ? static_cast<double>(f.terrain_rows[static_cast<size_t>(x)])
+                                       : f.predicted.rowAt(x);
+        for (int y = 0; y < mask.rows; ++y) mask.at<uint8_t>(y, x) = y > r ? 255 : 0;
+    }
+}
+
 int runDataset(const std::string& dataset, FrameSource& source,
                const std::vector<std::string>& methods, const std::string& dump_dir,
                const core::Config& cfg, bool per_frame, std::FILE* cand_out, bool heading_known) {
@@ -698,6 +732,9 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 else
                     seg.hl->detect(f.gray, f.predicted, heading_known ? f.prior_shift_x_px : 0.0);
                 pred = &seg.hl->result().ground_mask;
+            } else if (m == "PRED") {
+                predictionMask(f, seg.pred_mask);
+                pred = &seg.pred_mask;
             } else if (m == "AHT") {
                 seg.base->aht(f.gray);
                 pred = &seg.base->mask();
@@ -784,7 +821,8 @@ int runDataset(const std::string& dataset, FrameSource& source,
                 writeCandidates(cand_out, dataset, f.name, s.errors.back(), f.truth, *seg.hl);
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
-                writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl);
+                writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl,
+                           f.has_terrain ? &f.terrain_rows : nullptr);
             }
         }
     }

@@ -92,9 +92,15 @@ struct HorizonParams {
     // the terrain-predicted rows has sigma dem_sigma_frac of the height above them and
     // dem_sigma_below_frac (0 = the same) below; W_dist = (1 - dem_weight) x the flat-ground
     // kernel + dem_weight x the terrain kernel. Unused by detect().
-    double dem_sigma_frac = 0.05;
+    double dem_sigma_frac = 0.02;
     double dem_sigma_below_frac = 0.0;
     double dem_weight = 1.0;
+    // Over the terrain map, the greedy extension follows the prediction's course
+    // (ExtendParams::guide_rows; not in the thesis).
+    bool dem_follow_extension = true;
+    // Over the terrain map, the found rows are clamped to the terrain-predicted rows +- this
+    // fraction of the height, column by column (0 = off; not in the thesis).
+    double dem_band_frac = 0.0;
 };
 
 // The [horizon] section of the configuration.

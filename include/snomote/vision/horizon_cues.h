@@ -204,6 +204,12 @@ struct ExtendParams {
     double jump_penalty = 2.0;  // cost per pixel of vertical deviation from the trajectory
     double support_gain = 1.0;  // how much a candidate's (relative) weight lowers its cost
     double max_slope = 1.6;     // |dy/dx| allowed for an inferred extension
+    // Over the terrain map (not in the thesis): the predicted horizon's rows, one per column
+    // (working pixels), or null. Where set, the trajectory the search compares against and
+    // extends along is the prediction's course shifted to the current end point, instead of
+    // the straight continuation of the last segment; the path then needs capacity for
+    // width / 4 more points per side.
+    const float* guide_rows = nullptr;
 };
 
 // The greedy search of 3.1.4: starting from the end points of candidates[seed], repeatedly

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -251,6 +254,68 @@ TEST(VisionStage, FindsTheLocalizersCornersOnThePyramidLevelInFramePixels) {
         }
         EXPECT_GT(near, corners.size() / 2);
     }
+}
+
+// horizon.dem_path: the camera 0.5 m above a plain 10 m below it that ends 60 m ahead (a
+// plateau's rim): its horizon lies 49 rows below the flat-ground prediction, where a dark cloud
+// bank's edge is. From the localizer's pose the terrain map's prediction finds the rim.
+TEST(VisionStage, WeighsTheHorizonOverTheTerrainMapFromThePose) {
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() /
+        ("snomote_vision_dem_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+    std::filesystem::create_directories(dir);
+    const std::string path = (dir / "dem.asc").string();
+    {
+        std::FILE* f = std::fopen(path.c_str(), "w");
+        ASSERT_NE(f, nullptr);
+        std::fprintf(f, "ncols 25\nnrows 25\nxllcenter -60\nyllcenter -60\ncellsize 5\n");
+        for (int r = 0; r < 25; ++r)
+            for (int c = 0; c < 25; ++c) std::fprintf(f, c < 24 ? "1790 " : "1790\n");
+        std::fclose(f);
+    }
+    core::Config cfg = smallCameraConfig();
+    cfg.horizon.dem_path = path;
+    cfg.horizon.dem_origin_height_m = 1800.0;  // the grid's height of the base camp
+    // The rim's row: the point (60, 0, -10.5) m from the camera, tilted down by 8 deg.
+    const double t = 8.0 * kPi / 180.0;
+    const double rim_row = 119.5 + 280.0 * (-60.0 * std::sin(t) + 10.5 * std::cos(t)) /
+                                       (60.0 * std::cos(t) + 10.5 * std::sin(t));
+    ASSERT_NEAR(rim_row, 128.9, 0.1);
+    cv::Mat scene = rippleScene(cv::Size(320, 240), static_cast<int>(std::lround(rim_row)), 10.0);
+    cv::RNG rng(3);
+    for (int y = 0; y < 70; ++y)
+        for (int x = 0; x < scene.cols; ++x)
+            scene.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
+    ScriptedCamera cam;
+    std::string error;
+    auto v = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(v) << error;
+    EXPECT_TRUE(v->hasTerrainMap());
+    auto median = [](std::vector<float> rows) {
+        std::nth_element(rows.begin(), rows.begin() + rows.size() / 2, rows.end());
+        return static_cast<double>(rows[rows.size() / 2]);
+    };
+    // No pose yet (the localizer not initialised): the flat ground alone finds the cloud edge.
+    cam.frames_.push_back(scene);
+    ASSERT_TRUE(v->capture(0, 0.0, 0.0));
+    v->horizon();
+    EXPECT_NEAR(median(v->horizonResult().rows), 70.0, 4.0);
+    EXPECT_EQ(v->terrainFrames(), 0u);
+    // From the pose (body at the base camp, facing east): the rim.
+    cam.frames_.push_back(scene);
+    ASSERT_TRUE(v->capture(1, 0.0, 0.0));
+    slam::Pose pose;
+    v->horizon(&pose);
+    EXPECT_EQ(v->terrainFrames(), 1u);
+    EXPECT_FALSE(v->horizonResult().fallback);
+    EXPECT_NEAR(median(v->horizonResult().rows), rim_row, 3.0);
+
+    // A missing or broken grid stops the start with the key and the reason.
+    cfg.horizon.dem_path = (dir / "missing.asc").string();
+    EXPECT_FALSE(daemon::VisionStage::create(cfg, &cam, error));
+    EXPECT_NE(error.find("horizon.dem_path"), std::string::npos) << error;
+    EXPECT_NE(error.find("cannot open"), std::string::npos) << error;
+    std::filesystem::remove_all(dir);
 }
 
 TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {

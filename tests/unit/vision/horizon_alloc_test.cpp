@@ -3,6 +3,7 @@
 // every malloc-family call, OpenCV's included).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include <opencv2/core.hpp>
@@ -10,6 +11,7 @@
 
 #include "snomote/vision/enhance.h"
 #include "snomote/vision/horizon.h"
+#include "snomote/vision/terrain_horizon.h"
 #include "support/alloc_counter.h"
 #include "synthetic.h"
 
@@ -58,6 +60,32 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
                     size.width, size.height, static_cast<unsigned long long>(n),
                     snomote::test::countsMalloc() ? "counted" : "not counted");
     }
+}
+
+// Eq. 16 over the terrain map: the prediction from the elevation grid and HL over it.
+TEST_F(AllocTest, TerrainPredictionAndHorizonOverItAllocateNothingPerFrame) {
+    const cv::Size size(640, 480);
+    cv::Mat h(201, 201, CV_32FC1);
+    for (int j = 0; j < h.rows; ++j)
+        for (int i = 0; i < h.cols; ++i)
+            h.at<float>(j, i) = static_cast<float>(20.0 * std::sin(0.05 * i) * std::cos(0.07 * j));
+    const ElevationGrid grid(h, -3000.0, -3000.0, 30.0);
+    TerrainHorizonPredictor pred(grid, TerrainHorizonParams{}, size);
+    HorizonDetector det(HorizonParams{}, size);
+    std::vector<float> rows(static_cast<size_t>(size.width));
+    const cv::Mat a = test::scene(
+        size, [&](double x) { return 0.42 * size.height + 0.1 * x; }, 200, 2, 120, 8, 1);
+    const cv::Mat white(size, CV_8UC1, cv::Scalar(214));
+    const cv::Matx33d r(1, 0, 0, 0, 0, 1, 0, -1, 0);  // level, looking north
+    const HorizonLine flat{0.5 * size.height, 0.0};
+    ASSERT_TRUE(pred.predict(r, cv::Vec3d(0, 0, 25), 500, 500, 319.5, 239.5, rows));
+    det.detectOverTerrain(a, flat, rows);
+    det.detectOverTerrain(white, flat, rows);
+    snomote::test::AllocCounter counter;
+    ASSERT_TRUE(pred.predict(r, cv::Vec3d(10, -5, 24), 500, 500, 319.5, 239.5, rows));
+    ASSERT_TRUE(det.detectOverTerrain(a, flat, rows));
+    ASSERT_TRUE(det.detectOverTerrain(white, flat, rows));
+    EXPECT_EQ(counter.count(), 0u) << "largest " << counter.largest() << " bytes";
 }
 
 TEST_F(AllocTest, EnhancerAllocatesOnlyInsideOpenCv) {

@@ -477,6 +477,33 @@ TEST(Extend, AWeakFarOffCandidateLosesToTheTrajectory) {
     EXPECT_NEAR(path.front().y, 40.0F, 1e-3);
 }
 
+TEST(Extend, OverTheTerrainMapTheTrajectoryFollowsThePrediction) {
+    // The prediction rises steeply right of x = 240 (a mountain face, steeper than any
+    // candidate may be); the seed lies 3 rows below it. Guided, the unsupported extension keeps
+    // the seed's offset from the prediction to both edges; unguided, it goes straight on.
+    std::vector<float> guide(320);
+    for (int x = 0; x < 320; ++x) guide[static_cast<size_t>(x)] = x < 240 ? 60.0F : 60.0F - 2.0F * static_cast<float>(x - 240);
+    const std::vector<Segment> c = {weighted(100, 63, 200, 63, 1.0F),
+                                    weighted(250, 110, 300, 110, 0.3F)};
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    ExtendParams p;
+    p.guide_rows = guide.data();
+    EXPECT_EQ(extendHorizon(c, 0, 320, p, path, used), 0) << "the level segment leaves the course";
+    EXPECT_FLOAT_EQ(path.front().x, 0.0F);
+    EXPECT_NEAR(path.front().y, 63.0F, 1e-4);
+    EXPECT_FLOAT_EQ(path.back().x, 319.0F);
+    EXPECT_NEAR(path.back().y, 63.0F - 2.0F * 79.0F, 1e-3);
+    std::vector<float> rows(320);
+    pathRows(path, rows);
+    for (int x = 200; x < 320; x += 7)
+        EXPECT_NEAR(rows[static_cast<size_t>(x)], guide[static_cast<size_t>(x)] + 3.0F, 4.5F) << x;
+    for (size_t i = 1; i < path.size(); ++i) EXPECT_GT(path[i].x, path[i - 1].x);
+    // Unguided: straight on at row 63, through the mountain face.
+    EXPECT_EQ(extendHorizon(c, 0, 320, ExtendParams{}, path, used), 0);
+    EXPECT_NEAR(path.back().y, 63.0F, 1e-4);
+}
+
 TEST(Extend, AStrongNearbyCandidateRedirectsThePath) {
     // The seed heads down; a strong level segment 6 px above its trajectory takes over.
     std::vector<Segment> c = {weighted(100, 50, 160, 62, 1.0F), weighted(170, 58, 300, 58, 0.9F)};

@@ -267,6 +267,25 @@ TEST(HorizonOverTerrain, TheTerrainPredictionPicksTheHorizonTheFlatOneMisses) {
     EXPECT_FALSE(det.detectOverTerrain(img, flat, std::vector<float>(10, 0.0F)));
 }
 
+TEST(HorizonOverTerrain, TheBandKeepsTheFoundHorizonNearThePrediction) {
+    // The horizon at row 130, the terrain prediction at 122 (sigma 0.05: still found): with
+    // dem_band_frac 0.02 (4.8 rows) the rows stop at 126.8; off, they follow the edge.
+    const cv::Size size(320, 240);
+    const cv::Mat img = test::scene(size, [](double) { return 130.0; }, 215, 2, 150, 8, 9);
+    const std::vector<float> terrain(static_cast<size_t>(size.width), 122.0F);
+    HorizonParams p;
+    p.dem_sigma_frac = 0.05;
+    HorizonDetector off(p, size);
+    ASSERT_TRUE(off.detectOverTerrain(img, HorizonLine{120.0, 0.0}, terrain));
+    EXPECT_FALSE(off.result().fallback);
+    EXPECT_NEAR(off.result().rows[160], 130.0, 1.5);
+    p.dem_band_frac = 0.02;
+    HorizonDetector on(p, size);
+    ASSERT_TRUE(on.detectOverTerrain(img, HorizonLine{120.0, 0.0}, terrain));
+    for (const float r : on.result().rows) EXPECT_LE(r, 122.0F + 4.8F + 1e-4F);
+    EXPECT_NEAR(on.result().rows[160], 126.8, 1e-3);
+}
+
 TEST(HorizonOverTerrain, AWhiteoutFallsBackToTheTerrainPrediction) {
     const cv::Size size(320, 240);
     const cv::Mat img = test::scene(size, [](double) { return -1.0; }, 215, 2, 215, 2, 13);
