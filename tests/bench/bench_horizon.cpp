@@ -227,6 +227,7 @@ struct DemOptions {
     double noise_m = 2.0;
     double yaw_err_deg = 0.0;
     double pos_err_m = 2.0;
+    double min_range_m = 2.0;  // the predictor's march starts here (TerrainHorizonParams)
 };
 
 
@@ -401,8 +402,10 @@ class SimSource : public FrameSource {
         const bool ok = vision::ElevationGrid::loadAsciiGrid(path, 0.0, dem_, err);
         fs::remove(path);
         if (!ok) return false;
+        vision::TerrainHorizonParams tp = vision::terrainHorizonParamsFromConfig(run_cfg);
+        tp.min_range_m = dem.min_range_m;
         predictor_ = std::make_unique<vision::TerrainHorizonPredictor>(
-            dem_, vision::terrainHorizonParamsFromConfig(run_cfg),
+            dem_, tp,
             cv::Size(world_->intrinsics().width, world_->intrinsics().height));
         std::mt19937_64 prng(static_cast<uint64_t>(cfg.sim.seed) * 0x9E3779B97F4A7C15ULL + 17u);
         std::normal_distribution<double> pos(0.0, dem.pos_err_m);
@@ -976,10 +979,11 @@ int benchHorizon(const Args& args) {
     if (!optionDouble(args, "--dem-spacing", 0.0, dem.spacing_m) ||
         !optionDouble(args, "--dem-noise", 2.0, dem.noise_m) ||
         !optionDouble(args, "--dem-yaw-err", 0.0, dem.yaw_err_deg) ||
-        !optionDouble(args, "--dem-pos-err", 2.0, dem.pos_err_m))
+        !optionDouble(args, "--dem-pos-err", 2.0, dem.pos_err_m) ||
+        !optionDouble(args, "--dem-min-range", 2.0, dem.min_range_m))
         return 2;
     if (dem.spacing_m < 0.0 || (dem.spacing_m > 0.0 && dem.spacing_m < 1.0) || dem.noise_m < 0.0 ||
-        dem.pos_err_m < 0.0 || (dem.spacing_m > 0.0 && sequence)) {
+        dem.pos_err_m < 0.0 || dem.min_range_m <= 0.0 || (dem.spacing_m > 0.0 && sequence)) {
         std::fprintf(stderr, "horizon: --dem-spacing is 0 (off) or >= 1 m, not with --sequence; "
                              "--dem-noise and --dem-pos-err >= 0\n");
         return 2;
