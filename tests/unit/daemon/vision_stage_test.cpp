@@ -257,8 +257,9 @@ TEST(VisionStage, FindsTheLocalizersCornersOnThePyramidLevelInFramePixels) {
 }
 
 // horizon.dem_path: the camera 0.5 m above a plain 10 m below it that ends 60 m ahead (a
-// plateau's rim): its horizon lies 49 rows below the flat-ground prediction, where a dark cloud
-// bank's edge is. From the localizer's pose the terrain map's prediction finds the rim.
+// plateau's rim): its horizon lies 49 rows below the flat-ground prediction, and a dark cloud
+// bank's edge 10 rows above it. From the localizer's pose the terrain map's prediction finds
+// the rim; without a pose the flat ground's eq. 16 prefers the cloud edge.
 TEST(VisionStage, WeighsTheHorizonOverTheTerrainMapFromThePose) {
     const std::filesystem::path dir =
         std::filesystem::temp_directory_path() /
@@ -281,11 +282,16 @@ TEST(VisionStage, WeighsTheHorizonOverTheTerrainMapFromThePose) {
     const double rim_row = 119.5 + 280.0 * (-60.0 * std::sin(t) + 10.5 * std::cos(t)) /
                                        (60.0 * std::cos(t) + 10.5 * std::sin(t));
     ASSERT_NEAR(rim_row, 128.9, 0.1);
-    cv::Mat scene = rippleScene(cv::Size(320, 240), static_cast<int>(std::lround(rim_row)), 10.0);
+    // Overcast sky (215) over snow (150) below the rim, a dark cloud bank (70) above row 70.
+    cv::Mat scene(cv::Size(320, 240), CV_8UC1);
     cv::RNG rng(3);
-    for (int y = 0; y < 70; ++y)
-        for (int x = 0; x < scene.cols; ++x)
-            scene.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(70 + rng.gaussian(4));
+    for (int y = 0; y < scene.rows; ++y)
+        for (int x = 0; x < scene.cols; ++x) {
+            const double v = y > rim_row ? 150.0 + rng.gaussian(8.0)
+                             : y < 70    ? 70.0 + rng.gaussian(4.0)
+                                         : 215.0 + rng.gaussian(2.0);
+            scene.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(v);
+        }
     ScriptedCamera cam;
     std::string error;
     auto v = daemon::VisionStage::create(cfg, &cam, error);
