@@ -2,7 +2,7 @@
 # (../shared/BENCH.md).
 add_executable(snomote-bench main.cpp json.cpp bench_scheduler.cpp bench_nmea.cpp
                bench_horizon.cpp bench_render.cpp bench_slope.cpp bench_control.cpp
-               bench_slam.cpp bench_mission.cpp bench_features.cpp)
+               bench_slam.cpp bench_mission.cpp bench_features.cpp set_options.cpp)
 target_include_directories(snomote-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(snomote-bench PRIVATE snomote::core snomote::gps snomote::vision snomote::sim
                       snomote::slope snomote::control snomote::slam snomote::features

@@ -6,9 +6,18 @@
 #include <string>
 #include <vector>
 
+namespace snomote::core {
+struct Config;
+}
+
 namespace snomote::bench {
 
 using Args = std::vector<std::string>;
+
+// Every `--set section.key=value` of args over `cfg` (repeatable; the other keys of `cfg`
+// stay): the values are checked by the config parser, then only the named keys are copied.
+// False, with a message prefixed by `bench` on stderr, on a malformed or invalid one.
+bool applySetOptions(const Args& args, const char* bench, core::Config& cfg);
 
 int benchScheduler(const Args& args);
 int benchMission(const Args& args);

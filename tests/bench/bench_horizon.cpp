@@ -771,28 +771,7 @@ int benchHorizon(const Args& args) {
     // --set section.key=value overrides a config default, for exploring parameters; the
     // figures of record use the defaults.
     core::Config cfg;
-    std::map<std::string, std::string> by_section;
-    for (size_t i = 0; i + 1 < args.size(); ++i) {
-        if (args[i] != "--set") continue;
-        const std::string& kv = args[i + 1];
-        const size_t dot = kv.find('.');
-        const size_t eq = kv.find('=');
-        if (dot == std::string::npos || eq == std::string::npos || dot > eq) {
-            std::fprintf(stderr, "horizon: --set wants section.key=value, got '%s'\n", kv.c_str());
-            return 2;
-        }
-        by_section[kv.substr(0, dot)] += kv.substr(dot + 1) + "\n";
-    }
-    std::string overrides;
-    for (const auto& [section, lines] : by_section) overrides += "[" + section + "]\n" + lines;
-    if (!overrides.empty()) {
-        core::ConfigError err;
-        if (!core::parseConfig(overrides, "--set", cfg, err)) {
-            std::fprintf(stderr, "horizon: %s\n", err.message.c_str());
-            return 2;
-        }
-        std::fprintf(stderr, "horizon: overrides:\n%s", overrides.c_str());
-    }
+    if (!applySetOptions(args, "horizon", cfg)) return 2;
     const bool per_frame = hasFlag(args, "--per-frame");
     std::string cand_path;
     if (!optionString(args, "--candidates", "", cand_path)) return 2;

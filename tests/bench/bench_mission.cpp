@@ -1,4 +1,5 @@
-// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]: the whole
+// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]
+// [--set section.key=value]: the whole
 // daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
 // mission and science log).
 //
@@ -27,6 +28,7 @@
 #include "snomote/core/config.h"
 #include "snomote/core/log.h"
 #include "snomote/sim/world.h"
+#include "snomote/slam/types.h"
 
 namespace snomote::bench {
 namespace {
@@ -82,6 +84,8 @@ int benchMission(const Args& args) {
     cfg.sim = scen.sim;
     // The localizer with or without the camera path, for the same run.
     if (features != "config") cfg.features.enabled = features == "on";
+    // --set last: over config/sim.toml, the scenario's [sim] and --features.
+    if (!applySetOptions(args, "mission", cfg)) return 2;
     char tmpl[] = "/tmp/snomote-mission-XXXXXX";
     const char* dir = mkdtemp(tmpl);
     if (!dir) {
@@ -102,6 +106,7 @@ int benchMission(const Args& args) {
     double distance_m = 0.0, roll_sum = 0.0, roll_max = 0.0;
     uint64_t ticks = 0, err_n = 0;
     double err2_sum = 0.0;
+    uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
     double arrival_s = 0.0;
@@ -115,6 +120,12 @@ int benchMission(const Args& args) {
         if (d.estimatedPositionEnu(est)) {
             err2_sum += (est - p.position_enu).head<2>().squaredNorm();
             ++err_n;
+        }
+        slam::Health h;
+        d.localizerHealth(h);
+        if (h.frames != frames_seen) {
+            frames_seen = h.frames;
+            assoc_sum += static_cast<uint64_t>(h.associations);
         }
         const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
         roll_sum += roll;
@@ -143,6 +154,12 @@ int benchMission(const Args& args) {
         .add("samples", rows)
         .add("max_gap_s", max_gap_s)
         .add("log_dir", dir)
+        .add("slam_frames", frames_seen)
+        .add("associations_per_frame",
+             frames_seen ? static_cast<double>(assoc_sum) / static_cast<double>(frames_seen) : 0.0)
+        .add("sim_camera_rate_hz", cfg.sim.camera_rate_hz)
+        .add("pyramid_level", cfg.features.pyramid_level)
+        .add("max_descriptor_distance", cfg.slam.max_descriptor_distance)
         .print();
     return 0;
 }

@@ -56,6 +56,7 @@
 #include "snomote/sim/world.h"
 #include "snomote/slam/fast_slam.h"
 #include "snomote/vision/enhance.h"
+#include "snomote/vision/horizon.h"
 #include "snomote/weather/transfer.h"
 #include "vision_stage.h"  // attitudeFromAccel: the daemon's own conversion
 
@@ -230,8 +231,6 @@ int benchSlam(const Args& args) {
     bool diag_repeat = false, diag_repeat_same_pose = false;
     double diag_repeat_shift_px = 0.0;
     int diag_supersample = 1;
-    std::string overrides;
-    std::vector<std::string> override_keys;  // section.key of every --set
     double frame_cap = 0.0;  // FastSlamParams::max_frame_log_weight_drop; 0 = its default
     int legs = 5;            // waypoints driven to, of the 5 (fewer: a shorter run to iterate)
     double max_s = 2000.0;   // simulated seconds at most (a short run for callgrind)
@@ -241,6 +240,10 @@ int benchSlam(const Args& args) {
     // features::FeatureExtractor (OpenCV; the earlier rows of src/slam/README.md used "harris").
     std::string detector_name = "harris-brief";
     std::string diag_path;   // --diag FILE: one CSV row per frame (error time series)
+    // --mask terrain: the renderer's terrain mask (ground truth) limits the corners; --mask
+    // horizon: HL's ground mask as the daemon's VisionStage computes it (the [horizon] keys, the
+    // raw frame, the flat-ground horizon predicted from the accelerometer's held roll/pitch).
+    std::string mask_name = "terrain";
     for (size_t i = 0; i < args.size(); ++i) {
         const bool has = i + 1 < args.size();
         if (args[i] == "--scenario" && has) scenario = args[++i];
@@ -265,22 +268,8 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--seed" && has) seed = std::atol(args[++i].c_str());
         else if (args[i] == "--detector" && has) detector_name = args[++i];
         else if (args[i] == "--diag" && has) diag_path = args[++i];
-        else if (args[i] == "--set" && has) {
-            // section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
-            const std::string& kv = args[++i];
-            const size_t dot = kv.find('.'), eq = kv.find('=');
-            if (dot == std::string::npos || eq == std::string::npos || dot > eq) {
-                std::fprintf(stderr, "slam: --set wants section.key=value, got '%s'\n", kv.c_str());
-                return 2;
-            }
-            // One table per section (TOML forbids a second [slam] header).
-            const std::string section = kv.substr(0, dot);
-            const std::string header = "[" + section + "]\n";
-            const size_t at = overrides.find(header);
-            if (at == std::string::npos) overrides += header + kv.substr(dot + 1) + "\n";
-            else overrides.insert(at + header.size(), kv.substr(dot + 1) + "\n");
-            override_keys.push_back(section + "." + kv.substr(dot + 1, eq - dot - 1));
-        }
+        else if (args[i] == "--mask" && has) mask_name = args[++i];
+        else if (args[i] == "--set" && has) ++i;  // applySetOptions below
         else {
             std::fprintf(stderr, "slam: unknown option '%s'\n", args[i].c_str());
             return 2;
@@ -289,6 +278,10 @@ int benchSlam(const Args& args) {
     features::Detector detector = features::Detector::HarrisBrief;
     if (!features::detectorFromName(detector_name, detector) || !features::binaryDescriptor(detector)) {
         std::fprintf(stderr, "slam: unknown or non-binary detector '%s'\n", detector_name.c_str());
+        return 2;
+    }
+    if (mask_name != "terrain" && mask_name != "horizon") {
+        std::fprintf(stderr, "slam: --mask takes terrain or horizon, not '%s'\n", mask_name.c_str());
         return 2;
     }
     if (scenario != "rolling-hills") {
@@ -302,31 +295,8 @@ int benchSlam(const Args& args) {
         std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
         return 1;
     }
-    if (!overrides.empty()) {
-        // parseConfig starts from the defaults: check the overrides in a fresh Config, then
-        // copy only the named keys over the loaded file.
-        core::Config over;
-        if (!core::parseConfig(overrides, "--set", over, cerr)) {
-            std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
-            return 2;
-        }
-        for (const core::KeySpec& k : core::configSchema()) {
-            const std::string name = std::string(k.section) + "." + k.key;
-            if (std::find(override_keys.begin(), override_keys.end(), name) == override_keys.end())
-                continue;
-            void* to = k.field(cfg);
-            void* from = k.field(over);
-            switch (k.type) {
-                case core::KeyType::Bool: *static_cast<bool*>(to) = *static_cast<bool*>(from); break;
-                case core::KeyType::Int: *static_cast<int64_t*>(to) = *static_cast<int64_t*>(from); break;
-                case core::KeyType::Double: *static_cast<double*>(to) = *static_cast<double*>(from); break;
-                case core::KeyType::String:
-                    *static_cast<std::string*>(to) = *static_cast<std::string*>(from);
-                    break;
-            }
-            std::fprintf(stderr, "slam: --set %s.%s\n", k.section, k.key);
-        }
-    }
+    // --set section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
+    if (!applySetOptions(args, "slam", cfg)) return 2;
     if (seed >= 0) cfg.slam.seed = seed;
     if (width == 0) width = static_cast<int>(cfg.slam.camera_width_px);
     if (particles < 1 || particles > 2000 || legs < 1 || legs > 5 || !(frames_hz > 0.0) || width < 80 ||
@@ -374,6 +344,15 @@ int benchSlam(const Args& args) {
     RepeatStats repeat_stats, same_pose_stats;
     const int max_hamming = static_cast<int>(cfg.slam.max_descriptor_distance);
     const sim::CameraIntrinsics intrinsics = world->intrinsics();
+    // --mask horizon: the daemon's HL on the raw frame, told the accelerometer's attitude.
+    std::unique_ptr<vision::HorizonDetector> horizon;
+    if (mask_name == "horizon")
+        horizon = std::make_unique<vision::HorizonDetector>(vision::horizonParamsFromConfig(cfg), frame_size);
+    double held_roll = 0.0, held_pitch = 0.0;  // the last plausible accelerometer attitude
+    // HL's mask against the terrain mask: ground pixels that are not terrain (sky, mountains),
+    // terrain pixels HL missed, and the corners that lie off the terrain.
+    double hl_ground_px = 0.0, hl_false_px = 0.0, terrain_px = 0.0, hl_missed_px = 0.0;
+    long corners_off_terrain = 0;
     std::unique_ptr<sim::Renderer> hires;
     cv::Mat big, gray2;
     sim::CameraIntrinsics k_hi = intrinsics;
@@ -474,7 +453,7 @@ int benchSlam(const Args& args) {
         auto t0 = std::chrono::steady_clock::now();
         filter.predict(u, dt);
         const double now_s = steps * dt;
-        if (slam_params.attitude_sigma_rad > 0.0 && now_s >= next_accel_s) {
+        if ((slam_params.attitude_sigma_rad > 0.0 || horizon) && now_s >= next_accel_s) {
             // The daemon's sense(): ADC volts -> g -> roll/pitch (driving accelerations and
             // all), skipped like the daemon skips implausible readings.
             next_accel_s += accel_period_s;
@@ -483,7 +462,12 @@ int benchSlam(const Args& args) {
                 weather::accelG(world->adc(sim::AdcSignal::AccelY).volts(), transfer),
                 weather::accelG(world->adc(sim::AdcSignal::AccelZ).volts(), transfer)};
             double roll = 0.0, pitch = 0.0;
-            if (daemon::attitudeFromAccel(a, roll, pitch)) {
+            const bool plausible = daemon::attitudeFromAccel(a, roll, pitch);
+            if (plausible) {
+                held_roll = roll;
+                held_pitch = pitch;
+            }
+            if (plausible && slam_params.attitude_sigma_rad > 0.0) {
                 filter.observeAttitude(roll, pitch, slam_params.attitude_sigma_rad);
                 ++accel_updates;
                 last_accel_dr = wrapDeg(roll - world->pose().roll_rad);
@@ -499,14 +483,36 @@ int benchSlam(const Args& args) {
             if (hires) renderAt(truth.camera, world->framesDue(), gray);
             auto f0 = std::chrono::steady_clock::now();
             size_t n = 0;
+            const cv::Mat* mask = &truth.terrain_mask;
+            if (horizon) {
+                // VisionStage::horizon(): camera pitch up = -(mount tilt down + nose-down pitch).
+                const vision::HorizonLine predicted = vision::predictHorizonFlatGround(
+                    -(cfg.slam.camera_pitch_down_deg * kPi / 180.0 + held_pitch), held_roll,
+                    cfg.slam.camera_fx_px, cfg.slam.camera_fy_px, cfg.slam.camera_cx_px, cfg.slam.camera_cy_px);
+                horizon->detect(gray, predicted);
+                mask = &horizon->result().ground_mask;
+                for (int y = 0; y < mask->rows; ++y)
+                    for (int x = 0; x < mask->cols; ++x) {
+                        const bool g = mask->at<uint8_t>(y, x) != 0, on = truth.terrain_mask.at<uint8_t>(y, x) != 0;
+                        hl_ground_px += g ? 1.0 : 0.0;
+                        hl_false_px += g && !on ? 1.0 : 0.0;
+                        terrain_px += on ? 1.0 : 0.0;
+                        hl_missed_px += on && !g ? 1.0 : 0.0;
+                    }
+            }
             if (daemon_path) {
                 enhancer.apply(gray);
-                n = corners.extract(enhancer.output(), truth.terrain_mask, obs);
+                n = corners.extract(enhancer.output(), *mask, obs);
             } else {
                 extractor.enhance(gray, enhanced);
-                n = extractor.extract(enhanced, truth.terrain_mask, obs);
+                n = extractor.extract(enhanced, *mask, obs);
             }
             feat_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
+            for (size_t k = 0; k < n; ++k) {
+                const int col = std::clamp(static_cast<int>(std::lround(obs[k].u_px)), 0, truth.terrain_mask.cols - 1);
+                const int row = std::clamp(static_cast<int>(std::lround(obs[k].v_px)), 0, truth.terrain_mask.rows - 1);
+                if (truth.terrain_mask.at<uint8_t>(row, col) == 0) ++corners_off_terrain;
+            }
             if (diag_repeat) {
                 for (size_t k = 0; k < n; ++k) responses[k] = daemon_path ? corners.extractor().lastResponse(k) : 0.0f;
                 const std::span<const slam::Observation> now(obs.data(), n);
@@ -520,7 +526,7 @@ int benchSlam(const Args& args) {
                     cam2.r_world_cam = cam2.r_world_cam * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
                     renderAt(cam2, world->framesDue() + (1ull << 40), gray2);
                     enhancer.apply(gray2);
-                    const size_t n2 = corners.extract(enhancer.output(), truth.terrain_mask, obs2);
+                    const size_t n2 = corners.extract(enhancer.output(), *mask, obs2);
                     scoreRepeat(repeat_prev, intrinsics, cam2, truth.range_m,
                                 std::span<const slam::Observation>(obs2.data(), n2), max_hamming, same_pose_stats);
                 }
@@ -720,6 +726,12 @@ int benchSlam(const Args& args) {
         .add("detector", detector_name)
         .add("optimal_proposal", slam_params.optimal_proposal)
         .add("reached", wp >= wp_end);
+    if (horizon)
+        line.add("mask", mask_name)
+            .add("hl_false_ground_frac", hl_ground_px > 0.0 ? hl_false_px / hl_ground_px : 0.0)
+            .add("hl_missed_terrain_frac", terrain_px > 0.0 ? hl_missed_px / terrain_px : 0.0)
+            .add("corners_off_terrain_frac",
+                 feat_sum ? static_cast<double>(corners_off_terrain) / static_cast<double>(feat_sum) : 0.0);
     if (diag_repeat) repeat_stats.print(line, "diag_repeat");
     if (diag_repeat_same_pose) same_pose_stats.print(line, diag_repeat_shift_px != 0.0 ? "diag_shift" : "diag_same_pose");
     line.print();
