@@ -6,6 +6,7 @@
 
 #include "camera_source.h"
 #include "sim_hardware.h"
+#include "snomote/core/log.h"
 #include "snomote/drivers/iio_adc.h"
 #include "snomote/gps/termios_serial_port.h"
 #include "snomote/record/recorder.h"
@@ -128,6 +129,12 @@ bool worldSources(const core::Config& cfg, sim::World& world, SensorSources& out
                     "(the camera the vision stages expect)";
             return false;
         }
+        // The simulator renders at its own rate; the vision stages and the localizer run on
+        // every frame it renders, whatever the rover's camera.rate_hz says.
+        if (cfg.sim.camera_rate_hz != cfg.camera.rate_hz)
+            SNOMOTE_WARN("sources", "sim.camera_rate_hz = %.3g differs from camera.rate_hz = %.3g: the vision "
+                         "stages and the localizer run on the simulator's %.3g frames a second",
+                         cfg.sim.camera_rate_hz, cfg.camera.rate_hz, cfg.sim.camera_rate_hz);
         out.camera = std::make_unique<BorrowedCamera>(world.camera());
     } else if (cfg.camera.source != "none") {
         error = cfg.source_path + ": camera.source = \"" + cfg.camera.source +

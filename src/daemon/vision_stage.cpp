@@ -28,6 +28,17 @@ bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_
     return true;
 }
 
+void groundBelowHorizon(const vision::HorizonResult& horizon, double margin_px, cv::Mat& out) {
+    const cv::Mat& ground = horizon.ground_mask;
+    for (int y = 0; y < ground.rows; ++y) {
+        const uint8_t* g = ground.ptr<uint8_t>(y);
+        uint8_t* m = out.ptr<uint8_t>(y);
+        const auto row = static_cast<float>(y - margin_px);
+        for (int x = 0; x < ground.cols; ++x)
+            m[x] = g[x] != 0 && row > horizon.rows[static_cast<size_t>(x)] ? 255 : 0;
+    }
+}
+
 std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::Camera* camera,
                                                  std::string& error) {
     std::unique_ptr<VisionStage> v(new VisionStage());
@@ -57,6 +68,8 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
         v->corners_ = std::make_unique<features::LevelCornerExtractor>(
             cp, size, features::pyramidLevelFromConfig(cfg));
         v->observations_.resize(static_cast<size_t>(cp.capacity));
+        v->horizon_margin_px_ = cfg.features.horizon_margin_px;
+        if (v->horizon_margin_px_ > 0.0) v->corner_mask_ = cv::Mat(size, CV_8UC1, cv::Scalar(0));
     }
     return v;
 }
@@ -117,8 +130,14 @@ void VisionStage::features() {
     // On the enhanced frame (thesis 4.2.1: the raw snow gives few corners), below the horizon:
     // clouds and distant mountains would give landmarks the ground-plane initialisation
     // places wrongly.
-    corner_count_ = corners_->extract(enhancer_->output(), horizon_->result().ground_mask,
-                                      observations_);
+    // features.horizon_margin_px > 0: only that far under HL's horizon (HL's errors lie at
+    // the horizon: sky or mountains taken for ground).
+    const cv::Mat* mask = &horizon_->result().ground_mask;
+    if (horizon_margin_px_ > 0.0) {
+        groundBelowHorizon(horizon_->result(), horizon_margin_px_, corner_mask_);
+        mask = &corner_mask_;
+    }
+    corner_count_ = corners_->extract(enhancer_->output(), *mask, observations_);
 }
 
 std::span<const slam::Observation> VisionStage::newObservations() const {

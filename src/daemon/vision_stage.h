@@ -45,6 +45,11 @@ namespace snomote::daemon {
 // when the vector is too far from 1 g to be gravity (the rover is being shaken or it is wrong).
 bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_rad);
 
+// The localizer's corner mask from HL's result: ground pixels whose centre lies at least
+// `margin_px` (frame pixels) below the horizon row of their column (features.horizon_margin_px;
+// 0 = the ground mask itself). `out` must be allocated at the ground mask's size (CV_8UC1).
+void groundBelowHorizon(const vision::HorizonResult& horizon, double margin_px, cv::Mat& out);
+
 class VisionStage {
 public:
     // `camera` is borrowed and may be null (no camera: the stage does nothing). nullptr with
@@ -110,6 +115,8 @@ private:
     // On features.pyramid_level; null: features.enabled = false.
     std::unique_ptr<features::LevelCornerExtractor> corners_;
     std::vector<slam::Observation> observations_;
+    double horizon_margin_px_ = 0.0;  // features.horizon_margin_px
+    cv::Mat corner_mask_;             // HL's ground under the margin (allocated when > 0)
     size_t corner_count_ = 0;
     bool new_frame_ = false;
     double pitch_rad_ = 0.0;

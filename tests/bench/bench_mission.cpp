@@ -4,7 +4,8 @@
 // mission and science log).
 //
 // Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
-// config/scenarios/NAME.toml, writes the science log to a temporary directory, and runs the
+// config/scenarios/NAME.toml but keeps config/sim.toml's camera keys (sim.camera_*: the daemon's
+// camera, its 2 Hz included; --set sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a temporary directory, and runs the
 // daemon's loop tick by tick until the mission completes or --max-s simulated seconds pass.
 // Reports whether the goal was reached (mission state "arrived"), the time, the true path
 // length and the average |roll| from the simulator's ground truth, and the science log's
@@ -81,7 +82,23 @@ int benchMission(const Args& args) {
         std::fprintf(stderr, "mission: %s\n", err.message.c_str());
         return 2;
     }
+    // The scenario gives the world (terrain, appearance, base camp, goal, GPS); the camera
+    // stays config/sim.toml's, the daemon's. A scenario file names no camera key, so its
+    // [sim] holds the schema's camera defaults, among them sim.camera_rate_hz = 10 where the
+    // daemon's camera runs at 2 Hz (camera.rate_hz): before branch slam11 every mission ran
+    // the localizer on 10 frames a second, 5 times the daemon's (src/slam/README.md).
+    const core::Config daemon_cfg = cfg;
     cfg.sim = scen.sim;
+    cfg.sim.camera_width_px = daemon_cfg.sim.camera_width_px;
+    cfg.sim.camera_height_px = daemon_cfg.sim.camera_height_px;
+    cfg.sim.camera_fx_px = daemon_cfg.sim.camera_fx_px;
+    cfg.sim.camera_fy_px = daemon_cfg.sim.camera_fy_px;
+    cfg.sim.camera_cx_px = daemon_cfg.sim.camera_cx_px;
+    cfg.sim.camera_cy_px = daemon_cfg.sim.camera_cy_px;
+    cfg.sim.camera_height_m = daemon_cfg.sim.camera_height_m;
+    cfg.sim.camera_forward_m = daemon_cfg.sim.camera_forward_m;
+    cfg.sim.camera_tilt_deg = daemon_cfg.sim.camera_tilt_deg;
+    cfg.sim.camera_rate_hz = daemon_cfg.sim.camera_rate_hz;
     // The localizer with or without the camera path, for the same run.
     if (features != "config") cfg.features.enabled = features == "on";
     // --set last: over config/sim.toml, the scenario's [sim] and --features.

@@ -349,6 +349,7 @@ int benchSlam(const Args& args) {
     if (mask_name == "horizon")
         horizon = std::make_unique<vision::HorizonDetector>(vision::horizonParamsFromConfig(cfg), frame_size);
     double held_roll = 0.0, held_pitch = 0.0;  // the last plausible accelerometer attitude
+    cv::Mat margin_mask;  // features.horizon_margin_px > 0: HL's ground under the margin
     // HL's mask against the terrain mask: ground pixels that are not terrain (sky, mountains),
     // terrain pixels HL missed, and the corners that lie off the terrain.
     double hl_ground_px = 0.0, hl_false_px = 0.0, terrain_px = 0.0, hl_missed_px = 0.0;
@@ -491,6 +492,11 @@ int benchSlam(const Args& args) {
                     cfg.slam.camera_fx_px, cfg.slam.camera_fy_px, cfg.slam.camera_cx_px, cfg.slam.camera_cy_px);
                 horizon->detect(gray, predicted);
                 mask = &horizon->result().ground_mask;
+                if (cfg.features.horizon_margin_px > 0.0) {  // as VisionStage::features()
+                    margin_mask.create(frame_size, CV_8UC1);
+                    daemon::groundBelowHorizon(horizon->result(), cfg.features.horizon_margin_px, margin_mask);
+                    mask = &margin_mask;
+                }
                 for (int y = 0; y < mask->rows; ++y)
                     for (int x = 0; x < mask->cols; ++x) {
                         const bool g = mask->at<uint8_t>(y, x) != 0, on = truth.terrain_mask.at<uint8_t>(y, x) != 0;
@@ -728,6 +734,7 @@ int benchSlam(const Args& args) {
         .add("reached", wp >= wp_end);
     if (horizon)
         line.add("mask", mask_name)
+            .add("horizon_margin_px", cfg.features.horizon_margin_px)
             .add("hl_false_ground_frac", hl_ground_px > 0.0 ? hl_false_px / hl_ground_px : 0.0)
             .add("hl_missed_terrain_frac", terrain_px > 0.0 ? hl_missed_px / terrain_px : 0.0)
             .add("corners_off_terrain_frac",

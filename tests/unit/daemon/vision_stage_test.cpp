@@ -253,6 +253,57 @@ TEST(VisionStage, FindsTheLocalizersCornersOnThePyramidLevelInFramePixels) {
     }
 }
 
+// features.horizon_margin_px: the localizer's corners only that far under HL's horizon row;
+// off (0) they reach up to the horizon.
+TEST(VisionStage, KeepsTheLocalizersCornersTheMarginBelowTheHorizon) {
+    core::Config cfg = smallCameraConfig();
+    cfg.features.enabled = true;
+    const int horizon_row = 80;
+    const double margin_px = 30.0;
+    float top[2] = {0.0f, 0.0f};  // highest corner (smallest row), margin off / on
+    for (int on : {0, 1}) {
+        cfg.features.horizon_margin_px = on ? margin_px : 0.0;
+        ScriptedCamera cam;
+        std::string error;
+        auto v = daemon::VisionStage::create(cfg, &cam, error);
+        ASSERT_TRUE(v) << error;
+        cam.frames_.push_back(blobScene(cv::Size(320, 240), horizon_row));
+        ASSERT_TRUE(processFrame(*v));
+        const std::span<const slam::Observation> corners = v->newObservations();
+        ASSERT_GT(corners.size(), 40u) << "margin " << on;
+        const std::vector<float>& rows = v->horizonResult().rows;
+        top[on] = 1e9f;
+        for (const slam::Observation& o : corners) {
+            const float r = rows[static_cast<size_t>(std::lround(o.u_px))];
+            if (on) {
+                EXPECT_GE(static_cast<double>(o.v_px), static_cast<double>(r) + margin_px - 1.0) << o.u_px;
+            }
+            top[on] = std::min(top[on], o.v_px);
+        }
+    }
+    EXPECT_LT(top[0], horizon_row + 15.0f);  // without the margin corners near the horizon
+    EXPECT_GE(static_cast<double>(top[1]), horizon_row + margin_px - 3.0);
+}
+
+// The mask itself: HL's ground from margin_px under each column's horizon row.
+TEST(GroundBelowHorizon, CutsTheMarginUnderEachColumnsRow) {
+    vision::HorizonResult r;
+    r.ground_mask = cv::Mat(10, 3, CV_8UC1, cv::Scalar(0));
+    r.rows = {2.5f, -1.0f, 9.5f};
+    for (int x = 0; x < 3; ++x)
+        for (int y = 0; y < 10; ++y)
+            r.ground_mask.at<uint8_t>(y, x) = y > r.rows[static_cast<size_t>(x)] ? 255 : 0;
+    cv::Mat out(10, 3, CV_8UC1, cv::Scalar(7));
+    daemon::groundBelowHorizon(r, 0.0, out);
+    EXPECT_EQ(cv::countNonZero(out != r.ground_mask), 0);
+    daemon::groundBelowHorizon(r, 3.0, out);
+    for (int y = 0; y < 10; ++y) {
+        EXPECT_EQ(out.at<uint8_t>(y, 0), y >= 6 ? 255 : 0) << y;  // 2.5 + 3 < y
+        EXPECT_EQ(out.at<uint8_t>(y, 1), y >= 3 ? 255 : 0) << y;  // -1 + 3 < y
+        EXPECT_EQ(out.at<uint8_t>(y, 2), 0) << y;                  // no ground
+    }
+}
+
 TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {
     core::Config cfg = smallCameraConfig();
     cfg.slam.camera_width_px = 2;  // below what the config's ranges allow: the guard itself
