@@ -1,9 +1,11 @@
-// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]: the whole
+// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]
+// [--set section.key=value]: the whole
 // daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
 // mission and science log).
 //
 // Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
-// config/scenarios/NAME.toml, writes the science log to a temporary directory, and runs the
+// config/scenarios/NAME.toml but keeps config/sim.toml's camera keys (sim.camera_*: the daemon's
+// camera, its 2 Hz included; --set sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a temporary directory, and runs the
 // daemon's loop tick by tick until the mission completes or --max-s simulated seconds pass.
 // Reports whether the goal was reached (mission state "arrived"), the time, the true path
 // length and the average |roll| from the simulator's ground truth, and the science log's
@@ -27,6 +29,7 @@
 #include "snomote/core/config.h"
 #include "snomote/core/log.h"
 #include "snomote/sim/world.h"
+#include "snomote/slam/types.h"
 
 namespace snomote::bench {
 namespace {
@@ -79,9 +82,27 @@ int benchMission(const Args& args) {
         std::fprintf(stderr, "mission: %s\n", err.message.c_str());
         return 2;
     }
+    // The scenario gives the world (terrain, appearance, base camp, goal, GPS); the camera
+    // stays config/sim.toml's, the daemon's. A scenario file names no camera key, so its
+    // [sim] holds the schema's camera defaults, among them sim.camera_rate_hz = 10 where the
+    // daemon's camera runs at 2 Hz (camera.rate_hz): before branch slam11 every mission ran
+    // the localizer on 10 frames a second, 5 times the daemon's (src/slam/README.md).
+    const core::Config daemon_cfg = cfg;
     cfg.sim = scen.sim;
+    cfg.sim.camera_width_px = daemon_cfg.sim.camera_width_px;
+    cfg.sim.camera_height_px = daemon_cfg.sim.camera_height_px;
+    cfg.sim.camera_fx_px = daemon_cfg.sim.camera_fx_px;
+    cfg.sim.camera_fy_px = daemon_cfg.sim.camera_fy_px;
+    cfg.sim.camera_cx_px = daemon_cfg.sim.camera_cx_px;
+    cfg.sim.camera_cy_px = daemon_cfg.sim.camera_cy_px;
+    cfg.sim.camera_height_m = daemon_cfg.sim.camera_height_m;
+    cfg.sim.camera_forward_m = daemon_cfg.sim.camera_forward_m;
+    cfg.sim.camera_tilt_deg = daemon_cfg.sim.camera_tilt_deg;
+    cfg.sim.camera_rate_hz = daemon_cfg.sim.camera_rate_hz;
     // The localizer with or without the camera path, for the same run.
     if (features != "config") cfg.features.enabled = features == "on";
+    // --set last: over config/sim.toml, the scenario's [sim] and --features.
+    if (!applySetOptions(args, "mission", cfg)) return 2;
     char tmpl[] = "/tmp/snomote-mission-XXXXXX";
     const char* dir = mkdtemp(tmpl);
     if (!dir) {
@@ -102,6 +123,7 @@ int benchMission(const Args& args) {
     double distance_m = 0.0, roll_sum = 0.0, roll_max = 0.0;
     uint64_t ticks = 0, err_n = 0;
     double err2_sum = 0.0;
+    uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
     double arrival_s = 0.0;
@@ -115,6 +137,12 @@ int benchMission(const Args& args) {
         if (d.estimatedPositionEnu(est)) {
             err2_sum += (est - p.position_enu).head<2>().squaredNorm();
             ++err_n;
+        }
+        slam::Health h;
+        d.localizerHealth(h);
+        if (h.frames != frames_seen) {
+            frames_seen = h.frames;
+            assoc_sum += static_cast<uint64_t>(h.associations);
         }
         const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
         roll_sum += roll;
@@ -143,6 +171,12 @@ int benchMission(const Args& args) {
         .add("samples", rows)
         .add("max_gap_s", max_gap_s)
         .add("log_dir", dir)
+        .add("slam_frames", frames_seen)
+        .add("associations_per_frame",
+             frames_seen ? static_cast<double>(assoc_sum) / static_cast<double>(frames_seen) : 0.0)
+        .add("sim_camera_rate_hz", cfg.sim.camera_rate_hz)
+        .add("pyramid_level", cfg.features.pyramid_level)
+        .add("max_descriptor_distance", cfg.slam.max_descriptor_distance)
         .print();
     return 0;
 }
