@@ -165,6 +165,14 @@ Eigen::Quaterniond smallRotation(const Eigen::Vector3d& rv) {
     return Eigen::Quaterniond(Eigen::AngleAxisd(a, rv / a));
 }
 
+// The pose moved by a (world position, body rotation vector) step.
+Pose posePlus(const Pose& start, const Eigen::Matrix<double, 6, 1>& delta) {
+    Pose at = start;
+    at.position_m += delta.head<3>();
+    at.orientation = (start.orientation * smallRotation(delta.tail<3>())).normalized();
+    return at;
+}
+
 }  // namespace
 
 Eigen::Vector3d rollPitchYaw(const Eigen::Quaterniond& q) {
@@ -201,6 +209,9 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.gate_sigma = s.gate_sigma;
     p.max_descriptor_distance = static_cast<int>(s.max_descriptor_distance);
     p.descriptor_ratio = s.descriptor_ratio;
+    p.consensus_gate_sigma = s.consensus_gate_sigma;
+    p.consensus_rounds = static_cast<int>(s.consensus_rounds);
+    p.consensus_reassociate = s.consensus_reassociate;
     p.speed_sigma_frac = s.speed_sigma_frac;
     p.speed_sigma_min_mps = s.speed_sigma_min_mps;
     p.speed_scale_sigma = s.speed_scale_sigma;
@@ -557,6 +568,44 @@ void FastSlam::removeLandmark(int n, int index) {
     --p.count;
 }
 
+FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s,
+                                       const Eigen::Matrix2d& s_inv, double g,
+                                       const Descriptor& descriptor, uint32_t stamp) const {
+    // Scan the grid cells the ellipse's bounding box touches, keep the candidate with the
+    // smallest descriptor distance (ties: the nearer one) and the next best distance.
+    const double g2 = g * g;
+    const double hw = g * std::sqrt(s(0, 0)), hh = g * std::sqrt(s(1, 1));
+    const int c0 = std::clamp(static_cast<int>((uv.x() - hw) / kCellPx), 0, grid_cols_ - 1);
+    const int c1 = std::clamp(static_cast<int>((uv.x() + hw) / kCellPx), 0, grid_cols_ - 1);
+    const int r0 = std::clamp(static_cast<int>((uv.y() - hh) / kCellPx), 0, grid_rows_ - 1);
+    const int r1 = std::clamp(static_cast<int>((uv.y() + hh) / kCellPx), 0, grid_rows_ - 1);
+    GateMatch m;
+    m.best_dist = params_.max_descriptor_distance + 1;
+    m.second_dist = kDescriptorBits + 1;
+    for (int r = r0; r <= r1; ++r) {
+        for (int c = c0; c <= c1; ++c) {
+            const size_t cell = static_cast<size_t>(r * grid_cols_ + c);
+            for (uint32_t it = cell_start_[cell]; it < cell_start_[cell + 1]; ++it) {
+                const uint32_t k = cell_items_[it];
+                if (taken_[k] == stamp) continue;
+                const Eigen::Vector2d nu = pixel(obs_[k]) - uv;
+                const double d2 = nu.dot(s_inv * nu);
+                if (d2 > g2) continue;
+                const int dist = hamming(obs_[k].descriptor, descriptor);
+                if (dist < m.best_dist || (dist == m.best_dist && d2 < m.best_d2)) {
+                    if (m.best >= 0) m.second_dist = std::min(m.second_dist, m.best_dist);
+                    m.best = static_cast<int>(k);
+                    m.best_dist = dist;
+                    m.best_d2 = d2;
+                } else {
+                    m.second_dist = std::min(m.second_dist, dist);
+                }
+            }
+        }
+    }
+    return m;
+}
+
 int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
                         const Eigen::Vector3d& cull_point, uint32_t stamp, double& logl) {
     Particle& p = particles_[cur_][n];
@@ -565,7 +614,6 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
     const bool proposal = params_.optimal_proposal;
     const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
     const double g = params_.gate_sigma;
-    const double g2 = g * g;
     const double log_missing = std::log(params_.p_missing);
     const double log_2pi = std::log(2.0 * std::numbers::pi);
     const GateView gv = gateView(cam, pv, proposal ? &p.pending : nullptr);
@@ -596,37 +644,10 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         Eigen::Matrix2d s, s_inv;
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
-        // 3-sigma gate (4.3.6): scan the grid cells the ellipse's bounding box touches, keep
-        // the candidate with the smallest descriptor distance.
-        const double hw = g * std::sqrt(s(0, 0)), hh = g * std::sqrt(s(1, 1));
-        const int c0 = std::clamp(static_cast<int>((uv.x() - hw) / kCellPx), 0, grid_cols_ - 1);
-        const int c1 = std::clamp(static_cast<int>((uv.x() + hw) / kCellPx), 0, grid_cols_ - 1);
-        const int r0 = std::clamp(static_cast<int>((uv.y() - hh) / kCellPx), 0, grid_rows_ - 1);
-        const int r1 = std::clamp(static_cast<int>((uv.y() + hh) / kCellPx), 0, grid_rows_ - 1);
-        int best = -1, best_dist = params_.max_descriptor_distance + 1;
-        int second_dist = kDescriptorBits + 1;  // the next best in the gate (ratio test)
-        double best_d2 = 0.0;
-        for (int r = r0; r <= r1; ++r) {
-            for (int c = c0; c <= c1; ++c) {
-                const size_t cell = static_cast<size_t>(r * grid_cols_ + c);
-                for (uint32_t it = cell_start_[cell]; it < cell_start_[cell + 1]; ++it) {
-                    const uint32_t k = cell_items_[it];
-                    if (taken_[k] == stamp) continue;
-                    const Eigen::Vector2d nu = pixel(obs_[k]) - uv;
-                    const double d2 = nu.dot(s_inv * nu);
-                    if (d2 > g2) continue;
-                    const int dist = hamming(obs_[k].descriptor, lm.descriptor);
-                    if (dist < best_dist || (dist == best_dist && d2 < best_d2)) {
-                        if (best >= 0) second_dist = std::min(second_dist, best_dist);
-                        best = static_cast<int>(k);
-                        best_dist = dist;
-                        best_d2 = d2;
-                    } else {
-                        second_dist = std::min(second_dist, dist);
-                    }
-                }
-            }
-        }
+        // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance.
+        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, stamp);
+        const int best = gm.best, best_dist = gm.best_dist, second_dist = gm.second_dist;
+        const double best_d2 = gm.best_d2;
         if (best >= 0 && params_.descriptor_ratio > 0.0 && second_dist <= kDescriptorBits &&
             best_dist > params_.descriptor_ratio * second_dist) {
             ++counters_.ambiguous_associations;
@@ -639,20 +660,104 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
             continue;
         }
         taken_[static_cast<size_t>(best)] = stamp;
-        if (diag_points_set_ && lm.diag_point.allFinite() && diag_point_[static_cast<size_t>(best)].allFinite()) {
-            const Eigen::Vector3d a = lm.diag_point.cast<double>() - diag_camera_m_;
-            const Eigen::Vector3d b = diag_point_[static_cast<size_t>(best)].cast<double>() - diag_camera_m_;
-            ++counters_.diag_associations_checked;
-            if (a.dot(b) < diag_cos_max_ * a.norm() * b.norm()) ++counters_.diag_associations_wrong;
-        }
-        lm_status_[i] = 3;
-        refs[i].missed = 0;
+        lm_status_[i] = 3;  // its missed counter is reset once the frame's consensus kept it
         assoc_lm_[assoc] = i;
         assoc_obs_[assoc] = best;
         ++assoc;
         if (!proposal) logl += -0.5 * best_d2 - log_2pi - 0.5 * std::log(det);  // eq. 47
     }
     return assoc;
+}
+
+int FastSlam::frameConsensus(int n, int assoc, uint32_t stamp, double& logl, PoseSolution& sol) {
+    const Particle& p = particles_[cur_][n];
+    SlotRef* refs = slots(cur_, n);
+    const CameraModel& cam = params_.camera;
+    const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
+    const double g2 = params_.consensus_gate_sigma * params_.consensus_gate_sigma;
+    const double log_missing = std::log(params_.p_missing);
+    const uint32_t min_updates = static_cast<uint32_t>(std::max(params_.proposal_min_landmark_updates, 0));
+    for (int round = 0; round < params_.consensus_rounds && assoc > 0; ++round) {
+        // Every association's innovation at the frame's pose correction (the mode), in its own
+        // ellipse without the pose's prior uncertainty: the associations that the common
+        // correction does not explain are rejected, and the pose is solved again without them.
+        const Pose at = posePlus(p.pose, sol.delta);
+        const PoseView pv = poseView(cam, at.orientation.toRotationMatrix(), at.position_m);
+        int kept = 0;
+        for (int j = 0; j < assoc; ++j) {
+            const int i = assoc_lm_[j];
+            const int k = assoc_obs_[j];
+            const Landmark& lm = pool_[refs[i].slot];
+            bool keep = true;
+            Eigen::Vector2d uv;
+            Eigen::Matrix<double, 2, 3> h;
+            Eigen::Matrix<double, 2, 6> hx;
+            Eigen::Matrix2d s, s_inv;
+            double det = 0.0;
+            // Landmarks the pose step does not use (too young) are left to the EKF's own gate.
+            if (lm.updates >= min_updates && predictInverseDepthFromView(cam, pv, lm.anchor_m, lm.y, lm.ray, uv, h, hx) &&
+                innovationCovariance(h, lm.covariance, hx, nullptr, var_px, s, det, s_inv)) {
+                const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(k)]) - uv;
+                keep = nu.dot(s_inv * nu) <= g2;
+            }
+            if (keep) {
+                assoc_lm_[kept] = i;
+                assoc_obs_[kept] = k;
+                ++kept;
+                continue;
+            }
+            // Rejected: the landmark counts as missed, its feature is free again (new landmark).
+            taken_[static_cast<size_t>(k)] = stamp - 1u;
+            lm_status_[i] = 2;
+            logl += log_missing;
+            if (++refs[i].missed >= static_cast<uint32_t>(params_.max_missed_frames)) drop_[i] = 1;
+            ++counters_.consensus_rejections;
+        }
+        if (kept == assoc) break;
+        assoc = kept;
+        solvePose(n, assoc, sol);
+    }
+    if (!params_.consensus_reassociate) return assoc;
+    // Landmarks in view without an association (missed in the gate or just rejected) look again
+    // at the corrected pose, in their own ellipse at the consensus radius: the feature whose
+    // descriptor lost to a wrong neighbour in the prior's wide gate can now be taken.
+    const Pose at = posePlus(p.pose, sol.delta);
+    const PoseView pv = poseView(cam, at.orientation.toRotationMatrix(), at.position_m);
+    const GateView gv = gateView(cam, pv, nullptr);
+    const int before = assoc;
+    for (int i = p.count - 1; i >= 0; --i) {
+        if (lm_status_[i] != 2) continue;
+        const Landmark& lm = pool_[refs[i].slot];
+        Eigen::Vector2d uv;
+        Eigen::Matrix2d s, s_inv;
+        double det = 0.0;
+        if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
+        const GateMatch gm = scanGate(uv, s, s_inv, params_.consensus_gate_sigma, lm.descriptor, stamp);
+        if (gm.best < 0) continue;
+        taken_[static_cast<size_t>(gm.best)] = stamp;
+        lm_status_[i] = 3;
+        drop_[i] = 0;
+        logl -= log_missing;
+        assoc_lm_[assoc] = i;
+        assoc_obs_[assoc] = gm.best;
+        ++assoc;
+        ++counters_.consensus_reassociations;
+    }
+    if (assoc > before) solvePose(n, assoc, sol);
+    return assoc;
+}
+
+void FastSlam::countDiagnosticAssociations(int n, int assoc) {
+    const SlotRef* refs = slots(cur_, n);
+    for (int j = 0; j < assoc; ++j) {
+        const Landmark& lm = pool_[refs[assoc_lm_[j]].slot];
+        const size_t k = static_cast<size_t>(assoc_obs_[j]);
+        if (!lm.diag_point.allFinite() || !diag_point_[k].allFinite()) continue;
+        const Eigen::Vector3d a = lm.diag_point.cast<double>() - diag_camera_m_;
+        const Eigen::Vector3d b = diag_point_[k].cast<double>() - diag_camera_m_;
+        ++counters_.diag_associations_checked;
+        if (a.dot(b) < diag_cos_max_ * a.norm() * b.norm()) ++counters_.diag_associations_wrong;
+    }
 }
 
 void FastSlam::observeParticle(int n, int count) {
@@ -700,13 +805,19 @@ void FastSlam::observeParticle(int n, int count) {
         for (int j = 0; j < assoc; ++j) taken_[static_cast<size_t>(assoc_obs_[j])] = stamp;
     } else {
         assoc = associate(n, pv, view, cull_point, stamp, logl);
+        if (proposal) {
+            solvePose(n, assoc, share_solution_);
+            if (params_.consensus_gate_sigma > 0.0)
+                assoc = frameConsensus(n, assoc, stamp, logl, share_solution_);
+        }
+        for (int j = 0; j < assoc; ++j) refs[assoc_lm_[j]].missed = 0;
+        if (diag_points_set_) countDiagnosticAssociations(n, assoc);
         share_owner_ = n;
         share_assoc_ = assoc;
         share_logl_ = logl;
     }
 
     if (proposal) {
-        if (!twin) solvePose(n, assoc, share_solution_);
         if (frameSpeedScaleOn()) updateSpeedScale(n, share_solution_);
         logl += samplePose(n, share_solution_);
         r_wb = p.pose.orientation.toRotationMatrix();
@@ -836,9 +947,7 @@ void FastSlam::solvePose(int n, int assoc, PoseSolution& out) {
         // Gauss-Newton (an iterated EKF in information form) on the pose error: prior
         // N(0, pending), each association a 2-D measurement with the landmark's covariance
         // in S, Huber-weighted.
-        Pose at = start;
-        at.position_m += delta.head<3>();
-        at.orientation = (start.orientation * smallRotation(delta.tail<3>())).normalized();
+        const Pose at = posePlus(start, delta);
         const PoseView pv = poseView(cam, at.orientation.toRotationMatrix(), at.position_m);
         a = prior_inv;
         Vec6 grad = -prior_inv * delta;

@@ -157,6 +157,16 @@ struct FastSlamParams {
     // distance); otherwise the landmark is ambiguous this frame: neither observed nor missed,
     // and the feature stays free. 0 = off.
     double descriptor_ratio = 0.0;
+    // Frame consensus (with the proposal): after the pose step, every association's innovation
+    // at the frame's pose correction (the mode) is tested in its own ellipse (landmark + pixel,
+    // without the pose prior) at this Mahalanobis radius; the ones the common correction does
+    // not explain are rejected (the landmark missed, the feature free) and the pose is solved
+    // again without them, up to consensus_rounds times. 0 = off.
+    double consensus_gate_sigma = 0.0;
+    int consensus_rounds = 1;
+    // With the consensus: landmarks in view left without an association look again at the
+    // corrected pose, in their own ellipse at consensus_gate_sigma, and the pose is re-solved.
+    bool consensus_reassociate = false;
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
     // Each particle's executed/commanded speed ratio (track slip, a slowly varying bias the
     // per-step speed noise cannot represent): drawn around 1 at reset with the first sigma,
@@ -286,6 +296,7 @@ public:
     // Size of particle n's active landmark set, and the pool slot of its i-th landmark.
     int landmarkCount(int n) const { return particles_[cur_][n].count; }
     uint32_t landmarkSlot(int n, int i) const { return slots(cur_, n)[i].slot; }
+    uint32_t landmarkMissed(int n, int i) const { return slots(cur_, n)[i].missed; }
     const LandmarkPool& pool() const { return pool_; }
     // Resamples now (systematic, ESS ignored); normally called from the update functions.
     void resample();
@@ -341,6 +352,20 @@ private:
         int iterations = 0;
     };
     void solvePose(int n, int assoc, PoseSolution& out);
+    // Frame consensus (consensus_gate_sigma) of particle n over its associations and pose
+    // solution `sol`: compacts assoc_lm_ / assoc_obs_ to the kept ones, marks the rejected as
+    // missed (logl, counters, drop_) with their features free, re-solves `sol`; returns the count.
+    int frameConsensus(int n, int assoc, uint32_t stamp, double& logl, PoseSolution& sol);
+    // The gate's scan of the feature grid: the free feature with the smallest descriptor
+    // distance (<= max_descriptor_distance) inside the ellipse (uv, s) at radius g.
+    struct GateMatch {
+        int best = -1, best_dist = 0, second_dist = 0;
+        double best_d2 = 0.0;
+    };
+    GateMatch scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s, const Eigen::Matrix2d& s_inv,
+                       double g, const Descriptor& descriptor, uint32_t stamp) const;
+    // Bench diagnostic (setDiagnosticTruePoints) over particle n's final associations.
+    void countDiagnosticAssociations(int n, int assoc);
     double samplePose(int n, const PoseSolution& sol);
     void clearTwins();
     void removeLandmark(int n, int index);

@@ -67,6 +67,10 @@ struct Health {
     // Landmarks whose gate failed the ratio test (descriptor_ratio), in the association passes
     // (copies replay theirs).
     uint64_t ambiguous_associations = 0;
+    // Associations rejected by the frame consensus (consensus_gate_sigma), in the association
+    // passes (copies replay theirs).
+    uint64_t consensus_rejections = 0;
+    uint64_t consensus_reassociations = 0;  // landmarks associated again at the corrected pose
     // Bench-only (setDiagnosticTruePoints): associations of tagged landmarks with tagged
     // features in the association passes (copies replay theirs), and those whose true points
     // differ.

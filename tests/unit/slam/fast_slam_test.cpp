@@ -549,6 +549,87 @@ TEST(FastSlam, YoungLandmarksDoNotMoveTheProposalsPose) {
     EXPECT_LT(meanError(), 0.07);
 }
 
+// consensus_gate_sigma: one landmark's gate holds its true feature and, 10 px away, a wrong
+// neighbour with a closer descriptor (the neighbour wins the descriptor choice). The other 39
+// associations agree on the pose correction; at it, the neighbour's innovation is 6.7 sigma off,
+// so the consensus rejects it (the landmark missed, the feature free) and solves the pose again:
+// the mode is then exactly the one of the frame without the neighbour, where without the
+// consensus the wrong association pulls it.
+TEST(FastSlam, FrameConsensusRejectsAWrongNeighbourWithACloserDescriptor) {
+    struct Run {
+        Pose pose;
+        int associations = 0, created = 0;
+        uint64_t rejected = 0, reassociated = 0;
+        uint32_t missed = 0;
+    };
+    // features: 0 = landmark 0 not seen, 1 = its true feature only, 2 = true feature and the
+    // wrong neighbour.
+    auto run = [](double consensus, int features, bool reassociate = false) {
+        FastSlamParams p = proposalParams(1, true);
+        p.proposal_sample_scale = 0.0;  // the mode
+        p.consensus_gate_sigma = consensus;
+        p.consensus_reassociate = reassociate;
+        p.max_new_landmarks_per_frame = 5;
+        FastSlam f(p);
+        std::vector<Observation> obs;
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        seedExactLandmarks(f, 0, obs);
+        f.setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
+        // Landmark 0's own feature with 20 bits flipped; the neighbour carries its descriptor.
+        Observation wrong = obs[0];
+        wrong.u_px += 10.0f;
+        for (int b = 0; b < 20; ++b)
+            obs[0].descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+        if (features == 0) obs.erase(obs.begin());
+        if (features == 2) obs.push_back(wrong);
+        EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+        EXPECT_TRUE(f.observe(obs));
+        Run r;
+        r.pose = f.particlePose(0);
+        r.associations = f.health().associations;
+        r.created = f.health().new_landmarks;
+        r.rejected = f.health().consensus_rejections;
+        r.reassociated = f.health().consensus_reassociations;
+        // Landmark 0 (a landmark made from the freed neighbour has its descriptor too, later).
+        for (int i = 0; i < f.landmarkCount(0); ++i) {
+            if (f.pool()[f.landmarkSlot(0, i)].descriptor == wrong.descriptor) {
+                r.missed = f.landmarkMissed(0, i);
+                break;
+            }
+        }
+        return r;
+    };
+    const Run off = run(0.0, 2), on = run(3.0, 2), unseen = run(0.0, 0), right = run(0.0, 1),
+              right_on = run(3.0, 1);
+    EXPECT_EQ(off.associations, 40);  // the neighbour taken in place of the true feature
+    EXPECT_EQ(off.rejected, 0u);
+    EXPECT_EQ(off.created, 1);        // the true feature left over
+    EXPECT_EQ(on.associations, 39);
+    EXPECT_EQ(on.rejected, 1u);
+    EXPECT_EQ(on.missed, 1u);         // counted as missed ...
+    EXPECT_EQ(on.created, 2);         // ... and its feature free again
+    // The re-solved pose is the one of the frame without landmark 0 (the same 39 associations
+    // from the same start), and the wrong association moved the pose without the consensus.
+    EXPECT_EQ(on.pose.position_m, unseen.pose.position_m);
+    EXPECT_EQ(on.pose.orientation.coeffs(), unseen.pose.orientation.coeffs());
+    EXPECT_GT((off.pose.position_m - on.pose.position_m).norm(), 1e-4);
+    EXPECT_LT(on.pose.position_m.head<2>().norm(), off.pose.position_m.head<2>().norm());
+    // Right associations all pass: nothing rejected, the same pose as without the consensus.
+    EXPECT_EQ(right_on.rejected, 0u);
+    EXPECT_EQ(right_on.associations, 40);
+    EXPECT_EQ(right_on.pose.position_m, right.pose.position_m);
+    // consensus_reassociate: at the corrected pose the landmark looks again in its own ellipse
+    // and takes its true feature (the neighbour is 6.7 sigma away); the pose is solved with it.
+    const Run again = run(3.0, 2, true);
+    EXPECT_EQ(again.rejected, 1u);
+    EXPECT_EQ(again.reassociated, 1u);
+    EXPECT_EQ(again.associations, 40);
+    EXPECT_EQ(again.missed, 0u);
+    EXPECT_EQ(again.created, 1);  // the neighbour
+    EXPECT_LT((again.pose.position_m - right.pose.position_m).norm(), 1e-6);
+    EXPECT_EQ(run(0.0, 2, true).reassociated, 0u);  // needs the consensus
+}
+
 // The same particles without the proposal (FastSLAM 1.0, eq. 47 at the sampled pose): the
 // frame's 30-40 associations make the weights collapse onto one or two particles.
 TEST(FastSlam, WithoutProposalTheSameFrameCollapsesTheWeights) {
@@ -937,22 +1018,30 @@ TEST(FastSlam, SharedWorkOfResampledCopiesChangesNothing) {
     FastSlamParams p = smallParams(20);
     p.map_offset_sigma_m_per_sqrt_s = 0.05;  // fixes then draw nothing: copies stay copies
     p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
-    FastSlamParams q = p;
-    q.share_duplicate_work = false;
-    FastSlam shared(p), plain(q);
-    runClosedLoop(shared, 12.0, nullptr, true);
-    runClosedLoop(plain, 12.0, nullptr, true);
-    const Health hs = shared.health(), hp = plain.health();
-    EXPECT_GT(hs.frame_resamples, 0u);
-    EXPECT_GT(hs.shared_particle_updates, 0u);
-    EXPECT_EQ(hp.shared_particle_updates, 0u);
-    EXPECT_EQ(hs.resamples, hp.resamples);
-    EXPECT_LT(hs.proposal_iterations, hp.proposal_iterations);  // copies reused the solve
-    for (int n = 0; n < p.particles; ++n) {
-        EXPECT_EQ(shared.particlePose(n).position_m, plain.particlePose(n).position_m) << n;
-        EXPECT_EQ(shared.particlePose(n).orientation.coeffs(), plain.particlePose(n).orientation.coeffs()) << n;
-        EXPECT_EQ(shared.logWeight(n), plain.logWeight(n)) << n;
-        EXPECT_EQ(shared.landmarkCount(n), plain.landmarkCount(n)) << n;
+    // Also with the frame consensus: copies replay its rejections (missed counters, freed features).
+    for (const double consensus : {0.0, 2.0}) {
+        SCOPED_TRACE(consensus);
+        p.consensus_gate_sigma = consensus;
+        FastSlamParams q = p;
+        q.share_duplicate_work = false;
+        FastSlam shared(p), plain(q);
+        runClosedLoop(shared, 12.0, nullptr, true);
+        runClosedLoop(plain, 12.0, nullptr, true);
+        const Health hs = shared.health(), hp = plain.health();
+        EXPECT_GT(hs.frame_resamples, 0u);
+        EXPECT_GT(hs.shared_particle_updates, 0u);
+        EXPECT_EQ(hp.shared_particle_updates, 0u);
+        EXPECT_EQ(hs.resamples, hp.resamples);
+        EXPECT_LT(hs.proposal_iterations, hp.proposal_iterations);  // copies reused the solve
+        for (int n = 0; n < p.particles; ++n) {
+            EXPECT_EQ(shared.particlePose(n).position_m, plain.particlePose(n).position_m) << n;
+            EXPECT_EQ(shared.particlePose(n).orientation.coeffs(), plain.particlePose(n).orientation.coeffs()) << n;
+            EXPECT_EQ(shared.logWeight(n), plain.logWeight(n)) << n;
+            EXPECT_EQ(shared.landmarkCount(n), plain.landmarkCount(n)) << n;
+        }
+        if (consensus > 0.0) {
+            EXPECT_GT(hs.consensus_rejections, 0u);
+        }
     }
 }
 
@@ -1138,6 +1227,15 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     allocs = 99;
     runClosedLoop(t, 10.0, &allocs, true);
     EXPECT_EQ(allocs, 0u);
+    // With the frame consensus (rejection rounds and re-solves).
+    FastSlamParams c = smallParams(10);
+    c.consensus_gate_sigma = 2.0;
+    c.consensus_rounds = 3;
+    FastSlam cf(c);
+    allocs = 99;
+    runClosedLoop(cf, 10.0, &allocs, true);
+    EXPECT_EQ(allocs, 0u);
+    EXPECT_GT(cf.health().consensus_rejections, 0u);
 }
 
 }  // namespace
