@@ -212,6 +212,8 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.consensus_gate_sigma = s.consensus_gate_sigma;
     p.consensus_rounds = static_cast<int>(s.consensus_rounds);
     p.consensus_reassociate = s.consensus_reassociate;
+    p.descriptor_update = s.descriptor_update;
+    p.consensus_max_descriptor_distance = static_cast<int>(s.consensus_max_descriptor_distance);
     p.speed_sigma_frac = s.speed_sigma_frac;
     p.speed_sigma_min_mps = s.speed_sigma_min_mps;
     p.speed_scale_sigma = s.speed_scale_sigma;
@@ -570,7 +572,8 @@ void FastSlam::removeLandmark(int n, int index) {
 
 FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s,
                                        const Eigen::Matrix2d& s_inv, double g,
-                                       const Descriptor& descriptor, uint32_t stamp) const {
+                                       const Descriptor& descriptor, int max_distance,
+                                       uint32_t stamp) const {
     // Scan the grid cells the ellipse's bounding box touches, keep the candidate with the
     // smallest descriptor distance (ties: the nearer one) and the next best distance.
     const double g2 = g * g;
@@ -580,7 +583,7 @@ FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::M
     const int r0 = std::clamp(static_cast<int>((uv.y() - hh) / kCellPx), 0, grid_rows_ - 1);
     const int r1 = std::clamp(static_cast<int>((uv.y() + hh) / kCellPx), 0, grid_rows_ - 1);
     GateMatch m;
-    m.best_dist = params_.max_descriptor_distance + 1;
+    m.best_dist = max_distance + 1;
     m.second_dist = kDescriptorBits + 1;
     for (int r = r0; r <= r1; ++r) {
         for (int c = c0; c <= c1; ++c) {
@@ -645,7 +648,7 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
         // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance.
-        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, stamp);
+        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp);
         const int best = gm.best, best_dist = gm.best_dist, second_dist = gm.second_dist;
         const double best_d2 = gm.best_d2;
         if (best >= 0 && params_.descriptor_ratio > 0.0 && second_dist <= kDescriptorBits &&
@@ -725,6 +728,9 @@ int FastSlam::frameConsensus(int n, int assoc, uint32_t stamp, double& logl, Pos
     const PoseView pv = poseView(cam, at.orientation.toRotationMatrix(), at.position_m);
     const GateView gv = gateView(cam, pv, nullptr);
     const int before = assoc;
+    const int max_distance = params_.consensus_max_descriptor_distance > 0
+                                 ? params_.consensus_max_descriptor_distance
+                                 : params_.max_descriptor_distance;
     for (int i = p.count - 1; i >= 0; --i) {
         if (lm_status_[i] != 2) continue;
         const Landmark& lm = pool_[refs[i].slot];
@@ -732,7 +738,7 @@ int FastSlam::frameConsensus(int n, int assoc, uint32_t stamp, double& logl, Pos
         Eigen::Matrix2d s, s_inv;
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
-        const GateMatch gm = scanGate(uv, s, s_inv, params_.consensus_gate_sigma, lm.descriptor, stamp);
+        const GateMatch gm = scanGate(uv, s, s_inv, params_.consensus_gate_sigma, lm.descriptor, max_distance, stamp);
         if (gm.best < 0) continue;
         taken_[static_cast<size_t>(gm.best)] = stamp;
         lm_status_[i] = 3;
@@ -857,6 +863,7 @@ void FastSlam::observeParticle(int n, int count) {
         w.covariance -= k * s * k.transpose();
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
         ++w.updates;
+        if (params_.descriptor_update) w.descriptor = obs_[static_cast<size_t>(assoc_obs_[j])].descriptor;
     }
     // Culled and long-missed landmarks leave. Oldest first: compacted in order, so the table
     // stays in creation order. Otherwise from the top, so the landmark swapped into a removed

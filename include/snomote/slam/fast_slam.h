@@ -167,6 +167,12 @@ struct FastSlamParams {
     // With the consensus: landmarks in view left without an association look again at the
     // corrected pose, in their own ellipse at consensus_gate_sigma, and the pose is re-solved.
     bool consensus_reassociate = false;
+    // The re-association's largest Hamming distance (0 = max_descriptor_distance): the ellipse
+    // at the corrected pose is small, so a worse descriptor may be accepted there.
+    int consensus_max_descriptor_distance = 0;
+    // A landmark updated by a match takes that feature's descriptor (the texture under a corner
+    // changes with range and view; the newest look is the one the next frame resembles).
+    bool descriptor_update = false;
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
     // Each particle's executed/commanded speed ratio (track slip, a slowly varying bias the
     // per-step speed noise cannot represent): drawn around 1 at reset with the first sigma,
@@ -357,13 +363,13 @@ private:
     // missed (logl, counters, drop_) with their features free, re-solves `sol`; returns the count.
     int frameConsensus(int n, int assoc, uint32_t stamp, double& logl, PoseSolution& sol);
     // The gate's scan of the feature grid: the free feature with the smallest descriptor
-    // distance (<= max_descriptor_distance) inside the ellipse (uv, s) at radius g.
+    // distance (<= max_distance) inside the ellipse (uv, s) at radius g.
     struct GateMatch {
         int best = -1, best_dist = 0, second_dist = 0;
         double best_d2 = 0.0;
     };
     GateMatch scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s, const Eigen::Matrix2d& s_inv,
-                       double g, const Descriptor& descriptor, uint32_t stamp) const;
+                       double g, const Descriptor& descriptor, int max_distance, uint32_t stamp) const;
     // Bench diagnostic (setDiagnosticTruePoints) over particle n's final associations.
     void countDiagnosticAssociations(int n, int assoc);
     double samplePose(int n, const PoseSolution& sol);

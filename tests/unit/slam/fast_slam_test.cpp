@@ -630,6 +630,59 @@ TEST(FastSlam, FrameConsensusRejectsAWrongNeighbourWithACloserDescriptor) {
     EXPECT_EQ(run(0.0, 2, true).reassociated, 0u);  // needs the consensus
 }
 
+// consensus_max_descriptor_distance: a landmark whose true feature's descriptor is too far for
+// the wide gate (100 bits > 80) is missed there; at the corrected pose its own small ellipse may
+// accept up to the re-association's distance (120), so it is associated again.
+TEST(FastSlam, ReassociationAtTheCorrectedPoseMayAcceptAWorseDescriptor) {
+    auto run = [](int reassociation_distance, Health& h) {
+        FastSlamParams p = proposalParams(1, true);
+        p.proposal_sample_scale = 0.0;
+        p.consensus_gate_sigma = 3.0;
+        p.consensus_reassociate = true;
+        p.consensus_max_descriptor_distance = reassociation_distance;
+        p.max_new_landmarks_per_frame = 0;
+        FastSlam f(p);
+        std::vector<Observation> obs;
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        seedExactLandmarks(f, 0, obs);
+        f.setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
+        for (int b = 0; b < 100; ++b)
+            obs[0].descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+        EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+        EXPECT_TRUE(f.observe(obs));
+        h = f.health();
+        return f.landmarkMissed(0, 0);
+    };
+    Health h;
+    EXPECT_EQ(run(0, h), 1u);  // the re-association with the gate's own 80: still missed
+    EXPECT_EQ(h.associations, 39);
+    EXPECT_EQ(h.consensus_reassociations, 0u);
+    EXPECT_EQ(run(120, h), 0u);
+    EXPECT_EQ(h.associations, 40);
+    EXPECT_EQ(h.consensus_reassociations, 1u);
+}
+
+// descriptor_update: a matched landmark takes the feature's descriptor; off, it keeps its own.
+TEST(FastSlam, DescriptorUpdateTakesTheMatchedFeaturesDescriptor) {
+    auto run = [](bool update) {
+        FastSlamParams p = smallParams(1);
+        p.descriptor_update = update;
+        p.max_new_landmarks_per_frame = 0;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        const Landmark lm = groundLandmark(f, 10.0, 0.0, 7);
+        EXPECT_TRUE(f.addLandmark(0, lm));
+        Observation o = featureOf(f, poseAt(0, 0), lm);
+        o.descriptor[3] = 0xff;  // a few bits changed: still the landmark's match
+        const std::vector<Observation> obs{o};
+        EXPECT_TRUE(f.observe(obs));
+        EXPECT_EQ(f.health().associations, 1);
+        return f.pool()[f.landmarkSlot(0, 0)].descriptor == o.descriptor;
+    };
+    EXPECT_FALSE(run(false));
+    EXPECT_TRUE(run(true));
+}
+
 // The same particles without the proposal (FastSLAM 1.0, eq. 47 at the sampled pose): the
 // frame's 30-40 associations make the weights collapse onto one or two particles.
 TEST(FastSlam, WithoutProposalTheSameFrameCollapsesTheWeights) {
@@ -1231,6 +1284,9 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     FastSlamParams c = smallParams(10);
     c.consensus_gate_sigma = 2.0;
     c.consensus_rounds = 3;
+    c.consensus_reassociate = true;
+    c.consensus_max_descriptor_distance = 120;
+    c.descriptor_update = true;
     FastSlam cf(c);
     allocs = 99;
     runClosedLoop(cf, 10.0, &allocs, true);
