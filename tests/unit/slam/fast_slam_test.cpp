@@ -1,6 +1,7 @@
 #include "snomote/slam/fast_slam.h"
 
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <set>
 #include <vector>
@@ -549,6 +550,27 @@ TEST(FastSlam, YoungLandmarksDoNotMoveTheProposalsPose) {
     EXPECT_LT(meanError(), 0.07);
 }
 
+// One particle with the proposal's mode (no draw), the frame consensus at `gate`, an exact map
+// of 40 ground landmarks (obs: their features from the truth) and a pose 0.2 m / 0.5 deg off.
+std::unique_ptr<FastSlam> consensusFilter(double gate, bool reassociate, int reassociation_distance,
+                                          int new_per_frame, std::vector<Observation>& obs) {
+    FastSlamParams p = proposalParams(1, true);
+    p.proposal_sample_scale = 0.0;
+    p.consensus_gate_sigma = gate;
+    p.consensus_reassociate = reassociate;
+    p.consensus_max_descriptor_distance = reassociation_distance;
+    p.max_new_landmarks_per_frame = new_per_frame;
+    auto f = std::make_unique<FastSlam>(p);
+    f->reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    seedExactLandmarks(*f, 0, obs);
+    f->setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
+    return f;
+}
+
+void flipBits(Descriptor& d, int bits) {
+    for (int b = 0; b < bits; ++b) d[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+}
+
 // consensus_gate_sigma: one landmark's gate holds its true feature and, 10 px away, a wrong
 // neighbour with a closer descriptor (the neighbour wins the descriptor choice). The other 39
 // associations agree on the pose correction; at it, the neighbour's innovation is 6.7 sigma off,
@@ -565,21 +587,13 @@ TEST(FastSlam, FrameConsensusRejectsAWrongNeighbourWithACloserDescriptor) {
     // features: 0 = landmark 0 not seen, 1 = its true feature only, 2 = true feature and the
     // wrong neighbour.
     auto run = [](double consensus, int features, bool reassociate = false) {
-        FastSlamParams p = proposalParams(1, true);
-        p.proposal_sample_scale = 0.0;  // the mode
-        p.consensus_gate_sigma = consensus;
-        p.consensus_reassociate = reassociate;
-        p.max_new_landmarks_per_frame = 5;
-        FastSlam f(p);
         std::vector<Observation> obs;
-        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
-        seedExactLandmarks(f, 0, obs);
-        f.setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
+        const auto filter = consensusFilter(consensus, reassociate, 0, 5, obs);
+        FastSlam& f = *filter;
         // Landmark 0's own feature with 20 bits flipped; the neighbour carries its descriptor.
         Observation wrong = obs[0];
         wrong.u_px += 10.0f;
-        for (int b = 0; b < 20; ++b)
-            obs[0].descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+        flipBits(obs[0].descriptor, 20);
         if (features == 0) obs.erase(obs.begin());
         if (features == 2) obs.push_back(wrong);
         EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
@@ -635,19 +649,10 @@ TEST(FastSlam, FrameConsensusRejectsAWrongNeighbourWithACloserDescriptor) {
 // accept up to the re-association's distance (120), so it is associated again.
 TEST(FastSlam, ReassociationAtTheCorrectedPoseMayAcceptAWorseDescriptor) {
     auto run = [](int reassociation_distance, Health& h) {
-        FastSlamParams p = proposalParams(1, true);
-        p.proposal_sample_scale = 0.0;
-        p.consensus_gate_sigma = 3.0;
-        p.consensus_reassociate = true;
-        p.consensus_max_descriptor_distance = reassociation_distance;
-        p.max_new_landmarks_per_frame = 0;
-        FastSlam f(p);
         std::vector<Observation> obs;
-        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
-        seedExactLandmarks(f, 0, obs);
-        f.setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
-        for (int b = 0; b < 100; ++b)
-            obs[0].descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+        const auto filter = consensusFilter(3.0, true, reassociation_distance, 0, obs);
+        FastSlam& f = *filter;
+        flipBits(obs[0].descriptor, 100);
         EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
         EXPECT_TRUE(f.observe(obs));
         h = f.health();
