@@ -8,6 +8,7 @@
 
 namespace snomote::core {
 struct Config;
+struct KeySpec;
 }
 
 namespace snomote::bench {
@@ -18,6 +19,9 @@ using Args = std::vector<std::string>;
 // stay): the values are checked by the config parser, then only the named keys are copied.
 // False, with a message prefixed by `bench` on stderr, on a malformed or invalid one.
 bool applySetOptions(const Args& args, const char* bench, core::Config& cfg);
+
+// One schema key's value copied from `from` to `to` (the key's own type).
+void copyConfigKey(const core::KeySpec& k, const core::Config& from, core::Config& to);
 
 int benchScheduler(const Args& args);
 int benchMission(const Args& args);

@@ -21,6 +21,7 @@
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "bench.h"
@@ -89,16 +90,9 @@ int benchMission(const Args& args) {
     // the localizer on 10 frames a second, 5 times the daemon's (src/slam/README.md).
     const core::Config daemon_cfg = cfg;
     cfg.sim = scen.sim;
-    cfg.sim.camera_width_px = daemon_cfg.sim.camera_width_px;
-    cfg.sim.camera_height_px = daemon_cfg.sim.camera_height_px;
-    cfg.sim.camera_fx_px = daemon_cfg.sim.camera_fx_px;
-    cfg.sim.camera_fy_px = daemon_cfg.sim.camera_fy_px;
-    cfg.sim.camera_cx_px = daemon_cfg.sim.camera_cx_px;
-    cfg.sim.camera_cy_px = daemon_cfg.sim.camera_cy_px;
-    cfg.sim.camera_height_m = daemon_cfg.sim.camera_height_m;
-    cfg.sim.camera_forward_m = daemon_cfg.sim.camera_forward_m;
-    cfg.sim.camera_tilt_deg = daemon_cfg.sim.camera_tilt_deg;
-    cfg.sim.camera_rate_hz = daemon_cfg.sim.camera_rate_hz;
+    for (const core::KeySpec& k : core::configSchema())
+        if (std::string_view(k.section) == "sim" && std::string_view(k.key).starts_with("camera_"))
+            copyConfigKey(k, daemon_cfg, cfg);
     // The localizer with or without the camera path, for the same run.
     if (features != "config") cfg.features.enabled = features == "on";
     // --set last: over config/sim.toml, the scenario's [sim] and --features.
