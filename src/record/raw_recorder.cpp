@@ -314,76 +314,63 @@ bool RawRecorder::recordNmea(const uint8_t* bytes, size_t size, int64_t receive_
     return true;
 }
 
-bool RawRecorder::recordCommand(const msg::DriveCommand& c, int64_t time_ns) {
+// One CSV row of `fill`'s fields into `stream`, counted in `counter`; a row the stopped recorder,
+// its buffer or the stream refuses is counted in records_dropped instead.
+template <class Fill>
+bool RawRecorder::appendRow(Stream& stream, uint64_t& counter, Fill&& fill) {
     if (stopped_) {
         ++stats_.records_dropped;
         return false;
     }
     char row[256];
     TextWriter w(row, sizeof row);
-    w.putInt(time_ns);
-    w.put(',');
-    w.putDouble(c.speed_mps, 4);
-    w.put(',');
-    w.putDouble(c.yaw_rate_rps, 5);
-    w.put(',');
-    w.putDouble(c.steering_deg, 3);
-    w.put(',');
-    w.putDouble(c.motor_duty, 4);
-    w.put(',');
-    w.put(c.brake ? '1' : '0');
+    fill(w);
     w.put('\n');
-    if (w.overflowed() || !commands_->add(row, w.size())) {
+    if (w.overflowed() || !stream.add(row, w.size())) {
         ++stats_.records_dropped;
         return false;
     }
-    ++stats_.commands;
+    ++counter;
     return true;
+}
+
+bool RawRecorder::recordCommand(const msg::DriveCommand& c, int64_t time_ns) {
+    return appendRow(*commands_, stats_.commands, [&](TextWriter& w) {
+        w.putInt(time_ns);
+        w.put(',');
+        w.putDouble(c.speed_mps, 4);
+        w.put(',');
+        w.putDouble(c.yaw_rate_rps, 5);
+        w.put(',');
+        w.putDouble(c.steering_deg, 3);
+        w.put(',');
+        w.putDouble(c.motor_duty, 4);
+        w.put(',');
+        w.put(c.brake ? '1' : '0');
+    });
 }
 
 bool RawRecorder::recordActuators(const ActuatorOutputs& a, int64_t time_ns) {
-    if (stopped_) {
-        ++stats_.records_dropped;
-        return false;
-    }
-    char row[160];
-    TextWriter w(row, sizeof row);
-    w.putInt(time_ns);
-    for (int64_t v :
-         {int64_t{a.motor_period_ns}, int64_t{a.motor_duty_ns}, int64_t{a.motor_enabled},
-          int64_t{a.motor_forward}, int64_t{a.servo_period_ns}, int64_t{a.servo_duty_ns},
-          int64_t{a.servo_enabled}}) {
-        w.put(',');
-        w.putInt(v);
-    }
-    w.put('\n');
-    if (w.overflowed() || !actuators_->add(row, w.size())) {
-        ++stats_.records_dropped;
-        return false;
-    }
-    ++stats_.actuator_samples;
-    return true;
+    return appendRow(*actuators_, stats_.actuator_samples, [&](TextWriter& w) {
+        w.putInt(time_ns);
+        for (int64_t v :
+             {int64_t{a.motor_period_ns}, int64_t{a.motor_duty_ns}, int64_t{a.motor_enabled},
+              int64_t{a.motor_forward}, int64_t{a.servo_period_ns}, int64_t{a.servo_duty_ns},
+              int64_t{a.servo_enabled}}) {
+            w.put(',');
+            w.putInt(v);
+        }
+    });
 }
 
 bool RawRecorder::recordAdc(const AdcVolts& adc, int64_t time_ns) {
-    if (stopped_) {
-        ++stats_.records_dropped;
-        return false;
-    }
-    char row[256];
-    TextWriter w(row, sizeof row);
-    w.putInt(time_ns);
-    for (double v : adc.volts) {
-        w.put(',');
-        w.putDouble(v, 5);
-    }
-    w.put('\n');
-    if (w.overflowed() || !adc_->add(row, w.size())) {
-        ++stats_.records_dropped;
-        return false;
-    }
-    ++stats_.adc_samples;
-    return true;
+    return appendRow(*adc_, stats_.adc_samples, [&](TextWriter& w) {
+        w.putInt(time_ns);
+        for (double v : adc.volts) {
+            w.put(',');
+            w.putDouble(v, 5);
+        }
+    });
 }
 
 bool RawRecorder::sync(int64_t now_ns, bool force) {

@@ -145,6 +145,8 @@ class RawRecorder {
     RawRecorder(const RawRecorderOptions& options, FileSystem& fs);
     void encoderLoop();
     void noteError(int err);
+    template <class Fill>
+    bool appendRow(Stream& stream, uint64_t& counter, Fill&& fill);
 
     RawRecorderOptions options_;
     FileSystem& fs_;
