@@ -573,7 +573,7 @@ void FastSlam::removeLandmark(int n, int index) {
 FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s,
                                        const Eigen::Matrix2d& s_inv, double g,
                                        const Descriptor& descriptor, int max_distance,
-                                       uint32_t stamp) const {
+                                       uint32_t stamp, const Eigen::Vector3f* oracle_tag) const {
     // Scan the grid cells the ellipse's bounding box touches, keep the candidate with the
     // smallest descriptor distance (ties: the nearer one) and the next best distance.
     const double g2 = g * g;
@@ -594,6 +594,7 @@ FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::M
                 const Eigen::Vector2d nu = pixel(obs_[k]) - uv;
                 const double d2 = nu.dot(s_inv * nu);
                 if (d2 > g2) continue;
+                if (oracle_tag && !diagnosticSamePoint(*oracle_tag, k)) continue;  // bench oracle
                 const int dist = hamming(obs_[k].descriptor, descriptor);
                 if (dist < m.best_dist || (dist == m.best_dist && d2 < m.best_d2)) {
                     if (m.best >= 0) m.second_dist = std::min(m.second_dist, m.best_dist);
@@ -648,7 +649,8 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
         // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance.
-        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp);
+        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp,
+                                      diagnosticOracleTag(lm));
         const int best = gm.best, best_dist = gm.best_dist, second_dist = gm.second_dist;
         const double best_d2 = gm.best_d2;
         if (best >= 0 && params_.descriptor_ratio > 0.0 && second_dist <= kDescriptorBits &&
@@ -738,7 +740,8 @@ int FastSlam::frameConsensus(int n, int assoc, uint32_t stamp, double& logl, Pos
         Eigen::Matrix2d s, s_inv;
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
-        const GateMatch gm = scanGate(uv, s, s_inv, params_.consensus_gate_sigma, lm.descriptor, max_distance, stamp);
+        const GateMatch gm = scanGate(uv, s, s_inv, params_.consensus_gate_sigma, lm.descriptor, max_distance, stamp,
+                                      diagnosticOracleTag(lm));
         if (gm.best < 0) continue;
         taken_[static_cast<size_t>(gm.best)] = stamp;
         lm_status_[i] = 3;
@@ -753,16 +756,21 @@ int FastSlam::frameConsensus(int n, int assoc, uint32_t stamp, double& logl, Pos
     return assoc;
 }
 
+bool FastSlam::diagnosticSamePoint(const Eigen::Vector3f& tag, size_t k) const {
+    if (!diag_point_[k].allFinite()) return false;
+    const Eigen::Vector3d a = tag.cast<double>() - diag_camera_m_;
+    const Eigen::Vector3d b = diag_point_[k].cast<double>() - diag_camera_m_;
+    return a.dot(b) >= diag_cos_max_ * a.norm() * b.norm();
+}
+
 void FastSlam::countDiagnosticAssociations(int n, int assoc) {
     const SlotRef* refs = slots(cur_, n);
     for (int j = 0; j < assoc; ++j) {
         const Landmark& lm = pool_[refs[assoc_lm_[j]].slot];
         const size_t k = static_cast<size_t>(assoc_obs_[j]);
         if (!lm.diag_point.allFinite() || !diag_point_[k].allFinite()) continue;
-        const Eigen::Vector3d a = lm.diag_point.cast<double>() - diag_camera_m_;
-        const Eigen::Vector3d b = diag_point_[k].cast<double>() - diag_camera_m_;
         ++counters_.diag_associations_checked;
-        if (a.dot(b) < diag_cos_max_ * a.norm() * b.norm()) ++counters_.diag_associations_wrong;
+        if (!diagnosticSamePoint(lm.diag_point, k)) ++counters_.diag_associations_wrong;
     }
 }
 

@@ -29,6 +29,10 @@
 // positions, split by range and response rank (diag_repeat_*; with --no-vision a quick corners-
 // only run), with the controls --diag-repeat-same-pose, --diag-repeat-shift-px P and
 // --diag-supersample K (src/features/README.md, branch feat10).
+// --diag-oracle-association (implies --diag-association): the filter's gates only offer a tagged
+// landmark the features that count as right (FastSlam::setDiagnosticOracleAssociation), chosen
+// among them by descriptor as usual: the filter with correct associations (an upper bound for
+// association work, never a result of record; src/slam/README.md, branch oracle12).
 #include <time.h>
 
 #include <algorithm>
@@ -221,6 +225,7 @@ int benchSlam(const Args& args) {
     bool oracle_odometry = false;
     bool true_init_depth = false;  // --diag-true-init-depth (error budget only)
     bool diag_association = false;  // --diag-association (error budget only, changes nothing)
+    bool diag_oracle_association = false;  // --diag-oracle-association (an oracle, error budget only)
     double diag_association_px = 3.0;  // --diag-association-px: its "wrong" radius
     // --diag-repeat: the corners' repeatability split by range and rank (diag_repeat_*);
     // --diag-repeat-same-pose: also each frame against a second rendering of the same pose
@@ -256,6 +261,7 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--oracle-odometry") oracle_odometry = true;
         else if (args[i] == "--diag-true-init-depth") true_init_depth = true;
         else if (args[i] == "--diag-association") diag_association = true;
+        else if (args[i] == "--diag-oracle-association") diag_oracle_association = diag_association = true;
         else if (args[i] == "--diag-association-px" && has) diag_association_px = std::atof(args[++i].c_str());
         else if (args[i] == "--diag-repeat") diag_repeat = true;
         else if (args[i] == "--diag-repeat-same-pose") diag_repeat_same_pose = true;
@@ -327,6 +333,7 @@ int benchSlam(const Args& args) {
     slam::FastSlamParams slam_params = slam::FastSlamParams::fromConfig(cfg);
     if (frame_cap > 0.0) slam_params.max_frame_log_weight_drop = frame_cap;
     slam::FastSlam filter(slam_params);
+    filter.setDiagnosticOracleAssociation(diag_oracle_association);
     const cv::Size frame_size(static_cast<int>(cfg.sim.camera_width_px),
                               static_cast<int>(cfg.sim.camera_height_px));
     const bool daemon_path = detector == features::Detector::HarrisBrief;
@@ -715,6 +722,7 @@ int benchSlam(const Args& args) {
         .add("true_init_depth", true_init_depth)
         .add("diag_association", diag_association)
         .add("diag_association_px", diag_association_px)
+        .add("diag_oracle_association", diag_oracle_association)
         .add("diag_wrong_assoc_frac", static_cast<double>(diag_wrong[0] + diag_wrong[1]) /
                                           std::max<double>(1.0, static_cast<double>(diag_checked[0] + diag_checked[1])))
         .add("diag_wrong_assoc_frac_straight",

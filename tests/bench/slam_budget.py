@@ -7,6 +7,7 @@
 # its map-frame yaw, over windows of 10 / 20 / 40 s that keep 10 s clear of a turn), with the
 # cross-track RMS that walk gives a constant-velocity Kalman filter of 4.1 m fixes at 1 Hz:
 # sqrt(sqrt(2) (q R^3)^(1/4)), q = (v sigma)^2 (src/slam/README.md, branch slam9).
+# Since branch oracle12 also the map's scale walk and the vertical error's rate walk on straights.
 # Usage: python3 tests/bench/slam_budget.py run.csv [more.csv ...]
 import csv, math, sys
 
@@ -60,6 +61,25 @@ def main(path, speed=0.95, gps_sigma=4.1):
         pred = math.sqrt(math.sqrt(2.0) * (q * gps_sigma ** 6) ** 0.25)
         print(f"  map heading walk on straights, {win:2d} s windows (n {len(ch)}): {walk:.2f} deg/sqrt(s) "
               f"-> cross-track floor {pred:.2f} m")
+
+    # The map's scale walk (branch oracle12): the along-track error's growth over a window of W s
+    # on a straight, divided by the true distance, is the window's mean scale error; a scale that
+    # walks at sigma per sqrt(s) gives adjacent windows' means a difference of variance
+    # sigma^2 2 W / 3. The same for the vertical error's rate (the offset-rate walk's equivalent).
+    t = col('t_s'); tx, ty = col('tx'), col('ty')
+    def window(k, n):  # (mean scale error, vertical error rate) over samples k .. k + n
+        d = math.hypot(tx[k + n] - tx[k], ty[k + n] - ty[k])
+        return (along[k + n] - along[k]) / max(d, 1e-3), (ez[k + n] - ez[k]) / (t[k + n] - t[k])
+    for win in (20, 40):
+        n = 2 * win
+        ds, dz = [], []
+        for k in range(0, len(rows) - 2 * n, 5):
+            if any(turn[max(0, k - 20):k + 2 * n + 21]): continue
+            (s0, z0), (s1, z1) = window(k, n), window(k + n, n)
+            ds.append(s1 - s0); dz.append(z1 - z0)
+        k = math.sqrt(2.0 * win / 3.0)
+        print(f"  map scale walk on straights, {win:2d} s windows (n {len(ds)}): {rms(ds) / k:.4f} /sqrt(s); "
+              f"vertical rate walk {rms(dz) / k:.4f} m/s/sqrt(s)")
 
 for p in sys.argv[1:]:
     main(p)

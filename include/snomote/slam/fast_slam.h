@@ -267,6 +267,13 @@ public:
     // distance: on the grazing rays of distant ground one pixel is metres of range).
     void setDiagnosticTruePoints(std::span<const Eigen::Vector3f> world_m, const Eigen::Vector3d& camera_m,
                                  double max_angle_rad);
+    // Bench-only diagnostic, never the daemon's path and never a result of record (an oracle:
+    // the truth decides). While on, in the frames that carry setDiagnosticTruePoints, a tagged
+    // landmark may only take a tagged feature that the count above would call right (its true
+    // point within max_angle_rad of the tag's ray from the true camera): wrong candidates are
+    // left out of its gate, the right ones still compete by descriptor distance. Untagged
+    // landmarks are unrestricted. Off (the default) changes nothing.
+    void setDiagnosticOracleAssociation(bool on) { diag_oracle_ = on; }
 
     Estimate estimate() const;
     Health health() const;
@@ -369,9 +376,16 @@ private:
         double best_d2 = 0.0;
     };
     GateMatch scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s, const Eigen::Matrix2d& s_inv,
-                       double g, const Descriptor& descriptor, int max_distance, uint32_t stamp) const;
+                       double g, const Descriptor& descriptor, int max_distance, uint32_t stamp,
+                       const Eigen::Vector3f* oracle_tag = nullptr) const;
     // Bench diagnostic (setDiagnosticTruePoints) over particle n's final associations.
     void countDiagnosticAssociations(int n, int assoc);
+    // The diagnostics' test: feature k's true point lies within the angle of the tag's ray.
+    bool diagnosticSamePoint(const Eigen::Vector3f& tag, size_t k) const;
+    // setDiagnosticOracleAssociation: the tag scanGate restricts landmark lm's gate to.
+    const Eigen::Vector3f* diagnosticOracleTag(const Landmark& lm) const {
+        return diag_oracle_ && diag_points_set_ && lm.diag_point.allFinite() ? &lm.diag_point : nullptr;
+    }
     double samplePose(int n, const PoseSolution& sol);
     void clearTwins();
     void removeLandmark(int n, int index);
@@ -430,6 +444,7 @@ private:
     bool diag_points_set_ = false;
     Eigen::Vector3d diag_camera_m_ = Eigen::Vector3d::Zero();
     double diag_cos_max_ = 1.0;
+    bool diag_oracle_ = false;  // setDiagnosticOracleAssociation
     std::vector<uint32_t> cell_start_, cell_items_, taken_;
     // Per-particle frame scratch: associated (landmark index, feature) pairs, removal marks.
     std::vector<int> assoc_lm_, assoc_obs_;

@@ -403,7 +403,8 @@ TEST(FastSlam, DiagnosticTruePointsCountWrongAssociations) {
 
 // Exact ground landmarks (tiny covariance) 6-30 m ahead of a rover at the origin facing east,
 // in particle n's map, and their features seen from the true pose.
-void seedExactLandmarks(FastSlam& f, int n, std::vector<Observation>& obs) {
+// tag: each landmark carries its own point as the diagnostics' true-point tag.
+void seedExactLandmarks(FastSlam& f, int n, std::vector<Observation>& obs, bool tag = false) {
     obs.clear();
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> ahead(6.0, 30.0), left(-6.0, 6.0);
@@ -415,6 +416,7 @@ void seedExactLandmarks(FastSlam& f, int n, std::vector<Observation>& obs) {
         lm.covariance = Eigen::Matrix3d::Identity() * 1e-10;
         const Observation o = featureOf(f, poseAt(0, 0), lm);
         if (!f.params().camera.inImage(Eigen::Vector2d(o.u_px, o.v_px), 5.0)) continue;
+        if (tag) lm.diag_point = inverseDepthToPoint(lm.anchor_m, lm.y).cast<float>();
         ASSERT_TRUE(f.addLandmark(n, lm));
         ++added;
         obs.push_back(o);
@@ -642,6 +644,71 @@ TEST(FastSlam, FrameConsensusRejectsAWrongNeighbourWithACloserDescriptor) {
     EXPECT_EQ(again.created, 1);  // the neighbour
     EXPECT_LT((again.pose.position_m - right.pose.position_m).norm(), 1e-6);
     EXPECT_EQ(run(0.0, 2, true).reassociated, 0u);  // needs the consensus
+}
+
+// setDiagnosticOracleAssociation (bench-only): landmark 0's gate holds its true feature (20 bits
+// off) and, 10 px away, a wrong neighbour with its exact descriptor whose true point is 1 m to the
+// side. Without the oracle the neighbour wins the descriptor choice, and with the tags alone
+// (oracle off) everything is bit-identical to the untagged filter; with the oracle the neighbour
+// is refused and the pose is exactly the one of the frame holding only the true feature.
+TEST(FastSlam, DiagnosticOracleAssociationRefusesTheWrongNeighbour) {
+    struct Run {
+        Estimate est;
+        int associations = 0, created = 0;
+        uint64_t checked = 0, wrong = 0;
+    };
+    // tags: feed the frame's true points; neighbour: add the wrong feature.
+    auto run = [](bool tags, bool oracle, bool neighbour) {
+        FastSlamParams p = proposalParams(1, true);
+        p.proposal_sample_scale = 0.0;
+        p.max_new_landmarks_per_frame = 5;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        std::vector<Observation> obs;
+        seedExactLandmarks(f, 0, obs, true);
+        f.setParticle(0, poseAt(0.2, -0.1, 0.5 * kPi / 180), 0.0);
+        f.setDiagnosticOracleAssociation(oracle);
+        std::vector<Eigen::Vector3f> points;
+        for (int i = 0; i < f.landmarkCount(0); ++i) points.push_back(f.pool()[f.landmarkSlot(0, i)].diag_point);
+        Observation wrong = obs[0];
+        wrong.u_px += 10.0f;
+        flipBits(obs[0].descriptor, 20);
+        if (neighbour) {
+            obs.push_back(wrong);
+            points.push_back(points[0] + Eigen::Vector3f(0.0f, 1.0f, 0.0f));
+        }
+        // The truth is the origin pose; "right" within 3 px (fx 500) of the tag's ray.
+        if (tags) f.setDiagnosticTruePoints(points, f.params().camera.t_body_m, 3.0 / 500.0);
+        EXPECT_TRUE(f.predict(Control{0.0, 0.0}, 1.0));
+        EXPECT_TRUE(f.observe(obs));
+        Run r;
+        r.est = f.estimate();
+        r.associations = f.health().associations;
+        r.created = f.health().new_landmarks;
+        r.checked = f.health().diag_associations_checked;
+        r.wrong = f.health().diag_associations_wrong;
+        return r;
+    };
+    const Run plain = run(false, false, true), tagged = run(true, false, true), oracle = run(true, true, true),
+              untagged_oracle = run(false, true, true), clean = run(false, false, false);
+    // Off: the neighbour taken, the tags only count it; estimates bit-identical to no tags.
+    EXPECT_EQ(plain.associations, 40);
+    EXPECT_EQ(plain.created, 1);  // the true feature left over
+    EXPECT_EQ(tagged.checked, 40u);
+    EXPECT_EQ(tagged.wrong, 1u);
+    EXPECT_EQ(tagged.est.mean.position_m, plain.est.mean.position_m);
+    EXPECT_EQ(tagged.est.mean.orientation.coeffs(), plain.est.mean.orientation.coeffs());
+    EXPECT_EQ(tagged.est.covariance, plain.est.covariance);
+    // The oracle without the frame's true points restricts nothing.
+    EXPECT_EQ(untagged_oracle.est.mean.position_m, plain.est.mean.position_m);
+    // On: the neighbour refused despite its closer descriptor; the true feature taken.
+    EXPECT_EQ(oracle.associations, 40);
+    EXPECT_EQ(oracle.checked, 40u);
+    EXPECT_EQ(oracle.wrong, 0u);
+    EXPECT_EQ(oracle.created, 1);  // the neighbour left over
+    EXPECT_EQ(oracle.est.mean.position_m, clean.est.mean.position_m);
+    EXPECT_EQ(oracle.est.mean.orientation.coeffs(), clean.est.mean.orientation.coeffs());
+    EXPECT_GT((plain.est.mean.position_m - oracle.est.mean.position_m).norm(), 1e-4);
 }
 
 // consensus_max_descriptor_distance: a landmark whose true feature's descriptor is too far for
