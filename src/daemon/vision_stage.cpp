@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "snomote/core/log.h"
+#include "snomote/features/corner_tracker.h"
 #include "snomote/features/level_corners.h"
 #include "snomote/hal/camera.h"
 #include "snomote/slam/camera_model.h"
@@ -86,8 +87,14 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
     v->grid_.allocate(w, h, dp.spacing_px);
     if (cfg.features.enabled) {
         const features::CornerParams cp = features::cornerParamsFromConfig(cfg);
-        v->corners_ = std::make_unique<features::LevelCornerExtractor>(
-            cp, size, features::pyramidLevelFromConfig(cfg));
+        features::TrackerParams tp;
+        std::string tracker_error;
+        if (!features::trackerParamsFromConfig(cfg, tp, tracker_error)) {
+            error = cfg.source_path + ": " + tracker_error;
+            return nullptr;
+        }
+        v->corners_ = std::make_unique<features::CornerTracker>(
+            cp, tp, size, features::pyramidLevelFromConfig(cfg));
         v->observations_.resize(static_cast<size_t>(cp.capacity));
         v->horizon_margin_px_ = cfg.features.horizon_margin_px;
         if (v->horizon_margin_px_ > 0.0) v->corner_mask_ = cv::Mat(size, CV_8UC1, cv::Scalar(0));
@@ -173,7 +180,7 @@ void VisionStage::features() {
         groundBelowHorizon(horizon_->result(), horizon_margin_px_, corner_mask_);
         mask = &corner_mask_;
     }
-    corner_count_ = corners_->extract(enhancer_->output(), *mask, observations_);
+    corner_count_ = corners_->track(enhancer_->output(), *mask, observations_);
 }
 
 std::span<const slam::Observation> VisionStage::newObservations() const {

@@ -36,7 +36,7 @@ namespace snomote::vision {
 class Enhancer;
 }
 namespace snomote::features {
-class LevelCornerExtractor;
+class CornerTracker;
 }
 
 namespace snomote::daemon {
@@ -121,7 +121,7 @@ private:
     slope::SlopeGrid grid_;
     bool grid_valid_ = false;
     // On features.pyramid_level; null: features.enabled = false.
-    std::unique_ptr<features::LevelCornerExtractor> corners_;
+    std::unique_ptr<features::CornerTracker> corners_;  // features.tracker none: re-detected
     std::vector<slam::Observation> observations_;
     double horizon_margin_px_ = 0.0;  // features.horizon_margin_px
     cv::Mat corner_mask_;             // HL's ground under the margin (allocated when > 0)

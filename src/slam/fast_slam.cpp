@@ -213,6 +213,8 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.consensus_rounds = static_cast<int>(s.consensus_rounds);
     p.consensus_reassociate = s.consensus_reassociate;
     p.descriptor_update = s.descriptor_update;
+    p.associate_by_track = s.associate_by_track;
+    p.track_fallback = s.track_fallback;
     p.consensus_max_descriptor_distance = static_cast<int>(s.consensus_max_descriptor_distance);
     p.speed_sigma_frac = s.speed_sigma_frac;
     p.speed_sigma_min_mps = s.speed_sigma_min_mps;
@@ -280,6 +282,13 @@ FastSlam::FastSlam(const FastSlamParams& params)
     diag_point_.assign(k, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
     cell_items_.resize(k);
     taken_.assign(k, 0);
+    reserved_.assign(k, 0);
+    track_obs_.assign(m, -1);
+    size_t table = 16;
+    while (table < 2 * k) table *= 2;
+    track_key_.assign(table, 0);
+    track_index_.assign(table, -1);
+    track_mask_ = static_cast<uint32_t>(table - 1);
     assoc_lm_.assign(m, 0);
     assoc_obs_.assign(m, 0);
     drop_.assign(m, 0);
@@ -522,6 +531,17 @@ bool FastSlam::observe(std::span<const Observation> features) {
     count = valid;
     last_observations_ = count;
     buildGrid(count);
+    if (params_.associate_by_track) {
+        std::fill(track_key_.begin(), track_key_.end(), 0u);
+        for (int k = 0; k < count; ++k) {
+            const uint32_t id = obs_[static_cast<size_t>(k)].track_id;
+            if (id == 0) continue;
+            uint32_t h = (id * 0x9E3779B1u) & track_mask_;
+            while (track_key_[h] != 0 && track_key_[h] != id) h = (h + 1) & track_mask_;
+            track_key_[h] = id;
+            track_index_[h] = k;
+        }
+    }
     share_owner_ = -1;
     for (int n = 0; n < params_.particles; ++n) observeParticle(n, count);
     diag_ranges_set_ = false;
@@ -562,6 +582,26 @@ void FastSlam::setDiagnosticTruePoints(std::span<const Eigen::Vector3f> world_m,
     diag_points_set_ = true;
 }
 
+int FastSlam::findTrack(uint32_t id) const {
+    uint32_t h = (id * 0x9E3779B1u) & track_mask_;
+    while (track_key_[h] != 0) {
+        if (track_key_[h] == id) return track_index_[h];
+        h = (h + 1) & track_mask_;
+    }
+    return -1;
+}
+
+void FastSlam::reserveTracks(int n, uint32_t stamp) {
+    const Particle& p = particles_[cur_][n];
+    const SlotRef* refs = slots(cur_, n);
+    for (int i = 0; i < p.count; ++i) {
+        const uint32_t id = pool_[refs[i].slot].track_id;
+        const int k = id != 0 ? findTrack(id) : -1;
+        track_obs_[static_cast<size_t>(i)] = k;
+        if (k >= 0) reserved_[static_cast<size_t>(k)] = stamp;
+    }
+}
+
 void FastSlam::removeLandmark(int n, int index) {
     Particle& p = particles_[cur_][n];
     SlotRef* refs = slots(cur_, n);
@@ -590,7 +630,7 @@ FastSlam::GateMatch FastSlam::scanGate(const Eigen::Vector2d& uv, const Eigen::M
             const size_t cell = static_cast<size_t>(r * grid_cols_ + c);
             for (uint32_t it = cell_start_[cell]; it < cell_start_[cell + 1]; ++it) {
                 const uint32_t k = cell_items_[it];
-                if (taken_[k] == stamp) continue;
+                if (taken_[k] == stamp || reserved_[k] == stamp) continue;
                 const Eigen::Vector2d nu = pixel(obs_[k]) - uv;
                 const double d2 = nu.dot(s_inv * nu);
                 if (d2 > g2) continue;
@@ -624,6 +664,7 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
     // Association at the predicted pose. Removals are marked and done afterwards, so the
     // indices of the association list stay valid through the pose step.
     const bool oldest_first = params_.associate_oldest_first;
+    const bool by_track = params_.associate_by_track;
     for (int pass = 0; pass < p.count; ++pass) {
         const int i = oldest_first ? pass : p.count - 1 - pass;
         drop_[i] = 0;
@@ -647,8 +688,28 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         Eigen::Matrix2d s, s_inv;
         double det = 0.0;
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
-        // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance.
-        const GateMatch gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp);
+        // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance; with
+        // associate_by_track the feature of the landmark's own track if it lies in the gate.
+        GateMatch gm;
+        if (by_track && lm.track_id != 0 && (track_obs_[static_cast<size_t>(i)] >= 0 || !params_.track_fallback)) {
+            const int k = track_obs_[static_cast<size_t>(i)];
+            if (k >= 0 && taken_[static_cast<size_t>(k)] != stamp) {
+                const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(k)]) - uv;
+                const double d2 = nu.dot(s_inv * nu);
+                if (d2 <= g * g) {
+                    gm.best = k;
+                    gm.best_d2 = d2;
+                    ++counters_.track_associations;
+                } else {
+                    ++counters_.track_gate_rejections;
+                }
+            } else {
+                ++counters_.track_lost;
+            }
+        } else {
+            if (by_track && lm.track_id != 0) ++counters_.track_lost;
+            gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp);
+        }
         const int best = gm.best, best_dist = gm.best_dist, second_dist = gm.second_dist;
         const double best_d2 = gm.best_d2;
         if (best >= 0 && params_.descriptor_ratio > 0.0 && second_dist <= kDescriptorBits &&
@@ -780,9 +841,11 @@ void FastSlam::observeParticle(int n, int count) {
 
     if (++taken_stamp_ == 0) {  // wrapped: clear the marks once every 2^32 particle updates
         std::fill(taken_.begin(), taken_.end(), 0u);
+        std::fill(reserved_.begin(), reserved_.end(), 0u);
         taken_stamp_ = 1;
     }
     const uint32_t stamp = taken_stamp_;
+    if (params_.associate_by_track) reserveTracks(n, stamp);
     const double var_px = params_.pixel_sigma_px * params_.pixel_sigma_px;
     const double g2 = params_.gate_sigma * params_.gate_sigma;
     const double log_new = std::log(params_.p_new);
@@ -864,6 +927,8 @@ void FastSlam::observeParticle(int n, int count) {
         w.covariance = 0.5 * (w.covariance + w.covariance.transpose()).eval();
         ++w.updates;
         if (params_.descriptor_update) w.descriptor = obs_[static_cast<size_t>(assoc_obs_[j])].descriptor;
+        // A landmark matched by descriptor (its track gone) follows the matched feature's track.
+        if (params_.associate_by_track) w.track_id = obs_[static_cast<size_t>(assoc_obs_[j])].track_id;
     }
     // Culled and long-missed landmarks leave. Oldest first: compacted in order, so the table
     // stays in creation order. Otherwise from the top, so the landmark swapped into a removed
@@ -890,6 +955,9 @@ void FastSlam::observeParticle(int n, int count) {
     int created = 0;
     for (int k = 0; k < count; ++k) {
         if (taken_[static_cast<size_t>(k)] == stamp) continue;
+        // A feature a landmark's track holds (that landmark missed it: the track slid) is
+        // neither new nor a second landmark of the same track.
+        if (reserved_[static_cast<size_t>(k)] == stamp) continue;
         logl += log_new;
         if (created >= params_.max_new_landmarks_per_frame || p.count >= params_.max_active_landmarks)
             continue;
@@ -919,6 +987,7 @@ void FastSlam::observeParticle(int n, int count) {
         if (diag_points_set_) lm.diag_point = diag_point_[static_cast<size_t>(k)];
         lm.id = next_id_++;
         lm.updates = 0;
+        lm.track_id = obs_[static_cast<size_t>(k)].track_id;
         refs[p.count].slot = slot;
         refs[p.count].missed = 0;
         ++p.count;

@@ -51,6 +51,7 @@
 #include "snomote/core/config.h"
 #include "snomote/features/corner_extractor.h"
 #include "snomote/features/extractor.h"
+#include "snomote/features/corner_tracker.h"
 #include "snomote/features/level_corners.h"
 #include "snomote/msg/gps_fix.h"
 #include "snomote/sim/world.h"
@@ -335,8 +336,18 @@ int benchSlam(const Args& args) {
     features::FeatureExtractor extractor(xp);  // the OpenCV comparison path only
     vision::Enhancer enhancer(vision::enhanceParamsFromConfig(cfg), frame_size);
     // The daemon's VisionStage: corners on features.pyramid_level, in frame pixels.
-    features::LevelCornerExtractor corners(features::cornerParamsFromConfig(cfg), frame_size,
-                                           features::pyramidLevelFromConfig(cfg));
+    // features.tracker = "klt": the corners followed by CornerTracker, as VisionStage does.
+    features::TrackerParams tracker_params;
+    std::string tracker_error;
+    if (!features::trackerParamsFromConfig(cfg, tracker_params, tracker_error)) {
+        std::fprintf(stderr, "slam: %s\n", tracker_error.c_str());
+        return 2;
+    }
+    features::CornerTracker tracker(features::cornerParamsFromConfig(cfg), tracker_params, frame_size,
+                                    features::pyramidLevelFromConfig(cfg));
+    features::LevelCornerExtractor& corners = tracker.corners();
+    // The tracks' survival (features.tracker = "klt"): offered from the last frame, kept, born.
+    long track_offered = 0, track_survived = 0, track_born = 0, track_lost_fb = 0, track_lost_mask = 0;
     std::vector<slam::Observation> obs(static_cast<size_t>(cfg.slam.max_observations));
     std::vector<slam::Observation> obs2(obs.size());
     std::vector<float> responses(obs.size());
@@ -508,7 +519,13 @@ int benchSlam(const Args& args) {
             }
             if (daemon_path) {
                 enhancer.apply(gray);
-                n = corners.extract(enhancer.output(), *mask, obs);
+                n = tracker.track(enhancer.output(), *mask, obs);
+                const features::CornerTracker::Stats& ts = tracker.lastStats();
+                track_offered += static_cast<long>(ts.offered);
+                track_survived += static_cast<long>(ts.survived);
+                track_born += static_cast<long>(ts.born);
+                track_lost_fb += static_cast<long>(ts.lost_fb);
+                track_lost_mask += static_cast<long>(ts.lost_mask);
             } else {
                 extractor.enhance(gray, enhanced);
                 n = extractor.extract(enhanced, *mask, obs);
@@ -730,6 +747,16 @@ int benchSlam(const Args& args) {
         .add("diag_repeat_shift_px", diag_repeat_shift_px)
         .add("width_px", width)
         .add("pyramid_level", corners.level())
+        .add("tracker", cfg.features.tracker)
+        .add("associate_by_track", slam_params.associate_by_track)
+        .add("track_fallback", slam_params.track_fallback)
+        .add("track_survival_frac", track_offered ? static_cast<double>(track_survived) / static_cast<double>(track_offered) : 0.0)
+        .add("track_lost_fb_frac", track_offered ? static_cast<double>(track_lost_fb) / static_cast<double>(track_offered) : 0.0)
+        .add("track_lost_mask_frac", track_offered ? static_cast<double>(track_lost_mask) / static_cast<double>(track_offered) : 0.0)
+        .add("tracks_born_per_frame", updates ? static_cast<double>(track_born) / static_cast<double>(updates) : 0.0)
+        .add("track_assoc_per_frame", updates ? static_cast<double>(h.track_associations) / static_cast<double>(updates) : 0.0)
+        .add("track_gate_rejections_per_frame", updates ? static_cast<double>(h.track_gate_rejections) / static_cast<double>(updates) : 0.0)
+        .add("track_lost_per_frame", updates ? static_cast<double>(h.track_lost) / static_cast<double>(updates) : 0.0)
         .add("pixel_sigma_frame_px", slam_params.pixel_sigma_px)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)

@@ -84,6 +84,8 @@ snomote_add_test(corner_extractor_test SOURCES features/corner_extractor_test.cp
   DEPS snomote::features snomote_test_support LABELS core)
 snomote_add_test(level_corners_test SOURCES features/level_corners_test.cpp
   DEPS snomote::features snomote::slam snomote_test_support LABELS core)
+snomote_add_test(corner_tracker_test SOURCES features/corner_tracker_test.cpp
+  DEPS snomote::features snomote::slam snomote_test_support LABELS core)
 snomote_add_test(feature_matching_test SOURCES features/matching_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(mission_run_test SOURCES daemon/mission_run_test.cpp DEPS snomote::daemon snomote::sim)
 snomote_add_test(replay_test SOURCES daemon/replay_test.cpp DEPS snomote::daemon snomote::opencv)

@@ -173,6 +173,16 @@ struct FastSlamParams {
     // A landmark updated by a match takes that feature's descriptor (the texture under a corner
     // changes with range and view; the newest look is the one the next frame resembles).
     bool descriptor_update = false;
+    // Association by track identity (features::CornerTracker, src/slam/README.md, branch
+    // track12): a landmark made from a tracked feature keeps its track id; when this frame has
+    // a feature of that id, the landmark takes it if it lies inside the landmark's gate (else
+    // the landmark is missed: the track slid off it) and nothing else; a feature whose id a
+    // landmark of the particle holds is not offered to the descriptor search nor made a new
+    // landmark. A landmark whose track is gone searches its gate by descriptor
+    // (track_fallback; false: it is missed) and, matched, follows the matched feature's
+    // track from then on. Off: untouched (bit-identical).
+    bool associate_by_track = false;
+    bool track_fallback = true;
     double speed_sigma_frac = 0.1, speed_sigma_min_mps = 0.01;
     // Each particle's executed/commanded speed ratio (track slip, a slowly varying bias the
     // per-step speed noise cannot represent): drawn around 1 at reset with the first sigma,
@@ -431,6 +441,16 @@ private:
     Eigen::Vector3d diag_camera_m_ = Eigen::Vector3d::Zero();
     double diag_cos_max_ = 1.0;
     std::vector<uint32_t> cell_start_, cell_items_, taken_;
+    // associate_by_track: this frame's track id -> feature index (open addressing, power-of-two
+    // size, id 0 = empty), per feature the stamp of the particle pass in which a landmark holds
+    // its id, per landmark index its track's feature (-1 = none).
+    std::vector<uint32_t> track_key_;
+    std::vector<int> track_index_;
+    uint32_t track_mask_ = 0;
+    std::vector<uint32_t> reserved_;
+    std::vector<int> track_obs_;
+    int findTrack(uint32_t id) const;
+    void reserveTracks(int n, uint32_t stamp);
     // Per-particle frame scratch: associated (landmark index, feature) pairs, removal marks.
     std::vector<int> assoc_lm_, assoc_obs_;
     std::vector<uint8_t> drop_;

@@ -25,6 +25,7 @@ struct Landmark {
     Descriptor descriptor{};
     uint32_t id = 0;    // same for all copies of one landmark
     uint32_t updates = 0;  // EKF updates since initialisation (proposal_min_landmark_updates)
+    uint32_t track_id = 0;  // the feature track it follows (associate_by_track); 0 = none
     // Bench-only: the true world point of the feature it was made from (NaN = untagged;
     // FastSlam::setDiagnosticTruePoints), never read by the filter's estimates.
     Eigen::Vector3f diag_point = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());

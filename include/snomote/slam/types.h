@@ -20,6 +20,9 @@ struct Observation {
     float u_px = 0.0f;
     float v_px = 0.0f;
     Descriptor descriptor{};
+    // The corner's track (features::CornerTracker): the same non-zero id in every frame it was
+    // followed through; 0 = untracked (re-detected).
+    uint32_t track_id = 0;
 };
 
 // Rover pose: position of the body origin in the world, orientation body -> world.
@@ -75,6 +78,10 @@ struct Health {
     // features in the association passes (copies replay theirs), and those whose true points
     // differ.
     uint64_t diag_associations_checked = 0, diag_associations_wrong = 0;
+    // associate_by_track, in the association passes (copies replay theirs): landmarks that took
+    // their track's feature, whose track's feature lay outside the gate, and whose track was
+    // gone (then searched by descriptor when track_fallback).
+    uint64_t track_associations = 0, track_gate_rejections = 0, track_lost = 0;
 };
 
 // A landmark whose position has converged, for the terrain map (thesis 4.3.5).

@@ -1,5 +1,6 @@
 #include "snomote/slam/fast_slam.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -1077,9 +1078,11 @@ TEST(FastSlam, SharedWorkOfResampledCopiesChangesNothing) {
     p.map_offset_sigma_m_per_sqrt_s = 0.05;  // fixes then draw nothing: copies stay copies
     p.map_offset_rate_sigma_mps_per_sqrt_s = 0.01;
     // Also with the frame consensus: copies replay its rejections (missed counters, freed features).
-    for (const double consensus : {0.0, 2.0}) {
+    // And with association by track id (the reservation of held tracks replayed by copies).
+    for (const double consensus : {0.0, 2.0, -1.0}) {
         SCOPED_TRACE(consensus);
-        p.consensus_gate_sigma = consensus;
+        p.consensus_gate_sigma = std::max(consensus, 0.0);
+        p.associate_by_track = consensus < 0.0;
         FastSlamParams q = p;
         q.share_duplicate_work = false;
         FastSlam shared(p), plain(q);
@@ -1297,6 +1300,82 @@ TEST(FastSlam, NoHeapAllocationPerUpdateAfterWarmUp) {
     runClosedLoop(cf, 10.0, &allocs, true);
     EXPECT_EQ(allocs, 0u);
     EXPECT_GT(cf.health().consensus_rejections, 0u);
+    // Association by track id (the synthetic world's features carry their point's id).
+    FastSlamParams t2 = smallParams(10);
+    t2.associate_by_track = true;
+    FastSlam tf(t2);
+    allocs = 99;
+    runClosedLoop(tf, 10.0, &allocs, true);
+    EXPECT_EQ(allocs, 0u);
+    EXPECT_GT(tf.health().track_associations, 0u);
+}
+
+// associate_by_track: landmark A (track 7) sees two features in its gate: its own track's,
+// 3 px off with a far descriptor (60 bits), and a neighbour (track 9) exactly on its
+// prediction with its exact descriptor. By descriptor it takes the neighbour; by track it
+// takes its own track's feature, and the neighbour becomes a new landmark. Its track's feature
+// 40 px away (outside the gate) is rejected: A is missed, that feature is not made a landmark
+// (a landmark holds its track), the neighbour is not taken by A either. With the track gone, A
+// searches by descriptor (track_fallback) and then follows the neighbour's track, or is missed.
+TEST(FastSlam, AssociationByTrackTakesTheSameIdFeatureInsideTheGateOnly) {
+    struct Run {
+        int associations = 0, created = 0;
+        uint32_t missed = 0, a_track = 0, new_track = 0;
+        Health h;
+    };
+    auto run = [](bool by_track, float own_offset_px, bool own_present, bool fallback = true) {
+        FastSlamParams p = smallParams(1);
+        p.associate_by_track = by_track;
+        p.track_fallback = fallback;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        Landmark a = groundLandmark(f, 10.0, 0.0, 1);
+        a.track_id = 7;
+        EXPECT_TRUE(f.addLandmark(0, a));
+        Observation own = featureOf(f, poseAt(0, 0), a), neighbour = own;
+        own.u_px += own_offset_px;
+        for (int b = 0; b < 60; ++b) own.descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
+        own.track_id = 7;
+        neighbour.track_id = 9;
+        std::vector<Observation> obs{neighbour};
+        if (own_present) obs.push_back(own);
+        EXPECT_TRUE(f.observe(obs));
+        Run r;
+        r.h = f.health();
+        r.associations = r.h.associations;
+        r.created = r.h.new_landmarks;
+        for (int i = 0; i < f.landmarkCount(0); ++i) {
+            const Landmark& lm = f.pool()[f.landmarkSlot(0, i)];
+            if (lm.id == 1) {
+                r.missed = f.landmarkMissed(0, i);
+                r.a_track = lm.track_id;
+            } else {
+                r.new_track = lm.track_id;
+            }
+        }
+        return r;
+    };
+    const Run off = run(false, 3.0f, true), on = run(true, 3.0f, true);
+    EXPECT_EQ(off.associations, 1);
+    EXPECT_EQ(off.new_track, 7u);  // the neighbour taken, the own track's feature left over
+    EXPECT_EQ(off.h.track_associations, 0u);
+    EXPECT_EQ(on.associations, 1);
+    EXPECT_EQ(on.new_track, 9u);   // its own track taken, the neighbour left over
+    EXPECT_EQ(on.a_track, 7u);
+    EXPECT_EQ(on.h.track_associations, 1u);
+    const Run slid = run(true, 40.0f, true);
+    EXPECT_EQ(slid.associations, 0);
+    EXPECT_EQ(slid.missed, 1u);
+    EXPECT_EQ(slid.h.track_gate_rejections, 1u);
+    EXPECT_EQ(slid.created, 1);       // the neighbour only
+    EXPECT_EQ(slid.new_track, 9u);
+    const Run gone = run(true, 0.0f, false);
+    EXPECT_EQ(gone.associations, 1);  // by descriptor: the neighbour
+    EXPECT_EQ(gone.a_track, 9u);      // and it follows the neighbour's track now
+    EXPECT_EQ(gone.h.track_lost, 1u);
+    const Run gone_missed = run(true, 0.0f, false, false);
+    EXPECT_EQ(gone_missed.associations, 0);
+    EXPECT_EQ(gone_missed.missed, 1u);
 }
 
 }  // namespace

@@ -63,6 +63,7 @@ struct SyntheticWorld {
             o.u_px = static_cast<float>(uv.x());
             o.v_px = static_cast<float>(uv.y());
             o.descriptor = descriptors[i];
+            o.track_id = static_cast<uint32_t>(i + 1);  // a perfect tracker (associate_by_track)
             for (int f = flips(rng); f > 0; --f) {
                 const int b = bit(rng);
                 o.descriptor[static_cast<size_t>(b / 8)] ^= static_cast<uint8_t>(1u << (b % 8));
