@@ -823,7 +823,12 @@ void FastSlam::countDiagnosticAssociations(int n, int assoc) {
         const Eigen::Vector3d a = lm.diag_point.cast<double>() - diag_camera_m_;
         const Eigen::Vector3d b = diag_point_[k].cast<double>() - diag_camera_m_;
         ++counters_.diag_associations_checked;
-        if (a.dot(b) < diag_cos_max_ * a.norm() * b.norm()) ++counters_.diag_associations_wrong;
+        const bool wrong = a.dot(b) < diag_cos_max_ * a.norm() * b.norm();
+        if (wrong) ++counters_.diag_associations_wrong;
+        if (lm.track_id != 0 && obs_[k].track_id == lm.track_id) {
+            ++counters_.diag_track_associations_checked;
+            if (wrong) ++counters_.diag_track_associations_wrong;
+        }
     }
 }
 

@@ -757,6 +757,12 @@ int benchSlam(const Args& args) {
         .add("track_assoc_per_frame", updates ? static_cast<double>(h.track_associations) / static_cast<double>(updates) : 0.0)
         .add("track_gate_rejections_per_frame", updates ? static_cast<double>(h.track_gate_rejections) / static_cast<double>(updates) : 0.0)
         .add("track_lost_per_frame", updates ? static_cast<double>(h.track_lost) / static_cast<double>(updates) : 0.0)
+        .add("diag_wrong_assoc_frac_by_track",
+             static_cast<double>(h.diag_track_associations_wrong) /
+                 std::max<double>(1.0, static_cast<double>(h.diag_track_associations_checked)))
+        .add("diag_wrong_assoc_frac_by_descriptor",
+             static_cast<double>(h.diag_associations_wrong - h.diag_track_associations_wrong) /
+                 std::max<double>(1.0, static_cast<double>(h.diag_associations_checked - h.diag_track_associations_checked)))
         .add("pixel_sigma_frame_px", slam_params.pixel_sigma_px)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)

@@ -78,6 +78,9 @@ struct Health {
     // features in the association passes (copies replay theirs), and those whose true points
     // differ.
     uint64_t diag_associations_checked = 0, diag_associations_wrong = 0;
+    // Of those, the associations by track id (associate_by_track: the feature carries the
+    // landmark's track) and those whose true points differ.
+    uint64_t diag_track_associations_checked = 0, diag_track_associations_wrong = 0;
     // associate_by_track, in the association passes (copies replay theirs): landmarks that took
     // their track's feature, whose track's feature lay outside the gate, and whose track was
     // gone (then searched by descriptor when track_fallback).

@@ -1331,6 +1331,7 @@ TEST(FastSlam, AssociationByTrackTakesTheSameIdFeatureInsideTheGateOnly) {
         f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
         Landmark a = groundLandmark(f, 10.0, 0.0, 1);
         a.track_id = 7;
+        a.diag_point = Eigen::Vector3f(10.0f, 0.0f, 0.0f);
         EXPECT_TRUE(f.addLandmark(0, a));
         Observation own = featureOf(f, poseAt(0, 0), a), neighbour = own;
         own.u_px += own_offset_px;
@@ -1339,6 +1340,10 @@ TEST(FastSlam, AssociationByTrackTakesTheSameIdFeatureInsideTheGateOnly) {
         neighbour.track_id = 9;
         std::vector<Observation> obs{neighbour};
         if (own_present) obs.push_back(own);
+        // Bench diagnostic: A's tag is its own track's point, the neighbour's point lies 1 m off.
+        std::vector<Eigen::Vector3f> points{Eigen::Vector3f(10.0f, 1.0f, 0.0f)};
+        if (own_present) points.emplace_back(10.0f, 0.0f, 0.0f);
+        f.setDiagnosticTruePoints(points, Eigen::Vector3d(0.0, 0.0, 0.5), 0.01);
         EXPECT_TRUE(f.observe(obs));
         Run r;
         r.h = f.health();
@@ -1363,6 +1368,12 @@ TEST(FastSlam, AssociationByTrackTakesTheSameIdFeatureInsideTheGateOnly) {
     EXPECT_EQ(on.new_track, 9u);   // its own track taken, the neighbour left over
     EXPECT_EQ(on.a_track, 7u);
     EXPECT_EQ(on.h.track_associations, 1u);
+    // The diagnostic's split: by descriptor the neighbour (wrong), by track the own point.
+    EXPECT_EQ(off.h.diag_associations_checked, 1u);
+    EXPECT_EQ(off.h.diag_associations_wrong, 1u);
+    EXPECT_EQ(off.h.diag_track_associations_checked, 0u);
+    EXPECT_EQ(on.h.diag_track_associations_checked, 1u);
+    EXPECT_EQ(on.h.diag_track_associations_wrong, 0u);
     const Run slid = run(true, 40.0f, true);
     EXPECT_EQ(slid.associations, 0);
     EXPECT_EQ(slid.missed, 1u);
