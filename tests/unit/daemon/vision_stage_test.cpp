@@ -8,6 +8,7 @@
 #include <deque>
 #include <filesystem>
 #include <string>
+#include <set>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -203,6 +204,39 @@ TEST(VisionStage, GivesTheLocalizerCornersOnTheGroundOfEachNewFrameOnly) {
     off->horizon();
     off->features();
     EXPECT_TRUE(off->newObservations().empty());
+}
+
+// features.tracker = "klt": the daemon's corners carry track ids that persist into the next
+// frame of the same scene; an unknown tracker name is refused at start-up.
+TEST(VisionStage, TracksTheLocalizersCornersWithKlt) {
+    core::Config cfg = smallCameraConfig();
+    cfg.features.enabled = true;
+    cfg.features.capacity = 150;
+    cfg.features.tracker = "klt";
+    ScriptedCamera cam;
+    std::string error;
+    auto v = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(v) << error;
+    const cv::Mat frame = blobScene(cv::Size(320, 240), 80);
+    cam.frames_.push_back(frame.clone());
+    ASSERT_TRUE(processFrame(*v));
+    std::set<uint32_t> first;
+    for (const slam::Observation& o : v->newObservations()) {
+        EXPECT_NE(o.track_id, 0u);
+        first.insert(o.track_id);
+    }
+    ASSERT_GT(first.size(), 40u);
+    cam.frames_.push_back(frame.clone());
+    ASSERT_TRUE(v->capture(500'000'000, 0.0, 0.0));
+    v->enhance();
+    v->horizon();
+    v->features();
+    size_t kept = 0;
+    for (const slam::Observation& o : v->newObservations()) kept += first.count(o.track_id);
+    EXPECT_GT(kept, first.size() * 9 / 10);
+    cfg.features.tracker = "optical";
+    EXPECT_FALSE(daemon::VisionStage::create(cfg, &cam, error));
+    EXPECT_NE(error.find("features.tracker"), std::string::npos);
 }
 
 // features.pyramid_level = 1 (the shipped configs'): the daemon's 640x480 frame gives corners
