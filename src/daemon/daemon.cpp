@@ -35,6 +35,8 @@ bool Daemon::estimatedPositionEnu(Eigen::Vector3d& out) const {
     return pipeline_ && pipeline_->positionEnu(out);
 }
 
+bool Daemon::estimate(slam::Estimate& out) const { return pipeline_ && pipeline_->estimate(out); }
+
 void Daemon::localizerHealth(slam::Health& out) const { pipeline_->localizerHealth(out); }
 
 int Daemon::webPort() const { return web_ ? web_->server().port() : 0; }

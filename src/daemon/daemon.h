@@ -19,6 +19,7 @@
 
 namespace snomote::slam {
 struct Health;
+struct Estimate;
 }
 namespace snomote::sim {
 class World;
@@ -54,6 +55,9 @@ public:
     const char* stateName() const;
     // The localizer's position estimate (ENU, m); false before the first fix.
     bool estimatedPositionEnu(Eigen::Vector3d& out) const;
+    // The localizer's whole estimate (pose mean, covariance, best particle); false before the
+    // first fix.
+    bool estimate(slam::Estimate& out) const;
     // The localizer's health figures (slam::Health), valid after start().
     void localizerHealth(slam::Health& out) const;
     // The operator's view's port ([web]), or 0 when it is not serving.

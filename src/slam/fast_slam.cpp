@@ -198,6 +198,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.huber_sigma = s.huber_sigma;
     p.max_frame_log_weight_drop = s.max_frame_log_weight_drop;
     p.frame_log_likelihood_divisor = s.frame_log_likelihood_divisor;
+    p.frame_weight_reference_hz = s.frame_weight_reference_hz;
     p.proposal_min_step_mahalanobis2 = s.proposal_min_step_mahalanobis2;
     p.attitude_sigma_rad = s.accel_attitude_sigma_deg * kDegToRad;
     p.attitude_turn_compensation = s.accel_turn_compensation;
@@ -348,6 +349,7 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
     }
     last_ess_ = params_.particles;
     frame_odometry_m_ = 0.0;
+    frame_interval_s_ = 0.0;
     clearTwins();
     initialised_ = true;
 }
@@ -368,6 +370,7 @@ bool FastSlam::predict(const Control& u, double dt) {
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
     frame_odometry_m_ += u.speed_mps * dt;
+    frame_interval_s_ += dt;
     if (params_.optimal_proposal) {
         // FastSLAM 2.0: the mean motion now, its noise as the pose covariance the next
         // measurement's proposal starts from. Error state (dp world, dtheta body):
@@ -532,8 +535,14 @@ bool FastSlam::observe(std::span<const Observation> features) {
     // Tempering: the frame's ~50 associations share the pose and map errors, so their joint
     // likelihood counts far fewer independent measurements than terms; dividing its log by
     // that number keeps one frame from selecting like a sure measurement.
-    if (params_.frame_log_likelihood_divisor > 1.0) {
-        const double inv = 1.0 / params_.frame_log_likelihood_divisor;
+    // And a frame soon after the last repeats most of its corners from nearly the same pose:
+    // with frame_weight_reference_hz it counts as the fraction of a frame at that rate.
+    double divisor = params_.frame_log_likelihood_divisor;
+    if (params_.frame_weight_reference_hz > 0.0 && frame_interval_s_ > 0.0)
+        divisor *= std::max(1.0, 1.0 / (frame_interval_s_ * params_.frame_weight_reference_hz));
+    frame_interval_s_ = 0.0;
+    if (divisor > 1.0) {
+        const double inv = 1.0 / divisor;
         for (int n = 0; n < params_.particles; ++n) increments_[n] *= inv;
     }
     ++counters_.frames;

@@ -9,3 +9,13 @@ target_link_libraries(snomote-bench PRIVATE snomote::core snomote::gps snomote::
                       snomote::daemon snomote_warnings)
 target_compile_definitions(snomote-bench PRIVATE
   SNOMOTE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SNOMOTE_SHARED_DATA_DIR="${SNOMOTE_SHARED_DATA_DIR}")
+
+# Smoke run of the mission bench (the daemon's loop against the simulator): its JSON line
+# carries the localizer's position and attitude errors (branch rate12: yaw, roll, pitch RMS).
+if(SNOMOTE_BUILD_TESTS)
+  add_test(NAME bench_mission_smoke
+           COMMAND snomote-bench mission --max-s 4 --features on
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(bench_mission_smoke PROPERTIES
+    PASS_REGULAR_EXPRESSION "\"position_rmse_m\": [0-9.e+-]+, \"roll_rms_deg\": [0-9.e+-]+, \"pitch_rms_deg\": [0-9.e+-]+, \"yaw_rms_deg\": [0-9.e+-]+, \"in95_frac\": [0-9.e+-]+.*\"slam_frames\": [1-9][0-9]*.*\"mean_frame_ess\": [0-9.e+-]+")
+endif()

@@ -10,7 +10,10 @@
 // Reports whether the goal was reached (mission state "arrived"), the time, the true path
 // length and the average |roll| from the simulator's ground truth, and the science log's
 // sample count and largest gap between samples, and the localizer's horizontal position error
-// against the truth (RMSE over the run), which is the error of the science log's positions.
+// against the truth (RMSE over the run), which is the error of the science log's positions,
+// and of its attitude (roll, pitch, yaw RMS, as the slam bench's keys), the fraction of ticks
+// with the true position in the estimate's 95 % ellipsoid, and the mean effective sample size
+// after a camera frame.
 #include <dirent.h>
 #include <unistd.h>
 
@@ -22,6 +25,7 @@
 #include <fstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "bench.h"
@@ -61,6 +65,9 @@ void scienceStats(const std::string& dir, uint64_t& rows, double& max_gap_s) {
     std::sort(times.begin(), times.end());
     for (size_t i = 1; i < times.size(); ++i) max_gap_s = std::max(max_gap_s, times[i] - times[i - 1]);
 }
+
+// An angle difference in degrees, wrapped to (-180, 180].
+double wrapDeg(double rad) { return std::remainder(rad, 2 * M_PI) * 180.0 / M_PI; }
 
 }  // namespace
 
@@ -115,8 +122,8 @@ int benchMission(const Args& args) {
     sim::World& world = *d.simWorld();
     const auto max_ticks = static_cast<uint64_t>(max_s * cfg.loop.rate_hz);
     double distance_m = 0.0, roll_sum = 0.0, roll_max = 0.0;
-    uint64_t ticks = 0, err_n = 0;
-    double err2_sum = 0.0;
+    uint64_t ticks = 0, err_n = 0, inside95 = 0;
+    double err2_sum = 0.0, roll2_sum = 0.0, pitch2_sum = 0.0, yaw2_sum = 0.0, frame_ess_sum = 0.0;
     uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
@@ -127,9 +134,16 @@ int benchMission(const Args& args) {
         const sim::Pose& p = world.pose();
         distance_m += (p.position_enu - last).head<2>().norm();
         last = p.position_enu;
-        Eigen::Vector3d est;
-        if (d.estimatedPositionEnu(est)) {
-            err2_sum += (est - p.position_enu).head<2>().squaredNorm();
+        slam::Estimate est;
+        if (d.estimate(est)) {
+            const Eigen::Vector3d pe = est.mean.position_m - p.position_enu;
+            err2_sum += pe.head<2>().squaredNorm();
+            const Eigen::Vector3d rpy = slam::rollPitchYaw(est.mean.orientation);
+            roll2_sum += std::pow(wrapDeg(rpy[0] - p.roll_rad), 2);
+            pitch2_sum += std::pow(wrapDeg(rpy[1] - p.pitch_rad), 2);
+            yaw2_sum += std::pow(wrapDeg(rpy[2] - p.yaw_rad), 2);
+            const Eigen::Matrix3d c = est.covariance.topLeftCorner<3, 3>() + 1e-9 * Eigen::Matrix3d::Identity();
+            if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95 %
             ++err_n;
         }
         slam::Health h;
@@ -137,6 +151,7 @@ int benchMission(const Args& args) {
         if (h.frames != frames_seen) {
             frames_seen = h.frames;
             assoc_sum += static_cast<uint64_t>(h.associations);
+            frame_ess_sum += h.ess;
         }
         const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
         roll_sum += roll;
@@ -148,18 +163,38 @@ int benchMission(const Args& args) {
     }
     const Eigen::Vector2d goal = world.goalEnu();
     const double miss_m = (world.pose().position_enu.head<2>() - goal).norm();
+    slam::Health h;
+    d.localizerHealth(h);
     d.finish();
     uint64_t rows = 0;
     double max_gap_s = 0.0;
     scienceStats(dir, rows, max_gap_s);
-    JsonLine("mission")
+    // Over the ticks with an estimate (after the first fix).
+    const auto rms = [err_n](double sum2) { return err_n ? std::sqrt(sum2 / static_cast<double>(err_n)) : 0.0; };
+    // Wall time of the camera stages per simulated second (this machine, noisy: callgrind for
+    // instruction counts, tests/bench/README.md).
+    const double sim_s = static_cast<double>(ticks) / cfg.loop.rate_hz;
+    std::vector<std::pair<std::string, double>> stage_ms;
+    const core::Scheduler& sched = d.scheduler();
+    for (size_t i = 0; i < sched.stageCount(); ++i) {
+        const std::string& name = sched.stage(i).name;
+        if (name == "enhance" || name == "horizon" || name == "slope" || name == "features" || name == "localize")
+            stage_ms.emplace_back(name + "_ms_per_s",
+                                  sim_s > 0 ? 1e-6 * static_cast<double>(sched.counters(i).exec.totalNs()) / sim_s : 0.0);
+    }
+    JsonLine line("mission");
+    line
         .add("scenario", scenario)
         .add("reached", reached)
         .add("time_s", reached ? arrival_s : static_cast<double>(ticks) / cfg.loop.rate_hz)
         .add("distance_m", distance_m)
         .add("straight_m", goal.norm())
         .add("final_miss_m", miss_m)
-        .add("position_rmse_m", err_n ? std::sqrt(err2_sum / static_cast<double>(err_n)) : 0.0)
+        .add("position_rmse_m", rms(err2_sum))
+        .add("roll_rms_deg", rms(roll2_sum))
+        .add("pitch_rms_deg", rms(pitch2_sum))
+        .add("yaw_rms_deg", rms(yaw2_sum))
+        .add("in95_frac", err_n ? static_cast<double>(inside95) / static_cast<double>(err_n) : 0.0)
         .add("avg_roll_deg", ticks ? roll_sum / static_cast<double>(ticks) : 0.0)
         .add("max_roll_deg", roll_max)
         .add("samples", rows)
@@ -168,10 +203,17 @@ int benchMission(const Args& args) {
         .add("slam_frames", frames_seen)
         .add("associations_per_frame",
              frames_seen ? static_cast<double>(assoc_sum) / static_cast<double>(frames_seen) : 0.0)
+        .add("mean_frame_ess", frames_seen ? frame_ess_sum / static_cast<double>(frames_seen) : 0.0)
+        .add("frame_resamples", h.frame_resamples)
+        .add("particles", h.particles)
+        .add("frame_log_likelihood_divisor", cfg.slam.frame_log_likelihood_divisor)
         .add("sim_camera_rate_hz", cfg.sim.camera_rate_hz)
+        .add("camera_rate_hz", cfg.camera.rate_hz)
         .add("pyramid_level", cfg.features.pyramid_level)
         .add("max_descriptor_distance", cfg.slam.max_descriptor_distance)
-        .print();
+        .add("frame_weight_reference_hz", cfg.slam.frame_weight_reference_hz);
+    for (const auto& [key, ms] : stage_ms) line.add(key, ms);
+    line.print();
     return 0;
 }
 

@@ -61,6 +61,11 @@ struct FastSlamParams {
     // independent measurements its associations are worth (they share the pose and map
     // errors). 1 = the plain product of the terms.
     double frame_log_likelihood_divisor = 1.0;
+    // Rate-independent frame weight (0 = off): a frame that follows the last one after less
+    // than 1 / this (s of predict() time) repeats most of it, so its log likelihood is also
+    // divided by max(1, frame rate / this), the frame rate being 1 / the predict() time since
+    // the last frame (or the reset). At this rate or slower the frame counts fully.
+    double frame_weight_reference_hz = 0.0;
     // FastSLAM 2.0 proposal (Montemerlo et al.): predict() moves particles by the commanded
     // motion only and accumulates the motion noise as each particle's pose covariance; a frame
     // or fix first updates the pose with its measurements (Gauss-Newton on the associated
@@ -444,6 +449,7 @@ private:
     double last_ess_ = 0.0;
     Control last_control_;  // the last predict's command (observeAttitude's turn compensation)
     double frame_odometry_m_ = 0.0;  // commanded distance since the last frame
+    double frame_interval_s_ = 0.0;  // predict() time since the last frame (or the reset)
     int last_observations_ = 0;
     Health counters_;
 };

@@ -1173,6 +1173,46 @@ TEST(FastSlam, FrameTemperingScalesTheWeightSpread) {
     EXPECT_GT(tempered.health().ess, plain.health().ess);
 }
 
+// The rate-independent frame weight: with frame_weight_reference_hz = 2 a frame 0.1 s after the
+// last (10 Hz) counts a fifth, one 0.25 s after it a half, one 0.5 s or 1 s after it fully;
+// the divisor follows the predict() time since the last frame, and multiplies the fixed one.
+TEST(FastSlam, FrameWeightReferenceDividesByTheFrameRateOverTheReference) {
+    const int kN = 20;
+    FastSlamParams p = proposalParams(kN, false);
+    p.resample_ess_frac = 0.0;
+    p.max_frame_log_weight_drop = 1000.0;
+    FastSlamParams q = p;
+    q.frame_weight_reference_hz = 2.0;
+    struct Case {
+        double interval_s, fixed_divisor, expected_divisor;
+        int predicts;
+    };
+    for (const Case c : {Case{0.1, 1.0, 5.0, 1}, Case{0.25, 1.0, 2.0, 1}, Case{0.25, 1.0, 2.0, 5},
+                         Case{0.5, 1.0, 1.0, 2}, Case{1.0, 1.0, 1.0, 1}, Case{0.1, 3.0, 15.0, 2}}) {
+        p.frame_log_likelihood_divisor = c.fixed_divisor;
+        q.frame_log_likelihood_divisor = c.fixed_divisor;
+        FastSlam plain(p), rated(q);
+        std::vector<Observation> obs, obs1;
+        offsetParticlesWithExactMaps(plain, kN, obs);
+        offsetParticlesWithExactMaps(rated, kN, obs1);
+        // The same draws in both (same seed, same calls): only the divisor differs.
+        for (int k = 0; k < c.predicts; ++k) {
+            ASSERT_TRUE(plain.predict(Control{0.0, 0.0}, c.interval_s / c.predicts));
+            ASSERT_TRUE(rated.predict(Control{0.0, 0.0}, c.interval_s / c.predicts));
+        }
+        ASSERT_TRUE(plain.observe(obs));
+        ASSERT_TRUE(rated.observe(obs1));
+        const double ratio = c.expected_divisor / c.fixed_divisor;
+        double spread = 0.0;
+        for (int n = 0; n < kN; ++n) {
+            spread = std::max(spread, -plain.logWeight(n));
+            EXPECT_NEAR(rated.logWeight(n), plain.logWeight(n) / ratio, 1e-9 * (1.0 + spread))
+                << c.interval_s << " s, particle " << n;
+        }
+        EXPECT_GT(spread, 1.0) << c.interval_s;
+    }
+}
+
 // The speed ratio from the frames: the rover executes 95 % of the commanded speed and turn
 // rate (slip); each frame's along-track pose step measures the shortfall, so every particle's
 // ratio converges to 0.95, the predicted turn is scaled with it, and the pose error along the
