@@ -611,6 +611,25 @@ void FastSlam::reserveTracks(int n, uint32_t stamp) {
     }
 }
 
+FastSlam::GateMatch FastSlam::trackMatch(int k, const Eigen::Vector2d& uv, const Eigen::Matrix2d& s_inv,
+                                         double g, uint32_t stamp) {
+    GateMatch m;
+    if (k < 0 || taken_[static_cast<size_t>(k)] == stamp) {
+        ++counters_.track_lost;
+        return m;
+    }
+    const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(k)]) - uv;
+    const double d2 = nu.dot(s_inv * nu);
+    if (d2 > g * g) {  // the track slid off the landmark: missed, not re-matched
+        ++counters_.track_gate_rejections;
+        return m;
+    }
+    m.best = k;
+    m.best_d2 = d2;
+    ++counters_.track_associations;
+    return m;
+}
+
 void FastSlam::removeLandmark(int n, int index) {
     Particle& p = particles_[cur_][n];
     SlotRef* refs = slots(cur_, n);
@@ -700,24 +719,13 @@ int FastSlam::associate(int n, const PoseView& pv, const Eigen::Vector3d& view,
         if (!projectForGate(cam, pv, gv, lm, var_px, uv, s, det, s_inv)) continue;
         // 3-sigma gate (4.3.6): the candidate with the smallest descriptor distance; with
         // associate_by_track the feature of the landmark's own track if it lies in the gate.
+        const bool own_track = by_track && lm.track_id != 0;
+        const int track_k = own_track ? track_obs_[static_cast<size_t>(i)] : -1;
         GateMatch gm;
-        if (by_track && lm.track_id != 0 && (track_obs_[static_cast<size_t>(i)] >= 0 || !params_.track_fallback)) {
-            const int k = track_obs_[static_cast<size_t>(i)];
-            if (k >= 0 && taken_[static_cast<size_t>(k)] != stamp) {
-                const Eigen::Vector2d nu = pixel(obs_[static_cast<size_t>(k)]) - uv;
-                const double d2 = nu.dot(s_inv * nu);
-                if (d2 <= g * g) {
-                    gm.best = k;
-                    gm.best_d2 = d2;
-                    ++counters_.track_associations;
-                } else {
-                    ++counters_.track_gate_rejections;
-                }
-            } else {
-                ++counters_.track_lost;
-            }
+        if (own_track && (track_k >= 0 || !params_.track_fallback)) {
+            gm = trackMatch(track_k, uv, s_inv, g, stamp);
         } else {
-            if (by_track && lm.track_id != 0) ++counters_.track_lost;
+            if (own_track) ++counters_.track_lost;  // its track is gone: search by descriptor
             gm = scanGate(uv, s, s_inv, g, lm.descriptor, params_.max_descriptor_distance, stamp,
                           diagnosticOracleTag(lm));
         }

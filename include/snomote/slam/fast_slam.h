@@ -393,6 +393,10 @@ private:
     GateMatch scanGate(const Eigen::Vector2d& uv, const Eigen::Matrix2d& s, const Eigen::Matrix2d& s_inv,
                        double g, const Descriptor& descriptor, int max_distance, uint32_t stamp,
                        const Eigen::Vector3f* oracle_tag = nullptr) const;
+    // associate_by_track: the feature k of the landmark's own track (-1: gone this frame) if it
+    // lies inside the gate; counts the track's fate.
+    GateMatch trackMatch(int k, const Eigen::Vector2d& uv, const Eigen::Matrix2d& s_inv, double g,
+                         uint32_t stamp);
     // Bench diagnostic (setDiagnosticTruePoints) over particle n's final associations.
     void countDiagnosticAssociations(int n, int assoc);
     // The diagnostics' test: feature k's true point lies within the angle of the tag's ray.
