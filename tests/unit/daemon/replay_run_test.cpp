@@ -215,7 +215,8 @@ TEST_F(ReplayRunTest, ReplayOfARecordedRunRepeatsItsScienceLog) {
     EXPECT_GT(readFile(raws[0] + "/nmea.log").size(), 1000u);
     EXPECT_GT(countRows(raws[0] + "/commands.csv"), 200u);
     EXPECT_GT(countRows(raws[0] + "/adc.csv"), 50u);
-    // The camera stages' frames at record.raw_frame_rate_hz (2 Hz over 30 s).
+    // The camera stages' frames at record.raw_frame_rate_hz (config/sim.toml: 5 Hz, the camera's
+    // rate, so the replayed localizer sees every frame the live one used; 30 s).
     EXPECT_GT(countRows(raws[0] + "/frames.csv"), 40u);
 
     // The replay: the rover's view only (no [sim]); the base camp as the live run adopted it.
