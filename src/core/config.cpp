@@ -308,6 +308,20 @@ bool loadConfig(const std::string& path, Config& out, ConfigError& error) {
     return parseConfig(text, path, out, error);
 }
 
+void copyConfigKey(const KeySpec& k, const Config& from, Config& to) {
+    // KeySpec::field takes a mutable Config; `from` is only read.
+    const void* src = k.field(const_cast<Config&>(from));
+    void* dst = k.field(to);
+    switch (k.type) {
+        case KeyType::Bool: *static_cast<bool*>(dst) = *static_cast<const bool*>(src); break;
+        case KeyType::Int: *static_cast<int64_t*>(dst) = *static_cast<const int64_t*>(src); break;
+        case KeyType::Double: *static_cast<double*>(dst) = *static_cast<const double*>(src); break;
+        case KeyType::String:
+            *static_cast<std::string*>(dst) = *static_cast<const std::string*>(src);
+            break;
+    }
+}
+
 std::vector<std::string> applyReload(const Config& fresh, Config& live) {
     std::vector<std::string> ignored;
     for (const KeySpec& spec : configSchema()) {
@@ -316,16 +330,7 @@ std::vector<std::string> applyReload(const Config& fresh, Config& live) {
             ignored.push_back(std::string(spec.section) + "." + spec.key);
             continue;
         }
-        void* dst = spec.field(live);
-        void* src = spec.field(const_cast<Config&>(fresh));
-        switch (spec.type) {
-            case KeyType::Bool: *static_cast<bool*>(dst) = *static_cast<bool*>(src); break;
-            case KeyType::Int: *static_cast<int64_t*>(dst) = *static_cast<int64_t*>(src); break;
-            case KeyType::Double: *static_cast<double*>(dst) = *static_cast<double*>(src); break;
-            case KeyType::String:
-                *static_cast<std::string*>(dst) = *static_cast<std::string*>(src);
-                break;
-        }
+        copyConfigKey(spec, fresh, live);
     }
     live.source_path = fresh.source_path;
     live.load_time_ns = fresh.load_time_ns;

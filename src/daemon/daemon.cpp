@@ -136,7 +136,7 @@ std::vector<core::StageSpec> Daemon::buildStages() {
 void Daemon::reloadConfig() {
     core::Config fresh;
     core::ConfigError err;
-    if (!core::loadConfig(cfg_.source_path, fresh, err)) {
+    if (!loadConfigFor(cfg_.source_path, options_, fresh, err)) {
         SNOMOTE_ERROR(kLog, "reload refused, keeping the running config: %s", err.message.c_str());
         return;
     }
@@ -195,6 +195,10 @@ int Daemon::start() {
             SNOMOTE_ERROR(kLog, "%s", error.c_str());
             return kExitConfig;
         }
+        if (!options_.scenario_path.empty())
+            SNOMOTE_INFO(kLog, "simulating the world of %s (seed %lld) under %s",
+                         options_.scenario_path.c_str(), static_cast<long long>(cfg_.sim.seed),
+                         cfg_.source_path.empty() ? "the built-in defaults" : cfg_.source_path.c_str());
     }
     adoptSimScenario(cfg_);
     std::string error;

@@ -1,6 +1,7 @@
 // snomoted: the navigation daemon of the snomote glacier rover.
 #include <cstdio>
 #include <exception>
+#include <string>
 
 #include "daemon.h"
 #include "options.h"
@@ -13,10 +14,11 @@ using namespace snomote;
 
 namespace {
 
-// Loads the config for the given options; prints the error and returns false when it is bad.
-bool loadFor(const daemon::Options& opt, core::Config& cfg) {
+// Loads the config (`path`, "" = the built-in defaults) and the options' scenario over it;
+// prints the error and returns false when either is bad.
+bool loadFor(const std::string& path, const daemon::Options& opt, core::Config& cfg) {
     core::ConfigError err;
-    if (core::loadConfig(opt.config_path, cfg, err)) return true;
+    if (daemon::loadConfigFor(path, opt, cfg, err)) return true;
     std::fprintf(stderr, "snomoted: %s\n", err.message.c_str());
     return false;
 }
@@ -35,13 +37,15 @@ int runMain(int argc, char** argv) {
             return 0;
         case daemon::Options::Mode::CheckConfig: {
             core::Config cfg;
-            if (!loadFor(opt, cfg)) return daemon::kExitConfig;
-            std::printf("%s: ok\n", opt.config_path.c_str());
+            if (!loadFor(opt.config_path, opt, cfg)) return daemon::kExitConfig;
+            if (opt.scenario_path.empty()) std::printf("%s: ok\n", opt.config_path.c_str());
+            else std::printf("%s with scenario %s: ok\n", opt.config_path.c_str(), opt.scenario_path.c_str());
             return 0;
         }
         case daemon::Options::Mode::PrintConfig: {
             core::Config cfg;
-            if (opt.config_given && !loadFor(opt, cfg)) return daemon::kExitConfig;
+            // Without --config: the built-in defaults (under the scenario's world, if named).
+            if (!loadFor(opt.config_given ? opt.config_path : "", opt, cfg)) return daemon::kExitConfig;
             std::fputs(core::formatConfig(cfg).c_str(), stdout);
             return 0;
         }
@@ -49,7 +53,7 @@ int runMain(int argc, char** argv) {
         case daemon::Options::Mode::Run: break;
     }
     core::Config cfg;
-    if (!loadFor(opt, cfg)) return daemon::kExitConfig;
+    if (!loadFor(opt.config_path, opt, cfg)) return daemon::kExitConfig;
     core::Severity sev = core::Severity::Info;
     core::parseSeverity(cfg.log.level.c_str(), sev);
     core::setLogLevel(opt.verbose ? core::Severity::Debug : sev);

@@ -4,16 +4,22 @@
 #include <cstring>
 #include <string_view>
 
+#include "snomote/core/config.h"
+#include "snomote/sim/scenario.h"
+
 namespace snomote::daemon {
 
 const char* usageText() {
-    return "usage: snomoted [--config FILE] [--duration S] [--replay DIR] [-v]\n"
-           "       snomoted --check-config FILE\n"
-           "       snomoted --print-config [--config FILE]\n"
+    return "usage: snomoted [--config FILE] [--scenario NAME|FILE] [--duration S] [--replay DIR] [-v]\n"
+           "       snomoted --check-config FILE [--scenario NAME|FILE]\n"
+           "       snomoted --print-config [--config FILE] [--scenario NAME|FILE]\n"
            "       snomoted --safe-stop [--config FILE]\n"
            "       snomoted --version | --help\n"
            "\n"
            "  --config FILE        configuration (default /etc/snomote/snomoted.toml)\n"
+           "  --scenario NAME|FILE the simulator's world (terrain, appearance, base camp, goal, GPS)\n"
+           "                       from config/scenarios/NAME.toml or FILE over the config, which\n"
+           "                       keeps everything else, its camera included (with config/sim.toml)\n"
            "  --duration S         stop after S seconds of loop time (simulated on the sim clock)\n"
            "  --replay DIR         play a recorded or simulated dataset through the loop (simulated\n"
            "                       clock, nothing driven; not with [sim] enabled)\n"
@@ -63,6 +69,10 @@ bool parseOptions(int argc, const char* const* argv, Options& out, std::string& 
             }
         } else if (a == "--replay") {
             if (!value(o.replay_dir)) return false;
+        } else if (a == "--scenario") {
+            std::string name;
+            if (!value(name)) return false;
+            o.scenario_path = sim::scenarioPath(name);
         } else if (a == "--check-config") {
             if (!setMode(Options::Mode::CheckConfig, a) || !value(o.config_path)) return false;
             o.config_given = true;
@@ -81,8 +91,18 @@ bool parseOptions(int argc, const char* const* argv, Options& out, std::string& 
             return false;
         }
     }
+    if (!o.scenario_path.empty() && !o.replay_dir.empty()) {
+        error = "--scenario runs the simulator, --replay a dataset: not both";
+        return false;
+    }
     out = o;
     return true;
+}
+
+bool loadConfigFor(const std::string& config_path, const Options& opt, core::Config& cfg,
+                   core::ConfigError& error) {
+    if (!config_path.empty() && !core::loadConfig(config_path, cfg, error)) return false;
+    return opt.scenario_path.empty() || sim::loadScenario(opt.scenario_path, cfg, error);
 }
 
 }  // namespace snomote::daemon

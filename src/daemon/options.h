@@ -3,6 +3,11 @@
 
 #include <string>
 
+namespace snomote::core {
+struct Config;
+struct ConfigError;
+}  // namespace snomote::core
+
 namespace snomote::daemon {
 
 // Documented exit codes (README "Exit codes", snomoted --help).
@@ -20,11 +25,16 @@ struct Options {
     bool config_given = false; // false: config_path is the default /etc/snomote/snomoted.toml
     double duration_s = 0.0;   // --duration S; 0 = until stopped (simulated seconds on the sim clock)
     std::string replay_dir;    // --replay DIR
+    std::string scenario_path; // --scenario NAME|FILE: the simulator's world over the config
     bool verbose = false;      // -v: debug logging
 };
 
 // Parses argv; returns false with a message in `error` for a bad command line.
 bool parseOptions(int argc, const char* const* argv, Options& out, std::string& error);
+// The config the options name: `config_path` ("" = the built-in defaults), then the world of
+// `opt.scenario_path` over it (sim::loadScenario). Used at start-up and by every reload, so a SIGHUP keeps the scenario.
+bool loadConfigFor(const std::string& config_path, const Options& opt, core::Config& cfg,
+                   core::ConfigError& error);
 const char* usageText();
 
 }  // namespace snomote::daemon

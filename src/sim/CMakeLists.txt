@@ -3,7 +3,7 @@
 # only (STYLE.md 2).
 snomote_add_module(sim
   SOURCES terrain.cpp camera_model.cpp renderer.cpp rover.cpp actuators.cpp gps.cpp sensors.cpp
-          world.cpp features.cpp
+          world.cpp features.cpp scenario.cpp
   PUBLIC_DEPS snomote::core snomote::weather Eigen3::Eigen snomote::opencv
   PRIVATE_DEPS snomote::geographiclib)
 

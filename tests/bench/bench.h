@@ -20,9 +20,6 @@ using Args = std::vector<std::string>;
 // False, with a message prefixed by `bench` on stderr, on a malformed or invalid one.
 bool applySetOptions(const Args& args, const char* bench, core::Config& cfg);
 
-// One schema key's value copied from `from` to `to` (the key's own type).
-void copyConfigKey(const core::KeySpec& k, const core::Config& from, core::Config& to);
-
 int benchScheduler(const Args& args);
 int benchMission(const Args& args);
 int benchHorizon(const Args& args);

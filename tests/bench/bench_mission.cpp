@@ -3,10 +3,12 @@
 // daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
 // mission and science log).
 //
-// Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
-// config/scenarios/NAME.toml but keeps config/sim.toml's camera keys (sim.camera_*: the daemon's
-// camera, its 2 Hz included; --set sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a temporary directory, and runs the
-// daemon's loop tick by tick until the mission completes or --max-s simulated seconds pass.
+// Loads config/sim.toml with the world of config/scenarios/NAME.toml over it, as
+// `snomoted --config config/sim.toml --scenario NAME` does (sim::loadScenario: the scenario's
+// [sim] keys but config/sim.toml's camera, sim.camera_*, its 5 Hz included; --set
+// sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a
+// temporary directory, and runs the daemon's loop tick by tick until the mission completes or
+// --max-s simulated seconds pass.
 // Reports whether the goal was reached (mission state "arrived"), the time, the true path
 // length and the average |roll| from the simulator's ground truth, and the science log's
 // sample count and largest gap between samples, and the localizer's horizontal position error
@@ -24,7 +26,6 @@
 #include <cstring>
 #include <fstream>
 #include <string>
-#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -33,6 +34,7 @@
 #include "json.h"
 #include "snomote/core/config.h"
 #include "snomote/core/log.h"
+#include "snomote/sim/scenario.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/types.h"
 
@@ -83,23 +85,17 @@ int benchMission(const Args& args) {
         return 2;
     }
     const std::string src = SNOMOTE_SOURCE_DIR;
-    core::Config cfg, scen;
+    core::Config cfg;
     core::ConfigError err;
+    // The scenario gives the world (terrain, appearance, base camp, goal, GPS); the camera
+    // stays config/sim.toml's, the daemon's, as `snomoted --scenario` runs it
+    // (sim::adoptScenarioWorld). Before branch slam11 every mission ran the localizer on the
+    // schema's 10 Hz simulated camera, 5 times the daemon's then (src/slam/README.md).
     if (!core::loadConfig(src + "/config/sim.toml", cfg, err) ||
-        !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, err)) {
+        !sim::loadScenario(src + "/config/scenarios/" + scenario + ".toml", cfg, err)) {
         std::fprintf(stderr, "mission: %s\n", err.message.c_str());
         return 2;
     }
-    // The scenario gives the world (terrain, appearance, base camp, goal, GPS); the camera
-    // stays config/sim.toml's, the daemon's. A scenario file names no camera key, so its
-    // [sim] holds the schema's camera defaults, among them sim.camera_rate_hz = 10 where the
-    // daemon's camera runs at 2 Hz (camera.rate_hz): before branch slam11 every mission ran
-    // the localizer on 10 frames a second, 5 times the daemon's (src/slam/README.md).
-    const core::Config daemon_cfg = cfg;
-    cfg.sim = scen.sim;
-    for (const core::KeySpec& k : core::configSchema())
-        if (std::string_view(k.section) == "sim" && std::string_view(k.key).starts_with("camera_"))
-            copyConfigKey(k, daemon_cfg, cfg);
     // The localizer with or without the camera path, for the same run.
     if (features != "config") cfg.features.enabled = features == "on";
     // --set last: over config/sim.toml, the scenario's [sim] and --features.

@@ -1,6 +1,5 @@
 // --set section.key=value: one config key over a loaded config, for every bench that takes it.
 #include <algorithm>
-#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -9,20 +8,6 @@
 #include "snomote/core/config.h"
 
 namespace snomote::bench {
-
-void copyConfigKey(const core::KeySpec& k, const core::Config& from, core::Config& to) {
-    // KeySpec::field takes a mutable Config; `from` is only read.
-    void* src = k.field(const_cast<core::Config&>(from));
-    void* dst = k.field(to);
-    switch (k.type) {
-        case core::KeyType::Bool: *static_cast<bool*>(dst) = *static_cast<const bool*>(src); break;
-        case core::KeyType::Int: *static_cast<int64_t*>(dst) = *static_cast<const int64_t*>(src); break;
-        case core::KeyType::Double: *static_cast<double*>(dst) = *static_cast<const double*>(src); break;
-        case core::KeyType::String:
-            *static_cast<std::string*>(dst) = *static_cast<const std::string*>(src);
-            break;
-    }
-}
 
 bool applySetOptions(const Args& args, const char* bench, core::Config& cfg) {
     std::string overrides;
@@ -55,7 +40,7 @@ bool applySetOptions(const Args& args, const char* bench, core::Config& cfg) {
     for (const core::KeySpec& k : core::configSchema()) {
         const std::string name = std::string(k.section) + "." + k.key;
         if (std::find(keys.begin(), keys.end(), name) == keys.end()) continue;
-        copyConfigKey(k, over, cfg);
+        core::copyConfigKey(k, over, cfg);
         std::fprintf(stderr, "%s: --set %s.%s\n", bench, k.section, k.key);
     }
     return true;

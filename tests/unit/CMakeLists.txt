@@ -77,6 +77,7 @@ snomote_add_test(track_writer_test SOURCES record/track_writer_test.cpp DEPS sno
 snomote_add_test(recorder_test SOURCES record/recorder_test.cpp
                  DEPS snomote::record snomote::opencv snomote_test_support)
 snomote_add_test(sim_world_test SOURCES sim/world_test.cpp DEPS snomote::sim)
+snomote_add_test(sim_scenario_test SOURCES sim/scenario_test.cpp DEPS snomote::sim)
 snomote_add_test(feature_extractor_test SOURCES features/extractor_test.cpp DEPS snomote::features LABELS core)
 snomote_add_test(vision_stage_test SOURCES daemon/vision_stage_test.cpp DEPS snomote::daemon snomote::vision snomote::slope
                  LABELS core)

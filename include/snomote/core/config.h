@@ -84,6 +84,9 @@ bool parseConfig(std::string_view text, const std::string& name, Config& out, Co
 // non-reloadable keys whose values differ (they keep their old value until a restart).
 std::vector<std::string> applyReload(const Config& fresh, Config& live);
 
+// One schema key's value copied from `from` to `to` (the key's own type).
+void copyConfigKey(const KeySpec& k, const Config& from, Config& to);
+
 // Whether formatConfig writes secrets: `snomoted --print-config` output ends up in terminals,
 // notes and bug reports, so by default a set secret is only mentioned and the password of a
 // URL (http://user:password@host) is masked; a tool writing a config to run from includes them.

@@ -30,6 +30,7 @@ public:
     }
     ~TempDir() { std::system(("rm -rf " + path_).c_str()); }
     std::string file(const std::string& name) const { return path_ + "/" + name; }
+    const std::string& path() const { return path_; }
 
 private:
     std::string path_;
@@ -197,6 +198,40 @@ TEST(DaemonProcessTest, PrintConfigRoundTrips) {
     EXPECT_NE(readFile(dir.file("out.toml")).find("rate_hz = 20.0"), std::string::npos);
     EXPECT_EQ(runToEnd({"--check-config", dir.file("out.toml")}, dir.file("log")), 0)
         << readFile(dir.file("log"));
+}
+
+// --scenario: the scenario's world over config/sim.toml, the daemon's camera kept; a reload
+// keeps the scenario (it would otherwise report every world key as not reloadable).
+TEST(DaemonProcessTest, ScenarioGivesTheWorldAndKeepsTheDaemonsCamera) {
+    TempDir dir;
+    const std::string src = SNOMOTE_SOURCE_DIR;
+    const std::string sim = src + "/config/sim.toml";
+    const std::string scenario = src + "/config/scenarios/crevasse-field.toml";
+    ASSERT_EQ(runToEnd({"--print-config", "--config", sim, "--scenario", scenario}, dir.file("out.toml")), 0)
+        << readFile(dir.file("out.toml"));
+    const std::string out = readFile(dir.file("out.toml"));
+    const size_t sim_at = out.find("\n[sim]\n");
+    ASSERT_NE(sim_at, std::string::npos) << out;
+    const std::string sim_section = out.substr(sim_at, out.find("\n[", sim_at + 1) - sim_at);
+    EXPECT_NE(sim_section.find("\nseed = 7\n"), std::string::npos) << sim_section;  // the scenario's
+    EXPECT_NE(sim_section.find("\ncamera_rate_hz = 5.0\n"), std::string::npos) << sim_section;  // sim.toml's
+    EXPECT_EQ(runToEnd({"--check-config", sim, "--scenario", dir.file("missing.toml")}, dir.file("log")), 2);
+    EXPECT_NE(readFile(dir.file("log")).find("missing.toml"), std::string::npos) << readFile(dir.file("log"));
+    EXPECT_EQ(runToEnd({"--config", sim, "--scenario", scenario, "--replay", dir.path()}, dir.file("log")), 2);
+
+    // Run it on a copy of sim.toml (a reload re-reads the file) for 100 ticks = 10 simulated s.
+    const std::string cfg = dir.file("sim.toml");
+    writeFile(cfg, readFile(sim));
+    Process p = spawn({"--config", cfg, "--scenario", scenario, "--duration", "10"}, dir.file("run.log"));
+    ASSERT_TRUE(waitLog(p, "simulating the world of " + scenario + " (seed 7) under " + cfg, 120.0))
+        << readFile(p.log);
+    ASSERT_TRUE(waitLog(p, "running at", 120.0)) << readFile(p.log);
+    kill(p.pid, SIGHUP);
+    EXPECT_TRUE(waitLog(p, "reloaded " + cfg, 120.0)) << readFile(p.log);
+    EXPECT_EQ(waitExit(p, 600.0), 0) << readFile(p.log);
+    const std::string log = readFile(p.log);
+    EXPECT_EQ(log.find("not reloadable"), std::string::npos) << log;
+    EXPECT_EQ(log.find("differs from camera.rate_hz"), std::string::npos) << log;
 }
 
 TEST(DaemonProcessTest, VersionAndDuration) {

@@ -62,9 +62,10 @@ std::string findChromium() {
 }
 
 // Headless chromium usually needs 2-10 s per page, but next to the sanitized suite on two
-// loaded cores one screenshot took over 25 s (CI, session 7): a generous bound, not a timing
-// check.
-constexpr int kChromiumTimeoutS = 120;
+// loaded cores one screenshot took over 25 s (CI, session 7), and at a load of 7-12 (benchmarks
+// beside the suite, sessions 12 and 13) the screenshot passed 120 s: a generous bound, not a
+// timing check.
+constexpr int kChromiumTimeoutS = 400;
 
 // Runs argv with stdout and stderr to files, in its own process group; kills the group after
 // `timeout_s`. Returns the exit status (-1 when it had to be killed or could not start).
