@@ -1402,6 +1402,59 @@ bool FastSlam::observeAttitude(double roll, double pitch, double sigma) {
     return true;
 }
 
+bool FastSlam::observeHeading(double yaw, double sigma) {
+    if (!initialised_ || !std::isfinite(yaw) || !(sigma > 0.0) || !std::isfinite(sigma)) return false;
+    const double var = sigma * sigma;
+    const bool in_frame = mapOffsetOn();
+    for (int n = 0; n < params_.particles; ++n) {
+        Particle& p = particles_[cur_][n];
+        const Eigen::Vector3d rpy = rollPitchYaw(p.pose.orientation);
+        // The ZYX yaw rate from body angular rates: d yaw = e dtheta_body.
+        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]);
+        const double cp = std::max(std::cos(std::clamp(rpy[1], -1.5, 1.5)), 1e-3);
+        const Eigen::RowVector3d e(0.0, sr / cp, cr / cp);
+        const Mat6& pc = p.pending;
+        const double pose_var = params_.optimal_proposal ? (e * pc.bottomRightCorner<3, 3>() * e.transpose())(0, 0) : 0.0;
+        if (in_frame) {
+            // ENU yaw = map yaw + atan2(f5, 1 + f4).
+            const double a = 1.0 + p.frame[4], b = p.frame[5];
+            const double n2 = a * a + b * b;
+            const double nu = std::remainder(yaw - rpy[2] - std::atan2(b, a), 2.0 * std::numbers::pi);
+            Eigen::Matrix<double, 6, 6>& c = p.frame_cov;
+            Eigen::Matrix<double, 1, 6> h = Eigen::Matrix<double, 1, 6>::Zero();
+            h[4] = -b / n2;
+            h[5] = a / n2;
+            const Eigen::Matrix<double, 6, 1> ch = c * h.transpose();
+            const double s = (h * ch)(0, 0) + pose_var + var;
+            const Eigen::Matrix<double, 6, 1> k = ch / s;
+            p.frame += k * nu;
+            const Eigen::Matrix<double, 6, 6> post = c - k * ch.transpose();
+            c = 0.5 * (post + post.transpose());
+            increments_[n] = -0.5 * nu * nu / s - 0.5 * std::log(s);
+            continue;
+        }
+        const double nu = std::remainder(yaw - rpy[2], 2.0 * std::numbers::pi);
+        if (!params_.optimal_proposal) {
+            increments_[n] = -0.5 * nu * nu / var;
+            continue;
+        }
+        const double s = pose_var + var;
+        const Vec6 pht = pc.rightCols<3>() * e.transpose();  // P H^T
+        const Vec6 k = pht / s;
+        const Vec6 d = k * nu;
+        if (d.allFinite()) {
+            p.pose.position_m += d.head<3>();
+            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            const Mat6 post = pc - k * pht.transpose();
+            p.pending = 0.5 * (post + post.transpose());
+        }
+        increments_[n] = -0.5 * nu * nu / s - 0.5 * std::log(s);
+    }
+    ++counters_.heading_updates;
+    finishUpdate(params_.max_log_weight_drop);
+    return true;
+}
+
 int FastSlam::bestParticle() const {
     int best = 0;
     for (int n = 1; n < params_.particles; ++n)

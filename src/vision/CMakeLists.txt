@@ -1,5 +1,5 @@
 snomote_add_module(vision
-  SOURCES enhance.cpp horizon_cues.cpp horizon.cpp edge_front.cpp baselines.cpp config.cpp terrain_horizon.cpp
+  SOURCES enhance.cpp horizon_cues.cpp horizon.cpp edge_front.cpp baselines.cpp config.cpp terrain_horizon.cpp skyline_compass.cpp
   PUBLIC_DEPS snomote::opencv Eigen3::Eigen
   PRIVATE_DEPS snomote::core)
 # The front end's per-pixel loops are written to be vectorised; GCC's -O2 only vectorises with

@@ -33,6 +33,13 @@
 // landmark the features that count as right (FastSlam::setDiagnosticOracleAssociation), chosen
 // among them by descriptor as usual: the filter with correct associations (an upper bound for
 // association work, never a result of record; src/slam/README.md, branch oracle12).
+// --diag-compass-sigma-deg S [--diag-compass-hz R (1)]: the true yaw plus Gaussian noise of
+// S deg fed to FastSlam::observeHeading at R Hz, right after a frame (an oracle compass: what a heading reference of
+// that quality is worth; never a result of record; src/slam/README.md, branch compass13).
+// --skyline-compass measure|fuse: vision::SkylineCompass on each raw frame (the filter's attitude
+// and position as its prior); "measure" only scores its fixes against the truth (skyline_*),
+// "fuse" also feeds them to FastSlam::observeHeading. --skyline-max-baseline-m B (0),
+// --skyline-min-step-gray G (10), --skyline-sigma-scale K (3): its parallax bound and keys.
 #include <time.h>
 
 #include <algorithm>
@@ -43,11 +50,13 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <random>
 #include <span>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "bench.h"
@@ -62,6 +71,7 @@
 #include "snomote/slam/fast_slam.h"
 #include "snomote/vision/enhance.h"
 #include "snomote/vision/horizon.h"
+#include "snomote/vision/skyline_compass.h"
 #include "snomote/weather/transfer.h"
 #include "vision_stage.h"  // attitudeFromAccel: the daemon's own conversion
 
@@ -228,6 +238,10 @@ int benchSlam(const Args& args) {
     bool diag_association = false;  // --diag-association (error budget only, changes nothing)
     bool diag_oracle_association = false;  // --diag-oracle-association (an oracle, error budget only)
     double diag_association_px = 3.0;  // --diag-association-px: its "wrong" radius
+    double diag_compass_sigma_deg = 0.0, diag_compass_hz = 1.0;  // --diag-compass-*: 0 = off
+    std::string skyline_mode;  // --skyline-compass measure|fuse ("" = off)
+    std::string skyline_png;   // --skyline-png FILE: the 20th frame it saw (a look at the skyline)
+    vision::SkylineCompassParams skyline_params;
     // --diag-repeat: the corners' repeatability split by range and rank (diag_repeat_*);
     // --diag-repeat-same-pose: also each frame against a second rendering of the same pose
     // (new sensor noise only: diag_same_pose_*); --diag-repeat-shift-px P: that second
@@ -264,6 +278,13 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--diag-association") diag_association = true;
         else if (args[i] == "--diag-oracle-association") diag_oracle_association = diag_association = true;
         else if (args[i] == "--diag-association-px" && has) diag_association_px = std::atof(args[++i].c_str());
+        else if (args[i] == "--diag-compass-sigma-deg" && has) diag_compass_sigma_deg = std::atof(args[++i].c_str());
+        else if (args[i] == "--diag-compass-hz" && has) diag_compass_hz = std::atof(args[++i].c_str());
+        else if (args[i] == "--skyline-compass" && has) skyline_mode = args[++i];
+        else if (args[i] == "--skyline-png" && has) skyline_png = args[++i];
+        else if (args[i] == "--skyline-max-baseline-m" && has) skyline_params.max_baseline_m = std::atof(args[++i].c_str());
+        else if (args[i] == "--skyline-min-step-gray" && has) skyline_params.min_step_gray = std::atof(args[++i].c_str());
+        else if (args[i] == "--skyline-sigma-scale" && has) skyline_params.sigma_scale = std::atof(args[++i].c_str());
         else if (args[i] == "--diag-repeat") diag_repeat = true;
         else if (args[i] == "--diag-repeat-same-pose") diag_repeat_same_pose = true;
         else if (args[i] == "--diag-repeat-shift-px" && has) diag_repeat_shift_px = std::atof(args[++i].c_str());
@@ -307,6 +328,8 @@ int benchSlam(const Args& args) {
     if (seed >= 0) cfg.slam.seed = seed;
     if (width == 0) width = static_cast<int>(cfg.slam.camera_width_px);
     if (particles < 1 || particles > 2000 || legs < 1 || legs > 5 || !(frames_hz > 0.0) || width < 80 ||
+        diag_compass_sigma_deg < 0.0 || !(diag_compass_hz > 0.0) ||
+        (!skyline_mode.empty() && skyline_mode != "measure" && skyline_mode != "fuse") ||
         (gps_model != "thesis" && gps_model != "realistic")) {
         std::fprintf(stderr, "slam: bad option value\n");
         return 2;
@@ -421,6 +444,23 @@ int benchSlam(const Args& args) {
     const weather::TransferParams transfer = weather::transferParamsFromConfig(cfg);
     const double accel_period_s = 1.0 / cfg.adc.rate_hz;
     double next_accel_s = 0.0;
+    // --diag-compass-*: its own generator, so the filter's draws are those of a run without it.
+    std::mt19937_64 compass_rng(static_cast<uint64_t>(cfg.slam.seed) * 7919u + 13u);
+    std::normal_distribution<double> compass_noise(0.0, 1.0);
+    double next_compass_s = 0.0, compass_se = 0.0;
+    long compass_updates = 0;
+    // --skyline-compass: the camera of the frames, its fixes' error against the truth.
+    skyline_params.fx_px = cfg.slam.camera_fx_px;
+    skyline_params.fy_px = cfg.slam.camera_fy_px;
+    skyline_params.cx_px = cfg.slam.camera_cx_px;
+    skyline_params.cy_px = cfg.slam.camera_cy_px;
+    skyline_params.width_px = static_cast<int>(cfg.slam.camera_width_px);
+    skyline_params.height_px = static_cast<int>(cfg.slam.camera_height_px);
+    skyline_params.tilt_down_rad = cfg.slam.camera_pitch_down_deg * kPi / 180.0;
+    vision::SkylineCompass skyline(skyline_params);
+    vision::CompassFix skyline_fix;
+    long skyline_frames = 0, skyline_fixes = 0, skyline_columns = 0, skyline_reasons[6] = {0, 0, 0, 0, 0, 0};
+    double skyline_se = 0.0, skyline_chi2 = 0.0, skyline_prior_se = 0.0, skyline_sigma_sum = 0.0;
     long accel_updates = 0;
 
     // The rover starts at base camp with a known pose (thesis: known start).
@@ -500,6 +540,28 @@ int benchSlam(const Args& args) {
             frames_seen = world->framesDue();
             world->renderDueFrame(gray, &truth);
             if (hires) renderAt(truth.camera, world->framesDue(), gray);
+            if (!skyline_mode.empty()) {
+                // The raw frame, the filter's estimate as the prior (before this frame's update).
+                const slam::Estimate pe0 = filter.estimate();
+                const Eigen::Vector3d rpy0 = slam::rollPitchYaw(pe0.mean.orientation);
+                const auto c0 = std::chrono::steady_clock::now();
+                skyline_fix = skyline.update(gray, rpy0[0], rpy0[1], rpy0[2], pe0.mean.position_m.head<2>());
+                const vision::CompassFix& fx = skyline_fix;
+                slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+                ++skyline_frames;
+                skyline_columns += fx.columns;
+                ++skyline_reasons[std::clamp(fx.reason, 0, 5)];
+                if (!skyline_png.empty() && skyline_frames == 20) cv::imwrite(skyline_png, gray);
+                if (fx.valid) {
+                    const double e_deg = wrapDeg(fx.yaw_rad - world->pose().yaw_rad);
+                    ++skyline_fixes;
+                    skyline_se += e_deg * e_deg;
+                    skyline_chi2 += std::pow(e_deg / (fx.sigma_rad * 180.0 / kPi), 2);
+                    skyline_sigma_sum += fx.sigma_rad * 180.0 / kPi;
+                    const double p_deg = wrapDeg(rpy0[2] - world->pose().yaw_rad);
+                    skyline_prior_se += p_deg * p_deg;
+                }
+            }
             auto f0 = std::chrono::steady_clock::now();
             size_t n = 0;
             const cv::Mat* mask = &truth.terrain_mask;
@@ -611,6 +673,17 @@ int benchSlam(const Args& args) {
             slam::Health before;
             if (diag_association) before = filter.health();
             if (vision) filter.observe(std::span<const slam::Observation>(obs.data(), n));
+            // The headings right after the frame (whose pose sample leaves no pending motion
+            // noise: the heading's innovation is then the map frame's alone): the oracle
+            // compass at the first frame of each of its periods, the skyline compass' own fix.
+            if (diag_compass_sigma_deg > 0.0 && now_s >= next_compass_s) {
+                next_compass_s += 1.0 / diag_compass_hz;
+                const double err_deg = diag_compass_sigma_deg * compass_noise(compass_rng);
+                filter.observeHeading(world->pose().yaw_rad + err_deg * kPi / 180.0, diag_compass_sigma_deg * kPi / 180.0);
+                compass_se += err_deg * err_deg;
+                ++compass_updates;
+            }
+            if (skyline_mode == "fuse" && skyline_fix.valid) filter.observeHeading(skyline_fix.yaw_rad, skyline_fix.sigma_rad);
             if (diag_association) {
                 const slam::Health after = filter.health();
                 const int turning = std::abs(u.yaw_rate_rps) > 2.0 * kPi / 180 ? 1 : 0;
@@ -740,6 +813,26 @@ int benchSlam(const Args& args) {
         .add("diag_association", diag_association)
         .add("diag_association_px", diag_association_px)
         .add("diag_oracle_association", diag_oracle_association)
+        .add("diag_compass_sigma_deg", diag_compass_sigma_deg)
+        .add("diag_compass_hz", diag_compass_hz)
+        .add("diag_compass_updates", static_cast<double>(compass_updates))
+        .add("diag_compass_rms_deg", compass_updates ? std::sqrt(compass_se / static_cast<double>(compass_updates)) : 0.0)
+        .add("skyline_compass", skyline_mode.empty() ? std::string("off") : skyline_mode)
+        .add("skyline_max_baseline_m", skyline_params.max_baseline_m)
+        .add("skyline_min_step_gray", skyline_params.min_step_gray)
+        .add("skyline_sigma_scale", skyline_params.sigma_scale)
+        .add("skyline_fix_frac", skyline_frames ? static_cast<double>(skyline_fixes) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_columns_per_frame", skyline_frames ? static_cast<double>(skyline_columns) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_yaw_rms_deg", skyline_fixes ? std::sqrt(skyline_se / static_cast<double>(skyline_fixes)) : 0.0)
+        .add("skyline_prior_yaw_rms_deg", skyline_fixes ? std::sqrt(skyline_prior_se / static_cast<double>(skyline_fixes)) : 0.0)
+        .add("skyline_mean_sigma_deg", skyline_fixes ? skyline_sigma_sum / static_cast<double>(skyline_fixes) : 0.0)
+        .add("skyline_chi2_per_fix", skyline_fixes ? skyline_chi2 / static_cast<double>(skyline_fixes) : 0.0)
+        .add("skyline_no_columns_frac", skyline_frames ? static_cast<double>(skyline_reasons[1]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_no_overlap_frac", skyline_frames ? static_cast<double>(skyline_reasons[2]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_edge_frac", skyline_frames ? static_cast<double>(skyline_reasons[3]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_ambiguous_frac", skyline_frames ? static_cast<double>(skyline_reasons[4]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_few_inliers_frac", skyline_frames ? static_cast<double>(skyline_reasons[5]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_panorama_filled_frac", static_cast<double>(skyline.filledBins()) / skyline.panoramaBins())
         .add("diag_wrong_assoc_frac", static_cast<double>(diag_wrong[0] + diag_wrong[1]) /
                                           std::max<double>(1.0, static_cast<double>(diag_checked[0] + diag_checked[1])))
         .add("diag_wrong_assoc_frac_straight",

@@ -34,6 +34,7 @@ snomote_add_test(horizon_test SOURCES vision/horizon_test.cpp DEPS snomote::visi
 snomote_add_test(horizon_cues_test SOURCES vision/horizon_cues_test.cpp DEPS snomote::vision)
 snomote_add_test(terrain_horizon_test SOURCES vision/terrain_horizon_test.cpp DEPS snomote::vision snomote::core)
 snomote_add_test(baselines_test SOURCES vision/baselines_test.cpp DEPS snomote::vision)
+snomote_add_test(skyline_compass_test SOURCES vision/skyline_compass_test.cpp DEPS snomote::vision snomote_test_support)
 snomote_add_test(edge_front_test SOURCES vision/edge_front_test.cpp DEPS snomote::vision)
 # The front end's header is private to the module.
 target_include_directories(edge_front_test PRIVATE ${PROJECT_SOURCE_DIR}/src/vision)

@@ -263,6 +263,17 @@ public:
     // the proposal (FastSLAM 1.0) it only weights. Returns false when not initialised or the
     // inputs are not finite / sigma_rad is not positive.
     bool observeAttitude(double roll_rad, double pitch_rad, double sigma_rad);
+    // An absolute heading: the body's ENU yaw (ZYX convention, as rollPitchYaw) with 1-sigma
+    // error sigma_rad (a compass). With the map frame on (map_* keys) the map's rotation
+    // against ENU is the state it corrects: each particle's ENU yaw is its map yaw plus the
+    // frame's, and one Kalman update of the frame filter (the yaw, and through their
+    // covariance the scale and offsets) takes the innovation; the pose's own pending yaw
+    // variance enters the innovation's variance only. Without the map frame, a Kalman-type
+    // proposal on the pose's pending covariance like observeAttitude's (FastSLAM 1.0: weight
+    // only). Each particle is weighted by N(nu; 0, S). Deterministic: resampled copies stay
+    // copies. Returns false when not initialised or the inputs are not finite / sigma_rad is
+    // not positive.
+    bool observeHeading(double yaw_rad, double sigma_rad);
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);

@@ -992,6 +992,84 @@ TEST(FastSlam, MapFrameLearnsScaleAndYawFromTheGpsTrack) {
     EXPECT_GT(e.covariance(5, 5), 0.0);  // the frame's yaw variance is in the estimate
 }
 
+// An absolute heading (observeHeading) with the map frame on: the particles' map says the rover
+// drives east; the true heading is 5 degrees left of that (the map's rotation against ENU), no
+// fixes. Thirty 1 Hz headings of 0.5 deg noise teach the frame's yaw the 5 degrees; the poses
+// stay in their map (their yaw untouched, exactly), the estimate's heading is the truth's, and
+// resampled copies stay copies (the update is deterministic). Without the headings the frame
+// holds its start (0).
+TEST(FastSlam, HeadingMeasurementTurnsTheMapFrameNotThePose) {
+    const double deg = kPi / 180;
+    for (const bool compass : {true, false}) {
+        const int kN = 6;
+        FastSlam f(mapFrameParams(kN));
+        Eigen::Matrix<double, 6, 1> sigma = Eigen::Matrix<double, 6, 1>::Zero();
+        sigma[5] = 0.1;  // a 5.7-degree start heading sigma: in the map frame
+        f.reset(poseAt(0, 0), sigma);
+        std::mt19937_64 rng(5);
+        std::normal_distribution<double> n01(0.0, 1.0);
+        const double err = 5.0 * deg;
+        for (int k = 1; k <= 300; ++k) {
+            ASSERT_TRUE(f.predict(Control{1.0, 0.0}, 0.1));
+            if (compass && k % 10 == 0) {
+                ASSERT_TRUE(f.observeHeading(err + 0.5 * deg * n01(rng), 0.5 * deg));
+            }
+        }
+        for (int n = 0; n < kN; ++n) EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], 0.0, 1e-12) << n;
+        if (!compass) {
+            for (int n = 0; n < kN; ++n) EXPECT_EQ(f.particleMapYaw(n), 0.0) << n;
+            EXPECT_EQ(f.health().heading_updates, 0u);
+            continue;
+        }
+        EXPECT_EQ(f.health().heading_updates, 30u);
+        for (int n = 0; n < kN; ++n) EXPECT_NEAR(f.particleMapYaw(n), err, 0.3 * deg) << n;
+        const Estimate e = f.estimate();
+        EXPECT_NEAR(rollPitchYaw(e.mean.orientation)[2], err, 0.3 * deg);
+        // The frame's 5.7-degree start sigma is gone (what is left is mostly the pose's own
+        // pending yaw-rate noise).
+        EXPECT_LT(std::sqrt(e.covariance(5, 5)), 0.5 * deg);
+        // Deterministic: the particles (all copies of the start) stay equal.
+        for (int n = 1; n < kN; ++n) EXPECT_EQ(f.particleMapYaw(n), f.particleMapYaw(0)) << n;
+        EXPECT_FALSE(f.observeHeading(0.0, 0.0));  // sigma 0: not a measurement
+        EXPECT_FALSE(f.observeHeading(std::nan(""), deg));
+    }
+}
+
+// Without the map frame the heading is a Kalman-type proposal on the pose's pending covariance
+// (like observeAttitude): the motion model's yaw uncertainty (2 deg/sqrt(s) for 4 s and more)
+// against a 1-degree heading 3 degrees off pulls each particle's yaw by the gain, its pending yaw
+// variance falls under the reading's; with FastSLAM 1.0 it only weights (the particle nearest
+// the reading the heaviest).
+TEST(FastSlam, HeadingMeasurementWithoutTheMapFramePullsThePoseYaw) {
+    const double deg = kPi / 180;
+    {
+        FastSlamParams p = proposalParams(4, true);
+        p.resample_ess_frac = 0.0;
+        FastSlam f(p);
+        f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+        ASSERT_TRUE(f.predict(Control{0.0, 0.0}, 4.0));
+        const double prior = f.pendingCovariance(0)(5, 5);
+        EXPECT_GT(prior, 16.0 * deg * deg);  // (2 deg)^2 * 4 s and the yaw-rate term
+        ASSERT_TRUE(f.observeHeading(3.0 * deg, 1.0 * deg));
+        // The Kalman gain prior / (prior + 1 deg^2) on a level rover.
+        for (int n = 0; n < 4; ++n) {
+            EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], 3.0 * deg * prior / (prior + deg * deg),
+                        0.01 * deg) << n;
+            EXPECT_LT(f.pendingCovariance(n)(5, 5), deg * deg) << n;
+        }
+    }
+    FastSlamParams p = proposalParams(3, false);
+    p.resample_ess_frac = 0.0;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    for (int n = 0; n < 3; ++n) f.setParticle(n, poseAt(0, 0, (1.0 + 2.0 * n) * deg), 0.0);
+    ASSERT_TRUE(f.observeHeading(3.0 * deg, 1.0 * deg));
+    EXPECT_GT(f.logWeight(1), f.logWeight(0));
+    EXPECT_GT(f.logWeight(1), f.logWeight(2));
+    for (int n = 0; n < 3; ++n)
+        EXPECT_NEAR(rollPitchYaw(f.particlePose(n).orientation)[2], (1.0 + 2.0 * n) * deg, 1e-12) << n;
+}
+
 // Track slip shortens the executed turn like the executed distance (bicycle model: yaw rate =
 // speed / radius). The map frame's scale learns the distance ratio from the fixes on the first
 // straight; with turn_rate_from_map_scale the 180-degree turn that follows is predicted that
