@@ -50,6 +50,7 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.climb.step_levels = h.mountain_step_levels;
     p.climb.max_edge_density = h.mountain_max_edge_density;
     p.climb.brighter = h.mountain_brighter;
+    p.climb.brighter_step_levels = h.mountain_brighter_step_levels;
     p.climb.median_halfwidth_px = static_cast<int>(h.mountain_median_halfwidth_px);
     p.min_confidence = h.min_confidence;
     p.prior_weight = h.prior_weight;

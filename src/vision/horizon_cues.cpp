@@ -543,6 +543,7 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
     float* climb = scratch.data();
     float* window = scratch.data() + w;
     const bool check_edges = scorer.hasEdges();
+    const double bright_step = p.brighter_step_levels > 0.0 ? p.brighter_step_levels : p.step_levels;
     const auto mean = [](const cv::Mat& prefix, int y0, int y1, int x) {
         return static_cast<double>(columnSum(prefix, y0, y1, x)) / std::max(1, y1 - y0);
     };
@@ -567,7 +568,7 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
             double step = mean(g, sky_b.a0, sky_b.a1, x) - band;
             if (step >= p.step_levels && terrain - band >= p.step_levels) {
                 // A dark (fogged, rocky) mountain between the sky and the snow.
-            } else if (p.brighter && -step >= p.step_levels) {
+            } else if (p.brighter && -step >= bright_step) {
                 step = -step;  // a snow-covered peak over a darker sky, as white as the snow
             } else {
                 continue;

@@ -210,6 +210,9 @@ struct Labelled {
     // the measured pose (DemOptions), one row per column; HL then scores eq. 16 over it.
     bool has_terrain = false;
     std::vector<float> terrain_rows;
+    // The simulator's terrain mask (distant mountains = not ground) beside `truth`, for
+    // --decompose's share of the error on the ring; empty for the real frames.
+    cv::Mat terrain_truth;
 };
 
 // --dem-*: what HL gets as the "current terrain map" of eq. 16 on the simulator, made as a
@@ -300,6 +303,7 @@ void renderPose(sim::World& world, double east_m, double north_m, double yaw_rad
     const sim::CameraPose cam = sim::cameraPose(pose, world.mount());
     world.renderer().render(cam, static_cast<uint64_t>(index) + 1, out.gray, &truth);
     (terrain_truth ? truth.terrain_mask : truth.land_mask).copyTo(out.truth);
+    truth.terrain_mask.copyTo(out.terrain_truth);
     const Eigen::Matrix3d err = (Eigen::AngleAxisd(roll_err_rad, Eigen::Vector3d::UnitZ()) *
                                  Eigen::AngleAxisd(pitch_err_rad, Eigen::Vector3d::UnitX()))
                                     .toRotationMatrix();
@@ -573,6 +577,204 @@ class SeqSource : public FrameSource {
     sim::GroundTruth truth_;
 };
 
+// --decompose FILE: one CSV row per HL frame splitting its error (% of the pixels) into the
+// part on the distant ring (land but not terrain, HL says sky: the ring's top missed), the part
+// in the seed's columns and the part in the extension's (the rest), with whether the seed lies
+// on the true boundary (mean offset under 2 working pixels) and two oracles: the error of the
+// greedy extension from the best true candidate, and the least error of the greedy extension
+// from any credible candidate (what a perfect choice of the seed would reach).
+double candidateDev(const vision::Segment& c, const cv::Mat& truth, double sc) {
+    double dev = 0.0;
+    int n = 0;
+    for (int xw = static_cast<int>(std::ceil(c.a.x)); xw <= static_cast<int>(c.b.x); ++xw) {
+        const int xf = std::clamp(static_cast<int>((xw + 0.5) / sc), 0, truth.cols - 1);
+        int yt = 0;
+        while (yt < truth.rows && truth.at<uint8_t>(yt, xf) == 0) ++yt;
+        dev += std::abs(yt * sc - static_cast<double>(c.rowAt(static_cast<float>(xw))));
+        ++n;
+    }
+    return n > 0 ? dev / n : 1e9;
+}
+
+// Error (% of the pixels) of the ground mask below `rows_work` (working rows per working
+// column) against `truth`, as HorizonDetector::fillRows / fillMask would draw it.
+double rowsError(const std::vector<float>& rows_work, const cv::Mat& truth, double sc) {
+    const auto s = static_cast<float>(sc);
+    const int wcols = static_cast<int>(rows_work.size());
+    long wrong = 0;
+    for (int x = 0; x < truth.cols; ++x) {
+        const float xw = std::clamp((static_cast<float>(x) + 0.5F) * s - 0.5F, 0.0F,
+                                    static_cast<float>(wcols - 1));
+        const int i = std::min(static_cast<int>(xw), wcols - 1);
+        const int j = std::min(i + 1, wcols - 1);
+        const float t = xw - static_cast<float>(i);
+        const float yw = rows_work[static_cast<size_t>(i)] * (1.0F - t) + rows_work[static_cast<size_t>(j)] * t;
+        const float r = (yw + 0.5F) / s - 0.5F;
+        const int g = static_cast<int>(std::floor(std::clamp(r, -1.0F, static_cast<float>(truth.rows)))) + 1;
+        for (int y = 0; y < truth.rows; ++y)
+            wrong += (y >= g) != (truth.at<uint8_t>(y, x) != 0) ? 1 : 0;
+    }
+    return 100.0 * static_cast<double>(wrong) / static_cast<double>(truth.total());
+}
+
+void writeDecomposition(std::FILE* out, const std::string& dataset, const std::string& name,
+                        const cv::Mat& pred, const Labelled& f, const vision::HorizonDetector& hl) {
+    const double sc = hl.workScale();
+    const std::vector<vision::Segment>& cands = hl.candidates();
+    int seed = -1, best_true = -1, n_true = 0;
+    for (size_t i = 0; i < cands.size(); ++i) {
+        const auto ii = static_cast<int>(i);
+        if (seed < 0 || cands[i].weight > cands[static_cast<size_t>(seed)].weight) seed = ii;
+        if (candidateDev(cands[i], f.truth, sc) < 2.0) {
+            ++n_true;
+            if (best_true < 0 || cands[i].weight > cands[static_cast<size_t>(best_true)].weight)
+                best_true = ii;
+        }
+    }
+    const bool fallback = hl.result().fallback;
+    const bool seed_true = seed >= 0 && candidateDev(cands[static_cast<size_t>(seed)], f.truth, sc) < 2.0;
+    // The seed's frame columns.
+    int sx0 = 0, sx1 = -1;
+    if (seed >= 0 && !fallback) {
+        sx0 = std::max(0, static_cast<int>(std::floor((static_cast<double>(cands[static_cast<size_t>(seed)].a.x) + 0.5) / sc)));
+        sx1 = std::min(f.truth.cols - 1, static_cast<int>(std::ceil((static_cast<double>(cands[static_cast<size_t>(seed)].b.x) + 0.5) / sc)));
+    }
+    long ring = 0, e_ring = 0, e_seed = 0, e_ext = 0, e_high = 0;
+    const bool has_ring = !f.terrain_truth.empty();
+    for (int y = 0; y < f.truth.rows; ++y)
+        for (int x = 0; x < f.truth.cols; ++x) {
+            const bool t = f.truth.at<uint8_t>(y, x) != 0;
+            const bool p = pred.at<uint8_t>(y, x) != 0;
+            const bool on_ring = has_ring && t && f.terrain_truth.at<uint8_t>(y, x) == 0;
+            ring += on_ring ? 1 : 0;
+            if (t == p) continue;
+            if (p) ++e_high;
+            if (on_ring) ++e_ring;
+            else if (x >= sx0 && x <= sx1) ++e_seed;
+            else ++e_ext;
+        }
+    // The oracles (the greedy extension without the optional path, climb or re-ranking).
+    const vision::HorizonParams& hp = hl.params();
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    std::vector<float> rows(static_cast<size_t>(hl.workImage().cols));
+    auto extendError = [&](int i) {
+        vision::extendHorizon(cands, i, static_cast<int>(rows.size()), hp.extend, path, used);
+        vision::pathRows(path, rows);
+        return rowsError(rows, f.truth, sc);
+    };
+    const double e_true = best_true >= 0 ? extendError(best_true) : -1.0;
+    double e_any = -1.0;
+    int best_any = -1;
+    for (size_t i = 0; i < cands.size(); ++i) {
+        if (static_cast<double>(cands[i].weight) < hp.min_confidence) continue;
+        const double e = extendError(static_cast<int>(i));
+        if (e_any < 0.0 || e < e_any) {
+            e_any = e;
+            best_any = static_cast<int>(i);
+        }
+    }
+    const double n = static_cast<double>(f.truth.total()) / 100.0;
+    std::fprintf(out, "%s,%s,%.4f,%d,%d,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.6f,%.6f,%.6f\n",
+                 dataset.c_str(), name.c_str(),
+                 static_cast<double>(e_ring + e_seed + e_ext) / n, fallback ? 1 : 0, seed_true ? 1 : 0,
+                 n_true, sx0, sx1, static_cast<double>(ring) / n, static_cast<double>(e_ring) / n,
+                 static_cast<double>(e_seed) / n, static_cast<double>(e_ext) / n,
+                 static_cast<double>(e_high) / n, e_true, e_any,
+                 best_any >= 0 ? static_cast<double>(cands[static_cast<size_t>(best_any)].weight) : 0.0,
+                 seed >= 0 ? static_cast<double>(cands[static_cast<size_t>(seed)].weight) : 0.0,
+                 best_true >= 0 ? static_cast<double>(cands[static_cast<size_t>(best_true)].weight) : 0.0,
+                 hp.min_confidence);
+}
+
+// --lines FILE: for each of the `lines_top` heaviest credible candidates of a frame, the greedy
+// extension from it as seed and features of that whole line, one CSV row each, to measure a
+// line-level choice of the seed offline (the oracle of --decompose: the least error over them).
+void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::string& name,
+                const Labelled& f, const vision::HorizonDetector& hl, int lines_top) {
+    if (hl.result().fallback) return;
+    const double sc = hl.workScale();
+    const std::vector<vision::Segment>& cands = hl.candidates();
+    const vision::HorizonParams& hp = hl.params();
+    const cv::Mat& w = hl.workImage();
+    // The edge map of the working image (Canny at HL's thresholds, OpenCV's; HL's own map is
+    // cleared by the tracing) and its column prefix sums, as SegmentScorer::edgePrefix.
+    cv::Mat edges;
+    cv::Canny(w, edges, hp.canny_low, hp.canny_high);
+    cv::Mat e(w.rows + 1, w.cols, CV_32S, cv::Scalar(0));
+    for (int y = 0; y < w.rows; ++y)
+        for (int x = 0; x < w.cols; ++x)
+            e.at<int32_t>(y + 1, x) = e.at<int32_t>(y, x) + (edges.at<uint8_t>(y, x) ? 1 : 0);
+    std::vector<int> order;
+    for (size_t i = 0; i < cands.size(); ++i)
+        if (static_cast<double>(cands[i].weight) >= hp.min_confidence) order.push_back(static_cast<int>(i));
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+        return cands[static_cast<size_t>(a)].weight > cands[static_cast<size_t>(b)].weight;
+    });
+    if (static_cast<int>(order.size()) > lines_top) order.resize(static_cast<size_t>(lines_top));
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    std::vector<float> rows(static_cast<size_t>(w.cols));
+    const int h = w.rows;
+    auto colMean = [&](int x, int y0, int y1) {
+        y0 = std::clamp(y0, 0, h);
+        y1 = std::clamp(y1, 0, h);
+        if (y1 <= y0) return -1.0;
+        double s = 0.0;
+        for (int y = y0; y < y1; ++y) s += w.at<uint8_t>(y, x);
+        return s / (y1 - y0);
+    };
+    auto edgeCount = [&](int x, int y0, int y1) {
+        y0 = std::clamp(y0, 0, h);
+        y1 = std::clamp(y1, 0, h);
+        if (y1 <= y0) return 0.0;
+        return static_cast<double>(e.at<int32_t>(y1, x) - e.at<int32_t>(y0, x));
+    };
+    for (size_t k = 0; k < order.size(); ++k) {
+        const int i = order[k];
+        vision::extendHorizon(cands, i, w.cols, hp.extend, path, used);
+        vision::pathRows(path, rows);
+        const double err = rowsError(rows, f.truth, sc);
+        const double tex = vision::pathTextureContrast(rows, e, hp.cues.band_gap_px,
+                                                       hp.cues.texture_band_px, hp.cues.texture_eps, 16);
+        double step = 0.0, astep = 0.0, cover = 0.0, above = 0.0, below = 0.0, rise = 0.0,
+               rho_a = 0.0, rho_b = 0.0, mean_row = 0.0;
+        int n = 0, n_rise = 0;
+        for (int x = 0; x < w.cols; ++x) {
+            const int y = static_cast<int>(std::lround(rows[static_cast<size_t>(x)]));
+            mean_row += static_cast<double>(rows[static_cast<size_t>(x)]);
+            if (y - 8 < 0 || y + 8 >= h) continue;
+            const double a = colMean(x, y - 7, y - 1), b = colMean(x, y + 2, y + 8);
+            step += b - a;
+            astep += std::abs(b - a);
+            above += a;
+            below += b;
+            cover += edgeCount(x, y - 1, y + 2) > 0 ? 1.0 : 0.0;
+            rho_a += edgeCount(x, y - 14, y - 2) / 12.0;
+            rho_b += edgeCount(x, y + 2, y + 14) / 12.0;
+            ++n;
+            const double col = colMean(x, 0, y - 1);
+            if (col >= 0.0) {
+                rise += col - a;
+                ++n_rise;
+            }
+        }
+        double joined_w = 0.0;
+        int joined = 0;
+        for (size_t j = 0; j < cands.size() && j < used.size(); ++j)
+            if (used[j]) {
+                joined_w += static_cast<double>(cands[j].weight) * static_cast<double>(cands[j].b.x - cands[j].a.x);
+                ++joined;
+            }
+        const double dn = std::max(1, n);
+        std::fprintf(out, "%s,%s,%zu,%.6f,%.4f,%.4f,%.3f,%.3f,%.4f,%.2f,%.2f,%.3f,%.4f,%.4f,%.2f,%d,%.4f,%d,%.1f\n",
+                     dataset.c_str(), name.c_str(), k, static_cast<double>(cands[static_cast<size_t>(i)].weight),
+                     err, tex, step / dn, astep / dn, cover / dn, above / dn, below / dn,
+                     n_rise ? rise / n_rise : 0.0, rho_a / dn, rho_b / dn, mean_row / w.cols, joined,
+                     joined_w / w.cols, n, static_cast<double>(cands[static_cast<size_t>(i)].b.x - cands[static_cast<size_t>(i)].a.x));
+    }
+}
+
 // --candidates FILE: every HL candidate of every frame with its weights and raw intensity
 // features of the working image around it, one CSV row each, to measure a new cue's
 // separation offline before it becomes a weight.
@@ -703,9 +905,27 @@ void predictionMask(const Labelled& f, cv::Mat& mask) {
     }
 }
 
+// A CSV output option (--candidates, --decompose, --lines): opens the named file and writes
+// the header; 0 (and `out` null without the option), 2 on a bad option, 1 if unwritable.
+int openCsv(const std::vector<std::string>& args, const char* option, const char* header,
+            std::FILE*& out) {
+    std::string path;
+    if (!optionString(args, option, "", path)) return 2;
+    out = nullptr;
+    if (path.empty()) return 0;
+    out = std::fopen(path.c_str(), "w");
+    if (!out) {
+        std::fprintf(stderr, "horizon: cannot write %s\n", path.c_str());
+        return 1;
+    }
+    std::fputs(header, out);
+    return 0;
+}
+
 int runDataset(const std::string& dataset, FrameSource& source,
                const std::vector<std::string>& methods, const std::string& dump_dir,
-               const core::Config& cfg, bool per_frame, std::FILE* cand_out, bool heading_known) {
+               const core::Config& cfg, bool per_frame, std::FILE* cand_out, bool heading_known,
+               std::FILE* decomp_out, std::FILE* lines_out) {
     std::fprintf(stderr, "horizon: %s: %d frames\n", dataset.c_str(), source.count());
     const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
     const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
@@ -822,6 +1042,8 @@ int runDataset(const std::string& dataset, FrameSource& source,
             }
             if (cand_out && m == "HL")
                 writeCandidates(cand_out, dataset, f.name, s.errors.back(), f.truth, *seg.hl);
+            if (decomp_out && m == "HL") writeDecomposition(decomp_out, dataset, f.name, *pred, f, *seg.hl);
+            if (lines_out && m == "HL") writeLineFeatures(lines_out, dataset, f.name, f, *seg.hl, 20);
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
                 writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl,
@@ -927,20 +1149,26 @@ int benchHorizon(const Args& args) {
     core::Config cfg;
     if (!applySetOptions(args, "horizon", cfg)) return 2;
     const bool per_frame = hasFlag(args, "--per-frame");
-    std::string cand_path;
-    if (!optionString(args, "--candidates", "", cand_path)) return 2;
     std::FILE* cand_out = nullptr;
-    if (!cand_path.empty()) {
-        cand_out = std::fopen(cand_path.c_str(), "w");
-        if (!cand_out) {
-            std::fprintf(stderr, "horizon: cannot write %s\n", cand_path.c_str());
-            return 1;
-        }
-        std::fprintf(cand_out,
-                     "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
-                     "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above,"
-                     "rise_w,rise,dev,ext16_share,ext16_ratio,ext48_share,ext48_ratio\n");
-    }
+    std::FILE* decomp_out = nullptr;
+    std::FILE* lines_out = nullptr;
+    int rc_csv = openCsv(args, "--candidates",
+                         "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
+                         "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above,"
+                         "rise_w,rise,dev,ext16_share,ext16_ratio,ext48_share,ext48_ratio\n",
+                         cand_out);
+    if (rc_csv == 0)
+        rc_csv = openCsv(args, "--decompose",
+                         "dataset,frame,err,fallback,seed_true,n_true,seed_x0,seed_x1,ring,"
+                         "err_ring,err_seed,err_ext,err_high,err_true_seed,err_best_seed,"
+                         "w_best_seed,w_seed,w_true,min_conf\n",
+                         decomp_out);
+    if (rc_csv == 0)
+        rc_csv = openCsv(args, "--lines",
+                         "dataset,frame,rank,weight,err,tex,step,astep,cover,above,below,rise,"
+                         "rho_a,rho_b,mean_row,joined,joined_w,n,seed_len\n",
+                         lines_out);
+    if (rc_csv != 0) return rc_csv;
     std::string sim_truth;
     if (!optionString(args, "--sim-truth", "land", sim_truth) ||
         (sim_truth != "land" && sim_truth != "terrain")) {
@@ -984,7 +1212,7 @@ int benchHorizon(const Args& args) {
                 rc = 1;
                 continue;
             }
-            rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
+            rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
             continue;
         }
         std::unique_ptr<SimSource> src =
@@ -994,7 +1222,7 @@ int benchHorizon(const Args& args) {
             rc = 1;
             continue;
         }
-        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
+        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
     }
     for (const Dataset& ds : datasets) {
         int missing = 0;
@@ -1011,9 +1239,11 @@ int benchHorizon(const Args& args) {
         if (limit > 0 && static_cast<double>(frames.size()) > limit)
             frames.resize(static_cast<size_t>(limit));
         FolderSource src(std::move(frames), force);
-        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out, heading_known);
+        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
     }
     if (cand_out) std::fclose(cand_out);
+    if (decomp_out) std::fclose(decomp_out);
+    if (lines_out) std::fclose(lines_out);
     return rc;
 }
 

@@ -250,6 +250,9 @@ struct ClimbParams {
     // Also a band brighter than the sky above it by step_levels (a snow-covered peak, about as
     // white as the snow in front, so without the terrain test).
     bool brighter = false;
+    // The least step of such a brighter band, gray levels; 0 = step_levels (lit cloud is
+    // brighter than the sky too, by less than a snow-covered peak; branch horizon13).
+    double brighter_step_levels = 0.0;
     // Half width of the median filter over the columns' climbs, working pixels.
     int median_halfwidth_px = 8;
     int gap_px = 2;   // rows skipped next to a boundary (band_gap_px)

@@ -428,6 +428,21 @@ TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
     EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
     EXPECT_FLOAT_EQ(rows[160], 59.5F);
     EXPECT_FLOAT_EQ(rows[99], 79.5F);
+    // Its own least step (branch horizon13): at 60 (> 50) no row qualifies; at 40 the rows next
+    // to the plateau qualify too (y = 62: 250 - (5 x 200 + 250) / 6 = 41.7), but the plateau's
+    // 50 still wins; the dark mountain keeps step_levels 6 whatever the brighter band's step.
+    c.brighter_step_levels = 60.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    c.brighter_step_levels = 40.0;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 59.5F);
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    c.brighter_step_levels = 60.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 59.5F);
+    c.brighter_step_levels = 0.0;
     // Without the gray column sums (no rise cue, no gray_prefix) nothing moves.
     p.gray_prefix = false;
     ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
