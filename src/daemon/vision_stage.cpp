@@ -31,13 +31,13 @@ bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_
 }
 
 void groundBelowHorizon(const vision::HorizonResult& horizon, double margin_px, cv::Mat& out) {
-    const cv::Mat& ground = horizon.ground_mask;
+    const cv::Mat& ground = horizon.terrain_mask;
     for (int y = 0; y < ground.rows; ++y) {
         const uint8_t* g = ground.ptr<uint8_t>(y);
         uint8_t* m = out.ptr<uint8_t>(y);
         const auto row = static_cast<float>(y - margin_px);
         for (int x = 0; x < ground.cols; ++x)
-            m[x] = g[x] != 0 && row > horizon.rows[static_cast<size_t>(x)] ? 255 : 0;
+            m[x] = g[x] != 0 && row > horizon.terrain_rows[static_cast<size_t>(x)] ? 255 : 0;
     }
 }
 
@@ -161,7 +161,8 @@ void VisionStage::slope() {
     if (!new_frame_) return;
     // Slopes from the enhanced texture, on the ground only (thesis 3.2.3).
     // With the accelerometer's roll and pitch of the frame: world slopes.
-    grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, roll_deg_,
+    // The terrain's mask: a distant range the horizon climbed over is land, not ground.
+    grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().terrain_mask, roll_deg_,
                                   pitch_rad_ * kRadToDeg, grid_) &&
                   grid_.validCount() > 0;
 }
@@ -175,7 +176,7 @@ void VisionStage::features() {
     // places wrongly.
     // features.horizon_margin_px > 0: only that far under HL's horizon (HL's errors lie at
     // the horizon: sky or mountains taken for ground).
-    const cv::Mat* mask = &horizon_->result().ground_mask;
+    const cv::Mat* mask = &horizon_->result().terrain_mask;
     if (horizon_margin_px_ > 0.0) {
         groundBelowHorizon(horizon_->result(), horizon_margin_px_, corner_mask_);
         mask = &corner_mask_;

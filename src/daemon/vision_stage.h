@@ -46,9 +46,10 @@ namespace snomote::daemon {
 // when the vector is too far from 1 g to be gravity (the rover is being shaken or it is wrong).
 bool attitudeFromAccel(const double accel_g[3], double& roll_rad, double& pitch_rad);
 
-// The localizer's corner mask from HL's result: ground pixels whose centre lies at least
-// `margin_px` (frame pixels) below the horizon row of their column (features.horizon_margin_px;
-// 0 = the ground mask itself). `out` must be allocated at the ground mask's size (CV_8UC1).
+// The localizer's corner mask from HL's result: terrain pixels whose centre lies at least
+// `margin_px` (frame pixels) below the terrain row of their column (features.horizon_margin_px;
+// 0 = the terrain mask itself; HorizonResult::terrain_rows, the horizon before it climbs over
+// distant mountains). `out` must be allocated at the mask's size (CV_8UC1).
 void groundBelowHorizon(const vision::HorizonResult& horizon, double margin_px, cv::Mat& out);
 
 class VisionStage {

@@ -105,8 +105,11 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     trial_rows_.assign(static_cast<size_t>(work_size_.width), 0.0F);
     climb_scratch_.reserve(static_cast<size_t>(2 * work_size_.width + 2 * std::max(0, params.climb.median_halfwidth_px) + 1));
     result_.rows.assign(static_cast<size_t>(size_.width), 0.0F);
+    result_.terrain_rows.assign(static_cast<size_t>(size_.width), 0.0F);
     result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
+    result_.terrain_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
     first_ground_.assign(static_cast<size_t>(size_.width), 0);
+    first_terrain_.assign(static_cast<size_t>(size_.width), 0);
 }
 
 HorizonDetector::~HorizonDetector() = default;
@@ -226,15 +229,19 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
         result_.fallback = false;
         const int seed = applyPrior(best);
         extend(rerank(seed));
-        climb();
-        fillRows(path_);
+        // The near terrain's edge first; the mountain climb then moves the horizon (land's
+        // edge) up over a distant range, which is land but not ground to drive or map on.
+        fillRows(path_, result_.terrain_rows);
+        if (climb()) fillRows(path_, result_.rows);
+        else result_.rows = result_.terrain_rows;
         if (terrain_rows != nullptr && params_.dem_band_frac > 0.0) {
             const auto band = static_cast<float>(params_.dem_band_frac * size_.height);
-            for (int x = 0; x < size_.width; ++x) {
-                const float t = (*terrain_rows)[static_cast<size_t>(x)];
-                float& r = result_.rows[static_cast<size_t>(x)];
-                r = std::clamp(r, t - band, t + band);
-            }
+            for (std::vector<float>* out : {&result_.rows, &result_.terrain_rows})
+                for (int x = 0; x < size_.width; ++x) {
+                    const float t = (*terrain_rows)[static_cast<size_t>(x)];
+                    float& r = (*out)[static_cast<size_t>(x)];
+                    r = std::clamp(r, t - band, t + band);
+                }
         }
     }
     fillMask();
@@ -400,16 +407,17 @@ int HorizonDetector::rerank(int best) {
     return chosen;
 }
 
-void HorizonDetector::climb() {
-    if (params_.climb.max_px <= 0) return;
+bool HorizonDetector::climb() {
+    if (params_.climb.max_px <= 0) return false;
     pathRows(path_, trial_rows_);
-    if (climbToBandTop(trial_rows_, *scorer_, params_.climb, climb_scratch_) == 0) return;
+    if (climbToBandTop(trial_rows_, *scorer_, params_.climb, climb_scratch_) == 0) return false;
     path_.clear();
     for (size_t x = 0; x < trial_rows_.size(); ++x)
         path_.emplace_back(static_cast<float>(x), trial_rows_[x]);
+    return true;
 }
 
-void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {
+void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work, std::vector<float>& out) {
     // Piecewise-linear interpolation of the (x-sorted) path at every frame column, mapping
     // pixel centres between the two resolutions.
     const auto s = static_cast<float>(scale_);
@@ -425,16 +433,14 @@ void HorizonDetector::fillRows(const std::vector<cv::Point2f>& path_work) {
             const float t = dx > 1e-6F ? std::clamp((xw - p.x) / dx, 0.0F, 1.0F) : 1.0F;
             yw = p.y + t * (q.y - p.y);
         }
-        result_.rows[static_cast<size_t>(x)] = (yw + 0.5F) / s - 0.5F;
+        out[static_cast<size_t>(x)] = (yw + 0.5F) / s - 0.5F;
     }
 }
 
 void HorizonDetector::fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows) {
-    if (terrain_rows == nullptr) {
-        fillRowsFromLine(line);
-        return;
-    }
-    std::copy(terrain_rows->begin(), terrain_rows->end(), result_.rows.begin());
+    if (terrain_rows == nullptr) fillRowsFromLine(line);
+    else std::copy(terrain_rows->begin(), terrain_rows->end(), result_.rows.begin());
+    result_.terrain_rows = result_.rows;  // no climb without a credible line
 }
 
 void HorizonDetector::workTerrainRows(const std::vector<float>& rows) {
@@ -458,16 +464,25 @@ void HorizonDetector::fillRowsFromLine(const HorizonLine& line) {
 }
 
 void HorizonDetector::fillMask() {
-    // Ground = pixel centre strictly below the horizon row.
-    for (int x = 0; x < size_.width; ++x) {
-        const float r = result_.rows[static_cast<size_t>(x)];
-        const float f = std::floor(std::clamp(r, -1.0F, static_cast<float>(size_.height)));
-        first_ground_[static_cast<size_t>(x)] = static_cast<int>(f) + 1;
-    }
+    // Ground = pixel centre strictly below the horizon row (and terrain below the terrain row).
+    auto firstBelow = [this](const std::vector<float>& rows, std::vector<int>& first) {
+        for (int x = 0; x < size_.width; ++x) {
+            const float r = rows[static_cast<size_t>(x)];
+            const float f = std::floor(std::clamp(r, -1.0F, static_cast<float>(size_.height)));
+            first[static_cast<size_t>(x)] = static_cast<int>(f) + 1;
+        }
+    };
+    firstBelow(result_.rows, first_ground_);
+    firstBelow(result_.terrain_rows, first_terrain_);
     const int* g = first_ground_.data();
+    const int* t = first_terrain_.data();
     for (int y = 0; y < size_.height; ++y) {
         uint8_t* m = result_.ground_mask.ptr<uint8_t>(y);
-        for (int x = 0; x < size_.width; ++x) m[x] = y >= g[x] ? 255 : 0;
+        uint8_t* n = result_.terrain_mask.ptr<uint8_t>(y);
+        for (int x = 0; x < size_.width; ++x) {
+            m[x] = y >= g[x] ? 255 : 0;
+            n[x] = y >= t[x] ? 255 : 0;
+        }
     }
 }
 

@@ -122,6 +122,12 @@ HorizonLine predictHorizonFromUp(const cv::Vec3d& up_cam, double fx_px, double f
 struct HorizonResult {
     std::vector<float> rows;  // horizon row per image column (may lie outside [0, height))
     cv::Mat ground_mask;      // CV_8UC1, 255 = ground (pixel centre below the horizon)
+    // The near terrain's edge: `rows` before the mountain climb (equal to `rows` when the
+    // climb is off or did not move). The horizon counts a distant range as land, as the
+    // labels do; the slope map and the corners want only the terrain under the rover's
+    // ground plane, and read `terrain_mask`.
+    std::vector<float> terrain_rows;
+    cv::Mat terrain_mask;     // CV_8UC1, 255 = pixel centre below terrain_rows
     double confidence = 0.0;  // combined weight of the seed segment (0 = none)
     bool fallback = false;    // true: no credible segment, rows = predicted horizon
     int candidates = 0;       // segments that passed the length and slope tests
@@ -178,10 +184,10 @@ class HorizonDetector {
     bool runFrame(const cv::Mat& gray, const HorizonLine& predicted, double prior_shift_x_px,
                   const std::vector<float>* terrain_rows);
     void buildSegments();
-    void fillRows(const std::vector<cv::Point2f>& path_work);
+    void fillRows(const std::vector<cv::Point2f>& path_work, std::vector<float>& out);
     bool extend(int seed);
     int rerank(int best);
-    void climb();
+    bool climb();  // true when it moved the path
     void fillRowsFromLine(const HorizonLine& line);
     void fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows);
     void workTerrainRows(const std::vector<float>& rows);
@@ -227,6 +233,7 @@ class HorizonDetector {
     double prior_lambda_ = 0.0;  // lambda of the current frame (0 = no prior used)
     std::vector<uint8_t> used_;
     std::vector<int> first_ground_;
+    std::vector<int> first_terrain_;
     HorizonResult result_;
 };
 

@@ -390,17 +390,22 @@ TEST(VisionStage, KeepsTheLocalizersCornersTheMarginBelowTheHorizon) {
     EXPECT_GE(static_cast<double>(top[1]), horizon_row + margin_px - 3.0);
 }
 
-// The mask itself: HL's ground from margin_px under each column's horizon row.
-TEST(GroundBelowHorizon, CutsTheMarginUnderEachColumnsRow) {
+// The mask itself: HL's terrain from margin_px under each column's terrain row. The horizon
+// proper (rows, ground_mask) lies higher where it climbed over a distant range: not ground.
+TEST(GroundBelowHorizon, CutsTheMarginUnderEachColumnsTerrainRow) {
     vision::HorizonResult r;
+    r.terrain_mask = cv::Mat(10, 3, CV_8UC1, cv::Scalar(0));
     r.ground_mask = cv::Mat(10, 3, CV_8UC1, cv::Scalar(0));
-    r.rows = {2.5f, -1.0f, 9.5f};
+    r.terrain_rows = {2.5f, -1.0f, 9.5f};
+    r.rows = {0.5f, -1.0f, 4.5f};
     for (int x = 0; x < 3; ++x)
-        for (int y = 0; y < 10; ++y)
+        for (int y = 0; y < 10; ++y) {
+            r.terrain_mask.at<uint8_t>(y, x) = y > r.terrain_rows[static_cast<size_t>(x)] ? 255 : 0;
             r.ground_mask.at<uint8_t>(y, x) = y > r.rows[static_cast<size_t>(x)] ? 255 : 0;
+        }
     cv::Mat out(10, 3, CV_8UC1, cv::Scalar(7));
     daemon::groundBelowHorizon(r, 0.0, out);
-    EXPECT_EQ(cv::countNonZero(out != r.ground_mask), 0);
+    EXPECT_EQ(cv::countNonZero(out != r.terrain_mask), 0);
     daemon::groundBelowHorizon(r, 3.0, out);
     for (int y = 0; y < 10; ++y) {
         EXPECT_EQ(out.at<uint8_t>(y, 0), y >= 6 ? 255 : 0) << y;  // 2.5 + 3 < y

@@ -392,6 +392,41 @@ TEST(HorizonDetector, CutsASnowCappedMountainOffAtItsFoot) {
     for (int x = 140; x <= 180; ++x) EXPECT_GT(det.result().rows[static_cast<size_t>(x)], 140.0F) << x;
 }
 
+TEST(HorizonDetector, TheClimbMovesTheHorizonButNotTheTerrainsEdge) {
+    // Snow (220) below row 80, overcast sky (200) above, and across the middle of the view a
+    // distant dark range (150) in rows 60..79. HL finds the snow's edge; the mountain climb
+    // (branch horizon9) takes the horizon to the range's top, the land's edge as the labels
+    // draw it, while terrain_rows and terrain_mask (what the slope map and the corners read)
+    // keep the snow's edge.
+    auto snow_line = [](double) { return 79.5; };
+    cv::Mat img = test::scene(kSize, snow_line, 200, 2, 220, 2, 31);
+    cv::RNG rng(37);
+    for (int y = 60; y < 80; ++y)
+        for (int x = 100; x < 220; ++x)
+            img.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(150.0 + rng.gaussian(1.0));
+    HorizonParams params;
+    HorizonDetector off(params, kSize);
+    params.climb.max_px = 30;
+    HorizonDetector on(params, kSize);
+    ASSERT_TRUE(off.detect(img, levelPrediction(kSize)));
+    ASSERT_TRUE(on.detect(img, levelPrediction(kSize)));
+    ASSERT_FALSE(on.result().fallback);
+    const HorizonResult& r = on.result();
+    // Without the climb both lines are one.
+    EXPECT_EQ(off.result().rows, off.result().terrain_rows);
+    EXPECT_EQ(cv::countNonZero(off.result().ground_mask != off.result().terrain_mask), 0);
+    // With it the terrain's edge is the line HL found without the climb...
+    EXPECT_EQ(r.terrain_rows, off.result().rows);
+    EXPECT_EQ(cv::countNonZero(r.terrain_mask != off.result().ground_mask), 0);
+    for (int x = 130; x <= 190; x += 10) {
+        EXPECT_NEAR(r.terrain_rows[static_cast<size_t>(x)], 79.5F, 3.0F) << x;
+        // ...and the horizon stands on the range's top, its mask counting the range as land.
+        EXPECT_NEAR(r.rows[static_cast<size_t>(x)], 59.5F, 3.0F) << x;
+        EXPECT_EQ(r.ground_mask.at<uint8_t>(70, x), 255) << x;
+        EXPECT_EQ(r.terrain_mask.at<uint8_t>(70, x), 0) << x;
+    }
+}
+
 TEST(HorizonDetector, FeaturelessFrameReportsNoConfidenceAndKeepsThePrediction) {
     // A uniform frame: no edge at all, so no candidate; the result says so (confidence 0,
     // fallback) and the rows are the given prediction, not an invented line.
