@@ -1,9 +1,9 @@
-// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]
+// snomote-bench mission [--config FILE] [--scenario NAME] [--max-s S] [--features config|on|off]
 // [--set section.key=value]: the whole
 // daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
 // mission and science log).
 //
-// Loads config/sim.toml, takes the [sim] section (terrain, appearance, base camp, goal) of
+// Loads config/sim.toml (or --config FILE), takes the [sim] section (terrain, appearance, base camp, goal) of
 // config/scenarios/NAME.toml but keeps config/sim.toml's camera keys (sim.camera_*: the daemon's
 // camera, its 2 Hz included; --set sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a temporary directory, and runs the
 // daemon's loop tick by tick until the mission completes or --max-s simulated seconds pass.
@@ -13,7 +13,8 @@
 // against the truth (RMSE over the run), which is the error of the science log's positions,
 // and of its attitude (roll, pitch, yaw RMS, as the slam bench's keys), the fraction of ticks
 // with the true position in the estimate's 95 % ellipsoid, and the mean effective sample size
-// after a camera frame.
+// after a camera frame. The filter's draws: --set slam.seed=N (the slam bench's --seed; the
+// terrain and GPS errors stay the scenario's sim.seed), printed as "seed".
 #include <dirent.h>
 #include <unistd.h>
 
@@ -72,9 +73,11 @@ double wrapDeg(double rad) { return std::remainder(rad, 2 * M_PI) * 180.0 / M_PI
 }  // namespace
 
 int benchMission(const Args& args) {
-    std::string scenario, features;
+    const std::string src = SNOMOTE_SOURCE_DIR;
+    std::string scenario, features, config_path;
     double max_s = 0.0;
-    if (!optionString(args, "--scenario", "rolling-hills", scenario) ||
+    if (!optionString(args, "--config", src + "/config/sim.toml", config_path) ||
+        !optionString(args, "--scenario", "rolling-hills", scenario) ||
         !optionDouble(args, "--max-s", 1800.0, max_s) ||
         !optionString(args, "--features", "config", features))
         return 2;
@@ -82,10 +85,9 @@ int benchMission(const Args& args) {
         std::fprintf(stderr, "mission: --features takes config, on or off, not '%s'\n", features.c_str());
         return 2;
     }
-    const std::string src = SNOMOTE_SOURCE_DIR;
     core::Config cfg, scen;
     core::ConfigError err;
-    if (!core::loadConfig(src + "/config/sim.toml", cfg, err) ||
+    if (!core::loadConfig(config_path, cfg, err) ||
         !core::loadConfig(src + "/config/scenarios/" + scenario + ".toml", scen, err)) {
         std::fprintf(stderr, "mission: %s\n", err.message.c_str());
         return 2;
@@ -185,6 +187,8 @@ int benchMission(const Args& args) {
     JsonLine line("mission");
     line
         .add("scenario", scenario)
+        .add("seed", static_cast<double>(cfg.slam.seed))
+        .add("sim_seed", static_cast<double>(cfg.sim.seed))
         .add("reached", reached)
         .add("time_s", reached ? arrival_s : static_cast<double>(ticks) / cfg.loop.rate_hz)
         .add("distance_m", distance_m)

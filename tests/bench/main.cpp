@@ -31,7 +31,7 @@ const Subcommand kSubcommands[] = {
     {"control-tick", snomote::bench::benchControlTick,
      "[--ticks N]  the control stage alone, time per tick (for callgrind)"},
     {"mission", snomote::bench::benchMission,
-     "[--scenario NAME] [--max-s S]  the daemon's whole mission on a simulator scenario"},
+     "[--config FILE] [--scenario NAME] [--max-s S] [--features config|on|off] [--set K=V]  the daemon's whole mission on a simulator scenario"},
     {"features", snomote::bench::benchFeatures,
      "[--scenario NAME] [--frames N] [--detectors orb,gftt,harris,sift,akaze,mser] [--width W]\n"
      "             [--frames-hz F] [--capacity C] [--threads N]  tables 4-5: inliers per detector"},
