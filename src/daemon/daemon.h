@@ -47,6 +47,8 @@ public:
     bool runTicks(uint64_t ticks);
     int finish();
     const core::Scheduler& scheduler() const { return *scheduler_; }
+    // The stages' state (vision, controller), valid after start().
+    const Pipeline& pipeline() const { return *pipeline_; }
 
     const core::Config& config() const { return cfg_; }
     // The simulated world when [sim] is enabled (benchmarks read its ground truth), else null.

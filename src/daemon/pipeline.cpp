@@ -240,10 +240,13 @@ void Pipeline::control(msg::DriveCommand& out) {
         // decision (the shipped configs use 3, src/control/README.md).
         const slope::SlopeGrid* grid =
             cfg_.control.slope_weight > 0.0 ? vision_->freshSlopes(now_ns_) : nullptr;
+        // A map kept from an earlier frame (slope.rate_hz) carries that frame's time.
+        controller_->setSlopeAgeS(grid ? static_cast<double>(now_ns_ - grid->frame_ns) * 1e-9 : -1.0);
         // The plane slope model takes the slope along the heading from the inclinometer.
         controller_->setChassisPitch(pitch_rad_ * 180.0 / 3.14159265358979323846, weather_ != nullptr);
         controller_->step(pose, target.x(), target.y(), grid, vision_->slopeOffsetDeg(), out);
     } else {
+        controller_->setSlopeAgeS(-1.0);
         out.brake = mission_->state() == mission::State::Arrived;
     }
     last_cmd_ = out;

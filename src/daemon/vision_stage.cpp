@@ -53,6 +53,10 @@ std::unique_ptr<VisionStage> VisionStage::create(const core::Config& cfg, hal::C
     v->cy_ = cfg.slam.camera_cy_px;
     v->tilt_down_rad_ = cfg.slam.camera_pitch_down_deg * kDegToRad;
     v->max_age_ns_ = static_cast<int64_t>(cfg.camera.max_age_s * 1e9);
+    if (cfg.slope.rate_hz > 0.0) {
+        v->slope_period_ns_ = static_cast<int64_t>(1e9 / cfg.slope.rate_hz);
+        v->slope_slack_ns_ = static_cast<int64_t>(0.5e9 / cfg.camera.rate_hz);
+    }
     const cv::Size size(w, h);
     v->gray_ = cv::Mat(size, CV_8UC1, cv::Scalar(0));
     v->enhancer_ = std::make_unique<vision::Enhancer>(vision::enhanceParamsFromConfig(cfg), size);
@@ -126,11 +130,20 @@ bool VisionStage::capture(int64_t now_ns, double roll_rad, double pitch_rad) {
     roll_deg_ = roll_rad * kRadToDeg;
     pitch_rad_ = pitch_rad;
     processed_ns_ = now_ns;
+    // The slope map's own rate: due once its period has passed since the last map's frame (a
+    // frame up to half a camera period early counts), keeping the phase unless a whole period
+    // was missed, as the recorder's sample clock.
+    slope_due_ = slope_period_ns_ <= 0 || slope_maps_ == 0 || now_ns + slope_slack_ns_ >= next_slope_ns_;
+    if (slope_due_ && slope_period_ns_ > 0)
+        next_slope_ns_ = slope_maps_ > 0 && now_ns - next_slope_ns_ < slope_period_ns_
+                             ? next_slope_ns_ + slope_period_ns_
+                             : now_ns + slope_period_ns_;
     return true;
 }
 
 void VisionStage::enhance() {
-    if (new_frame_) enhancer_->apply(gray_);
+    // CLAHE once per frame, shared by the corners (every frame) and the slope map (its frames).
+    if (new_frame_ && (corners_ || slope_due_)) enhancer_->apply(gray_);
 }
 
 void VisionStage::horizon(const slam::Pose* pose) {
@@ -158,7 +171,9 @@ void VisionStage::horizon(const slam::Pose* pose) {
 }
 
 void VisionStage::slope() {
-    if (!new_frame_) return;
+    if (!new_frame_ || !slope_due_) return;
+    ++slope_maps_;
+    grid_.frame_ns = processed_ns_;
     // Slopes from the enhanced texture, on the ground only (thesis 3.2.3).
     // With the accelerometer's roll and pitch of the frame: world slopes.
     grid_valid_ = dense_.estimate(enhancer_->output(), horizon_->result().ground_mask, roll_deg_,
@@ -194,7 +209,7 @@ void VisionStage::applyReload(const core::Config& cfg) {
 }
 
 const slope::SlopeGrid* VisionStage::freshSlopes(int64_t now_ns) const {
-    if (!grid_valid_ || frames_ == 0 || now_ns - processed_ns_ > max_age_ns_) return nullptr;
+    if (!grid_valid_ || slope_maps_ == 0 || now_ns - grid_.frame_ns > max_age_ns_) return nullptr;
     return &grid_;
 }
 

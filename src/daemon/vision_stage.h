@@ -5,7 +5,9 @@
 //   capture  hal::Camera -> gray frame (V4L2, MJPEG over HTTP, image folder, simulator)
 //   enhance  CLAHE (thesis 3.2.1), shared by the slope map and the feature tracker
 //   horizon  horizon line and ground mask (thesis 3.1.4), the prediction from the attitude
-//   slope    dense visual slope grid over the ground (thesis 3.2.3) for slope avoidance
+//   slope    dense visual slope grid over the ground (thesis 3.2.3) for slope avoidance, on
+//            the frames due at slope.rate_hz (0 = every frame): the newest frame once 1 /
+//            rate_hz has passed since the last map's, so a 5 Hz camera gives 2 Hz maps
 //   features Harris corners with BRIEF descriptors on the enhanced ground (thesis 4.2), the
 //            localizer's camera measurements (features.enabled), found on pyramid level
 //            features.pyramid_level and returned in frame pixels
@@ -61,8 +63,10 @@ public:
     VisionStage(const VisionStage&) = delete;
     VisionStage& operator=(const VisionStage&) = delete;
 
-    // Hot path, one call per stage of the loop's table; the last three do nothing unless
-    // capture() got a new frame on this tick.
+    // Hot path, one call per stage of the loop's table; the last four do nothing unless
+    // capture() got a new frame on this tick, and slope() nothing unless the frame is due for
+    // a slope map (slope.rate_hz). enhance() skips the frames nothing reads it on (no corners,
+    // features.enabled = false, and no slope map due).
     // capture: grabs the newest frame; true when there is one. The attitude is the chassis'
     // when it was taken (roll positive = right side down, pitch positive = nose down).
     bool capture(int64_t now_ns, double roll_rad, double pitch_rad);
@@ -84,8 +88,9 @@ public:
     // with features.enabled = false, or when the frame gave none.
     std::span<const slam::Observation> newObservations() const;
 
-    // The slope grid of the last frame if it was processed at most camera.max_age_s before
-    // now_ns and holds estimates, else nullptr (control then pursues the goal alone).
+    // The last slope grid if its frame (SlopeGrid::frame_ns, slopeFrameNs()) was taken at most
+    // camera.max_age_s before now_ns and it holds estimates, else nullptr (control then
+    // pursues the goal alone). Between slope ticks this is an older frame's map, marked so.
     const slope::SlopeGrid* freshSlopes(int64_t now_ns) const;
     // Offset from the grid's slopes to terrain slopes (control::SlopeAvoidance::vote): 0, the
     // estimator inverts with the chassis roll and pitch of the frame (world slopes).
@@ -99,6 +104,11 @@ public:
     const vision::HorizonResult& horizonResult() const { return horizon_->result(); }
     const slope::SlopeGrid& slopes() const { return grid_; }
     int64_t frameProcessedNs() const { return processed_ns_; }
+    // The frame time of the last slope map (0 before the first) and the maps made.
+    int64_t slopeFrameNs() const { return grid_.frame_ns; }
+    uint64_t slopeMaps() const { return slope_maps_; }
+    // True on the tick whose new frame gets a slope map (slope.rate_hz).
+    bool slopeDue() const { return new_frame_ && slope_due_; }
     uint64_t frames() const { return frames_; }
     uint64_t horizonFallbacks() const { return fallbacks_; }
     // Corners of the last frame (0 with features.enabled = false).
@@ -114,6 +124,13 @@ private:
     double fx_ = 0.0, fy_ = 0.0, cx_ = 0.0, cy_ = 0.0;
     double tilt_down_rad_ = 0.0;
     int64_t max_age_ns_ = 0;
+    // slope.rate_hz as a period (0 = every frame), the slack a frame may come early by (half
+    // a camera period: the rover's clock jitters) and when the next map is due.
+    int64_t slope_period_ns_ = 0;
+    int64_t slope_slack_ns_ = 0;
+    int64_t next_slope_ns_ = 0;
+    bool slope_due_ = false;
+    uint64_t slope_maps_ = 0;
     cv::Mat gray_;
     std::unique_ptr<vision::Enhancer> enhancer_;
     std::unique_ptr<vision::HorizonDetector> horizon_;

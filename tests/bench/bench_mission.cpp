@@ -13,7 +13,8 @@
 // against the truth (RMSE over the run), which is the error of the science log's positions,
 // and of its attitude (roll, pitch, yaw RMS, as the slam bench's keys), the fraction of ticks
 // with the true position in the estimate's 95 % ellipsoid, and the mean effective sample size
-// after a camera frame. The filter's draws: --set slam.seed=N (the slam bench's --seed; the
+// after a camera frame; the slope maps made (slope.rate_hz) and the mean age of the map the
+// control stage steered by (over its driving ticks with a fresh map). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
 // terrain and GPS errors stay the scenario's sim.seed), printed as "seed".
 #include <dirent.h>
 #include <unistd.h>
@@ -32,10 +33,13 @@
 #include "bench.h"
 #include "daemon.h"
 #include "json.h"
+#include "pipeline.h"
+#include "snomote/control/controller.h"
 #include "snomote/core/config.h"
 #include "snomote/core/log.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/types.h"
+#include "vision_stage.h"
 
 namespace snomote::bench {
 namespace {
@@ -127,6 +131,8 @@ int benchMission(const Args& args) {
     uint64_t ticks = 0, err_n = 0, inside95 = 0;
     double err2_sum = 0.0, roll2_sum = 0.0, pitch2_sum = 0.0, yaw2_sum = 0.0, frame_ess_sum = 0.0;
     uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
+    double slope_age_sum = 0.0;
+    uint64_t slope_age_n = 0;  // control ticks that steered by a slope map
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
     double arrival_s = 0.0;
@@ -148,6 +154,11 @@ int benchMission(const Args& args) {
             if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95 %
             ++err_n;
         }
+        const double slope_age_s = d.pipeline().controller().slopeAgeS();
+        if (slope_age_s >= 0.0) {
+            slope_age_sum += slope_age_s;
+            ++slope_age_n;
+        }
         slam::Health h;
         d.localizerHealth(h);
         if (h.frames != frames_seen) {
@@ -167,6 +178,7 @@ int benchMission(const Args& args) {
     const double miss_m = (world.pose().position_enu.head<2>() - goal).norm();
     slam::Health h;
     d.localizerHealth(h);
+    const uint64_t slope_maps = d.pipeline().vision().slopeMaps();
     d.finish();
     uint64_t rows = 0;
     double max_gap_s = 0.0;
@@ -215,7 +227,11 @@ int benchMission(const Args& args) {
         .add("camera_rate_hz", cfg.camera.rate_hz)
         .add("pyramid_level", cfg.features.pyramid_level)
         .add("max_descriptor_distance", cfg.slam.max_descriptor_distance)
-        .add("frame_weight_reference_hz", cfg.slam.frame_weight_reference_hz);
+        .add("frame_weight_reference_hz", cfg.slam.frame_weight_reference_hz)
+        .add("slope_rate_hz", cfg.slope.rate_hz)
+        .add("slope_maps", slope_maps)
+        .add("slope_control_ticks", slope_age_n)
+        .add("mean_slope_age_s", slope_age_n ? slope_age_sum / static_cast<double>(slope_age_n) : 0.0);
     for (const auto& [key, ms] : stage_ms) line.add(key, ms);
     line.print();
     return 0;

@@ -61,6 +61,11 @@ public:
     // The chassis pitch from an inclinometer (nose down positive) for the plane slope model
     // (SlopeAvoidance::setChassisPitch); without a call the model uses the slope map alone.
     void setChassisPitch(double pitch_deg, bool valid) { slope_.setChassisPitch(pitch_deg, valid); }
+    // How old the slope grid of the next step() is (now minus SlopeGrid::frame_ns, s; the
+    // daemon's slope map runs at slope.rate_hz, below the camera's rate), for the operator and
+    // the benches; negative = no grid. step() steers by the grid as it is.
+    void setSlopeAgeS(double age_s) { slope_age_s_ = age_s; }
+    double slopeAgeS() const { return slope_age_s_; }
     const Decision& decision() const { return decision_; }
     bool reached() const { return reached_; }
     // Predicted maximum |roll| on the chosen candidate (0 without slope information).
@@ -83,6 +88,7 @@ private:
     Decision decision_;
     bool reached_ = false;
     double predicted_roll_deg_ = 0.0;
+    double slope_age_s_ = -1.0;
     // The circling guard's track of the current goal.
     bool tracking_ = false;
     double goalE_ = 0.0, goalN_ = 0.0, lastE_ = 0.0, lastN_ = 0.0;

@@ -53,6 +53,10 @@ struct SlopeGrid {
     cv::Mat confidence;       // CV_32F, coherence in [0, 1] (0 where invalid)
     cv::Mat variance_deg2;    // CV_32F, spread of the slope within the window, deg^2
     cv::Mat valid;            // CV_8U, 1 = estimate present
+    // When the frame the estimates come from was taken (the caller's clock, ns; the daemon's
+    // VisionStage sets it, 0 = unset). A map kept between slope ticks (slope.rate_hz) keeps
+    // the time of its own frame, not the newest frame's.
+    int64_t frame_ns = 0;
 
     // Sizes the planes for an image and spacing and marks every cell invalid. Allocates; call
     // at start-up (or when the image size changes).

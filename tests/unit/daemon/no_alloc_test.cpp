@@ -11,6 +11,8 @@
 #include <cstdio>
 
 #include "daemon.h"
+#include "pipeline.h"
+#include "vision_stage.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/types.h"
 #include "support/alloc_counter.h"
@@ -106,6 +108,53 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     EXPECT_GT(health.frames, 20u);
     EXPECT_GT(health.observations, 20);
     EXPECT_GT(health.active_landmarks, 20);
+    d.finish();
+}
+
+// slope.rate_hz = 2 under the 5 Hz camera, corners off: a frame without a slope map due needs
+// neither CLAHE nor the slope stage, so its tick allocates nothing at all; the map's frames
+// only CLAHE's scratch, as above.
+TEST(NoAllocTest, FramesWithoutASlopeMapDueDoNotAllocate) {
+    core::Config cfg = simConfig();
+    cfg.sim.camera_width_px = cfg.slam.camera_width_px = 320;
+    cfg.sim.camera_height_px = cfg.slam.camera_height_px = 240;
+    cfg.slam.camera_fx_px = cfg.slam.camera_fy_px = cfg.sim.camera_fx_px = cfg.sim.camera_fy_px = 280.0;
+    cfg.slam.camera_cx_px = 159.5;
+    cfg.slam.camera_cy_px = 119.5;
+    cfg.sim.camera_cx_px = cfg.sim.camera_cy_px = -1.0;
+    cfg.sim.camera_rate_hz = cfg.camera.rate_hz = 5.0;
+    cfg.slope.rate_hz = 2.0;
+    cfg.features.enabled = false;
+    daemon::SignalFlags flags;
+    daemon::Daemon d(cfg, daemon::Options{}, flags);
+    ASSERT_EQ(d.start(), daemon::kExitOk);
+    ASSERT_TRUE(d.runTicks(50));
+    const daemon::VisionStage& v = d.pipeline().vision();
+    uint64_t skipped_allocations = 0, map_allocations = 0, skipped = 0, maps = 0;
+    const uint64_t frames_before = v.frames(), maps_before = v.slopeMaps();
+    for (int tick = 0; tick < 100; ++tick) {
+        const uint64_t frames = v.frames();
+        uint64_t n = 0;
+        {
+            test::AllocCounter counter;
+            d.runTicks(1);
+            n = counter.count();
+        }
+        if (v.frames() == frames) continue;
+        if (v.slopeDue()) {
+            map_allocations += n;
+            ++maps;
+        } else {
+            skipped_allocations += n;
+            ++skipped;
+        }
+    }
+    EXPECT_EQ(v.frames() - frames_before, 50u);  // 10 s of a 5 Hz camera
+    EXPECT_EQ(v.slopeMaps() - maps_before, maps);
+    EXPECT_EQ(maps, 20u);  // 2 Hz
+    EXPECT_EQ(skipped, 30u);
+    EXPECT_EQ(skipped_allocations, 0u);
+    EXPECT_LE(static_cast<double>(map_allocations) / static_cast<double>(maps), 3.0);
     d.finish();
 }
 

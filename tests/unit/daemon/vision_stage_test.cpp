@@ -418,4 +418,70 @@ TEST(VisionStage, RefusesASlopeGridThatDoesNotFitTheFrame) {
     EXPECT_NE(error.find("[slope]"), std::string::npos) << error;
 }
 
+// slope.rate_hz under a faster camera: the slope map on the newest frame once its period has
+// passed, the corners' CLAHE on every frame, and a kept map marked with its own frame's time.
+TEST(VisionStage, SlopeMapRunsAtItsOwnRateAndKeepsItsFrameTime) {
+    core::Config cfg = smallCameraConfig();
+    cfg.camera.rate_hz = 5.0;
+    cfg.slope.rate_hz = 2.0;
+    ScriptedCamera cam;
+    std::string error;
+    auto v = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(v) << error;
+    const cv::Mat scene = rippleScene(cv::Size(320, 240), 90, 10.0);
+    const int64_t t0 = 5'000'000'000, frame_ns = 200'000'000;
+    std::vector<int64_t> map_times;
+    for (int i = 0; i < 25; ++i) {  // 5 s of a 5 Hz camera
+        const int64_t now = t0 + i * frame_ns;
+        cam.frames_.push_back(scene);
+        ASSERT_TRUE(v->capture(now, 0.0, 0.0));
+        v->enhance();
+        v->horizon();
+        v->slope();
+        if (v->slopeDue()) map_times.push_back(now);
+        // Between maps control gets the last map, with the time of the frame it came from.
+        const slope::SlopeGrid* grid = v->freshSlopes(now);
+        ASSERT_NE(grid, nullptr);
+        EXPECT_EQ(grid->frame_ns, map_times.back());
+        EXPECT_EQ(v->slopeFrameNs(), map_times.back());
+        EXPECT_LT(now - grid->frame_ns, 600'000'000);
+    }
+    EXPECT_EQ(v->frames(), 25u);
+    // 2 maps a second on average (the first frame, then every 400 or 600 ms: the newest frame
+    // once 500 ms, less half a camera period of slack, have passed).
+    EXPECT_EQ(v->slopeMaps(), map_times.size());
+    EXPECT_EQ(map_times.size(), 10u);
+    for (size_t i = 1; i < map_times.size(); ++i) {
+        const int64_t gap = map_times[i] - map_times[i - 1];
+        EXPECT_TRUE(gap == 400'000'000 || gap == 600'000'000) << gap;
+    }
+    EXPECT_EQ(map_times.back() - map_times.front(), 9 * 500'000'000LL - 100'000'000LL);
+
+    // A kept map ages out by its own frame's time, not the newest frame's.
+    cam.frames_.push_back(scene);
+    const int64_t last_map = map_times.back();
+    const int64_t next = t0 + 25 * frame_ns;
+    ASSERT_TRUE(v->capture(next, 0.0, 0.0));
+    v->enhance();
+    v->horizon();
+    v->slope();
+    const int64_t kept = v->slopeDue() ? next : last_map;
+    EXPECT_NE(v->freshSlopes(kept + 2'000'000'000), nullptr);
+    EXPECT_EQ(v->freshSlopes(kept + 2'000'000'001), nullptr);
+
+    // 0 = every frame.
+    cfg.slope.rate_hz = 0.0;
+    auto every = daemon::VisionStage::create(cfg, &cam, error);
+    ASSERT_TRUE(every) << error;
+    for (int i = 0; i < 5; ++i) {
+        cam.frames_.push_back(scene);
+        ASSERT_TRUE(every->capture(t0 + i * frame_ns, 0.0, 0.0));
+        EXPECT_TRUE(every->slopeDue());
+        every->enhance();
+        every->horizon();
+        every->slope();
+    }
+    EXPECT_EQ(every->slopeMaps(), 5u);
+}
+
 }  // namespace
