@@ -14,7 +14,10 @@
 // and of its attitude (roll, pitch, yaw RMS, as the slam bench's keys), the fraction of ticks
 // with the true position in the estimate's 95 % ellipsoid, and the mean effective sample size
 // after a camera frame; the slope maps made (slope.rate_hz) and the mean age of the map the
-// control stage steered by (over its driving ticks with a fresh map). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
+// control stage steered by (over its driving ticks with a fresh map). Where the yaw error lies:
+// its mean (a bias), its RMS on the ticks the true rover turns faster than 2 deg/s and on the
+// others, and per quarter of --max-s. --diag FILE: that time series as CSV, once a simulated
+// second (position error, yaw error, the true yaw rate, the localizer's associations). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
 // terrain and GPS errors stay the scenario's sim.seed), printed as "seed".
 #include <dirent.h>
 #include <unistd.h>
@@ -78,10 +81,11 @@ double wrapDeg(double rad) { return std::remainder(rad, 2 * M_PI) * 180.0 / M_PI
 
 int benchMission(const Args& args) {
     const std::string src = SNOMOTE_SOURCE_DIR;
-    std::string scenario, features, config_path;
+    std::string scenario, features, config_path, diag_path;
     double max_s = 0.0;
     if (!optionString(args, "--config", src + "/config/sim.toml", config_path) ||
         !optionString(args, "--scenario", "rolling-hills", scenario) ||
+        !optionString(args, "--diag", "", diag_path) ||
         !optionDouble(args, "--max-s", 1800.0, max_s) ||
         !optionString(args, "--features", "config", features))
         return 2;
@@ -132,6 +136,12 @@ int benchMission(const Args& args) {
     double err2_sum = 0.0, roll2_sum = 0.0, pitch2_sum = 0.0, yaw2_sum = 0.0, frame_ess_sum = 0.0;
     uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
     double slope_age_sum = 0.0;
+    double yaw_sum = 0.0, yaw2_turn = 0.0, yaw2_quarter[4] = {0.0, 0.0, 0.0, 0.0};
+    uint64_t turn_n = 0, quarter_n[4] = {0, 0, 0, 0};
+    double last_yaw = world.pose().yaw_rad;
+    std::FILE* diag = diag_path.empty() ? nullptr : std::fopen(diag_path.c_str(), "w");
+    if (diag) std::fprintf(diag, "t_s,err_m,yaw_err_deg,true_yaw_rate_dps,associations,slope_age_s\n");
+    const auto every_tick = static_cast<uint64_t>(std::max(1.0, cfg.loop.rate_hz));
     uint64_t slope_age_n = 0;  // control ticks that steered by a slope map
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
@@ -149,7 +159,23 @@ int benchMission(const Args& args) {
             const Eigen::Vector3d rpy = slam::rollPitchYaw(est.mean.orientation);
             roll2_sum += std::pow(wrapDeg(rpy[0] - p.roll_rad), 2);
             pitch2_sum += std::pow(wrapDeg(rpy[1] - p.pitch_rad), 2);
-            yaw2_sum += std::pow(wrapDeg(rpy[2] - p.yaw_rad), 2);
+            const double yaw_err = wrapDeg(rpy[2] - p.yaw_rad);
+            if (diag && ticks % every_tick == 0) {
+                slam::Health dh;
+                d.localizerHealth(dh);
+                std::fprintf(diag, "%.1f,%.3f,%.3f,%.3f,%d,%.3f\n", static_cast<double>(ticks) / cfg.loop.rate_hz,
+                             pe.head<2>().norm(), yaw_err, wrapDeg(p.yaw_rad - last_yaw) * cfg.loop.rate_hz,
+                             dh.associations, d.pipeline().controller().slopeAgeS());
+            }
+            yaw2_sum += yaw_err * yaw_err;
+            yaw_sum += yaw_err;
+            if (std::abs(wrapDeg(p.yaw_rad - last_yaw)) * cfg.loop.rate_hz > 2.0) {
+                yaw2_turn += yaw_err * yaw_err;
+                ++turn_n;
+            }
+            const size_t q = std::min<size_t>(3, static_cast<size_t>(4 * ticks / std::max<uint64_t>(1, max_ticks)));
+            yaw2_quarter[q] += yaw_err * yaw_err;
+            ++quarter_n[q];
             const Eigen::Matrix3d c = est.covariance.topLeftCorner<3, 3>() + 1e-9 * Eigen::Matrix3d::Identity();
             if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95 %
             ++err_n;
@@ -166,6 +192,7 @@ int benchMission(const Args& args) {
             assoc_sum += static_cast<uint64_t>(h.associations);
             frame_ess_sum += h.ess;
         }
+        last_yaw = p.yaw_rad;
         const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
         roll_sum += roll;
         roll_max = std::max(roll_max, roll);
@@ -179,12 +206,14 @@ int benchMission(const Args& args) {
     slam::Health h;
     d.localizerHealth(h);
     const uint64_t slope_maps = d.pipeline().vision().slopeMaps();
+    if (diag) std::fclose(diag);
     d.finish();
     uint64_t rows = 0;
     double max_gap_s = 0.0;
     scienceStats(dir, rows, max_gap_s);
     // Over the ticks with an estimate (after the first fix).
-    const auto rms = [err_n](double sum2) { return err_n ? std::sqrt(sum2 / static_cast<double>(err_n)) : 0.0; };
+    const auto rmsOver = [](double sum2, uint64_t n) { return n ? std::sqrt(sum2 / static_cast<double>(n)) : 0.0; };
+    const auto rms = [&](double sum2) { return rmsOver(sum2, err_n); };
     // Wall time of the camera stages per simulated second (this machine, noisy: callgrind for
     // instruction counts, tests/bench/README.md).
     const double sim_s = static_cast<double>(ticks) / cfg.loop.rate_hz;
@@ -210,6 +239,14 @@ int benchMission(const Args& args) {
         .add("roll_rms_deg", rms(roll2_sum))
         .add("pitch_rms_deg", rms(pitch2_sum))
         .add("yaw_rms_deg", rms(yaw2_sum))
+        .add("yaw_mean_deg", err_n ? yaw_sum / static_cast<double>(err_n) : 0.0)
+        .add("yaw_turning_rms_deg", rmsOver(yaw2_turn, turn_n))
+        .add("yaw_straight_rms_deg", rmsOver(yaw2_sum - yaw2_turn, err_n - turn_n))
+        .add("turning_frac", err_n ? static_cast<double>(turn_n) / static_cast<double>(err_n) : 0.0)
+        .add("yaw_rms_q1_deg", rmsOver(yaw2_quarter[0], quarter_n[0]))
+        .add("yaw_rms_q2_deg", rmsOver(yaw2_quarter[1], quarter_n[1]))
+        .add("yaw_rms_q3_deg", rmsOver(yaw2_quarter[2], quarter_n[2]))
+        .add("yaw_rms_q4_deg", rmsOver(yaw2_quarter[3], quarter_n[3]))
         .add("in95_frac", err_n ? static_cast<double>(inside95) / static_cast<double>(err_n) : 0.0)
         .add("avg_roll_deg", ticks ? roll_sum / static_cast<double>(ticks) : 0.0)
         .add("max_roll_deg", roll_max)
