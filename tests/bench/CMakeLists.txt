@@ -17,5 +17,5 @@ if(SNOMOTE_BUILD_TESTS)
            COMMAND snomote-bench mission --max-s 4 --features on
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(bench_mission_smoke PROPERTIES
-    PASS_REGULAR_EXPRESSION "\"position_rmse_m\": [0-9.e+-]+, \"roll_rms_deg\": [0-9.e+-]+, \"pitch_rms_deg\": [0-9.e+-]+, \"yaw_rms_deg\": [0-9.e+-]+, \"in95_frac\": [0-9.e+-]+.*\"slam_frames\": [1-9][0-9]*.*\"mean_frame_ess\": [0-9.e+-]+")
+    PASS_REGULAR_EXPRESSION "\"position_rmse_m\": [0-9.e+-]+, \"roll_rms_deg\": [0-9.e+-]+, \"pitch_rms_deg\": [0-9.e+-]+, \"yaw_rms_deg\": [0-9.e+-]+, \"in95_frac\": [0-9.e+-]+.*\"slam_frames\": [1-9][0-9]*.*\"mean_frame_ess\": [0-9.e+-]+.*\"slope_maps\": [1-9][0-9]*, \"slope_control_ticks\": [0-9]+, \"mean_slope_age_s\": [0-9.e+-]+")
 endif()
