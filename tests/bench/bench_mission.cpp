@@ -1,11 +1,11 @@
-// snomote-bench mission [--scenario NAME] [--max-s S] [--features config|on|off]
+// snomote-bench mission [--config FILE] [--scenario NAME] [--max-s S] [--features config|on|off]
 // [--set section.key=value]: the whole
 // daemon on a simulator scenario, base camp to goal, as the README's main job runs it (issue:
 // mission and science log).
 //
-// Loads config/sim.toml with the world of config/scenarios/NAME.toml over it, as
-// `snomoted --config config/sim.toml --scenario NAME` does (sim::loadScenario: the scenario's
-// [sim] keys but config/sim.toml's camera, sim.camera_*, its 5 Hz included; --set
+// Loads config/sim.toml (or --config FILE) with the world of config/scenarios/NAME.toml over
+// it, as `snomoted --config config/sim.toml --scenario NAME` does (sim::loadScenario: the
+// scenario's [sim] keys but the config's camera, sim.camera_*, its 5 Hz included; --set
 // sim.camera_rate_hz=10 gives the rate before branch slam11), writes the science log to a
 // temporary directory, and runs the daemon's loop tick by tick until the mission completes or
 // --max-s simulated seconds pass.
@@ -15,7 +15,12 @@
 // against the truth (RMSE over the run), which is the error of the science log's positions,
 // and of its attitude (roll, pitch, yaw RMS, as the slam bench's keys), the fraction of ticks
 // with the true position in the estimate's 95 % ellipsoid, and the mean effective sample size
-// after a camera frame.
+// after a camera frame; the slope maps made (slope.rate_hz) and the mean age of the map the
+// control stage steered by (over its driving ticks with a fresh map). Where the yaw error lies:
+// its mean (a bias), its RMS on the ticks the true rover turns faster than 2 deg/s and on the
+// others, and per quarter of --max-s. --diag FILE: that time series as CSV, once a simulated
+// second (position error, yaw error, the true yaw rate, the localizer's associations). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
+// terrain and GPS errors stay the scenario's sim.seed), printed as "seed".
 #include <dirent.h>
 #include <unistd.h>
 
@@ -32,11 +37,14 @@
 #include "bench.h"
 #include "daemon.h"
 #include "json.h"
+#include "pipeline.h"
+#include "snomote/control/controller.h"
 #include "snomote/core/config.h"
 #include "snomote/core/log.h"
 #include "snomote/sim/scenario.h"
 #include "snomote/sim/world.h"
 #include "snomote/slam/types.h"
+#include "vision_stage.h"
 
 namespace snomote::bench {
 namespace {
@@ -74,9 +82,12 @@ double wrapDeg(double rad) { return std::remainder(rad, 2 * M_PI) * 180.0 / M_PI
 }  // namespace
 
 int benchMission(const Args& args) {
-    std::string scenario, features;
+    const std::string src = SNOMOTE_SOURCE_DIR;
+    std::string scenario, features, config_path, diag_path;
     double max_s = 0.0;
-    if (!optionString(args, "--scenario", "rolling-hills", scenario) ||
+    if (!optionString(args, "--config", src + "/config/sim.toml", config_path) ||
+        !optionString(args, "--scenario", "rolling-hills", scenario) ||
+        !optionString(args, "--diag", "", diag_path) ||
         !optionDouble(args, "--max-s", 1800.0, max_s) ||
         !optionString(args, "--features", "config", features))
         return 2;
@@ -84,14 +95,13 @@ int benchMission(const Args& args) {
         std::fprintf(stderr, "mission: --features takes config, on or off, not '%s'\n", features.c_str());
         return 2;
     }
-    const std::string src = SNOMOTE_SOURCE_DIR;
     core::Config cfg;
     core::ConfigError err;
     // The scenario gives the world (terrain, appearance, base camp, goal, GPS); the camera
-    // stays config/sim.toml's, the daemon's, as `snomoted --scenario` runs it
+    // stays the config's, the daemon's, as `snomoted --scenario` runs it
     // (sim::adoptScenarioWorld). Before branch slam11 every mission ran the localizer on the
     // schema's 10 Hz simulated camera, 5 times the daemon's then (src/slam/README.md).
-    if (!core::loadConfig(src + "/config/sim.toml", cfg, err) ||
+    if (!core::loadConfig(config_path, cfg, err) ||
         !sim::loadScenario(src + "/config/scenarios/" + scenario + ".toml", cfg, err)) {
         std::fprintf(stderr, "mission: %s\n", err.message.c_str());
         return 2;
@@ -121,6 +131,14 @@ int benchMission(const Args& args) {
     uint64_t ticks = 0, err_n = 0, inside95 = 0;
     double err2_sum = 0.0, roll2_sum = 0.0, pitch2_sum = 0.0, yaw2_sum = 0.0, frame_ess_sum = 0.0;
     uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
+    double slope_age_sum = 0.0;
+    double yaw_sum = 0.0, yaw2_turn = 0.0, yaw2_quarter[4] = {0.0, 0.0, 0.0, 0.0};
+    uint64_t turn_n = 0, quarter_n[4] = {0, 0, 0, 0};
+    double last_yaw = world.pose().yaw_rad;
+    std::FILE* diag = diag_path.empty() ? nullptr : std::fopen(diag_path.c_str(), "w");
+    if (diag) std::fprintf(diag, "t_s,err_m,yaw_err_deg,true_yaw_rate_dps,associations,slope_age_s\n");
+    const auto every_tick = static_cast<uint64_t>(std::max(1.0, cfg.loop.rate_hz));
+    uint64_t slope_age_n = 0;  // control ticks that steered by a slope map
     Eigen::Vector3d last = world.pose().position_enu;
     bool reached = false;
     double arrival_s = 0.0;
@@ -137,10 +155,31 @@ int benchMission(const Args& args) {
             const Eigen::Vector3d rpy = slam::rollPitchYaw(est.mean.orientation);
             roll2_sum += std::pow(wrapDeg(rpy[0] - p.roll_rad), 2);
             pitch2_sum += std::pow(wrapDeg(rpy[1] - p.pitch_rad), 2);
-            yaw2_sum += std::pow(wrapDeg(rpy[2] - p.yaw_rad), 2);
+            const double yaw_err = wrapDeg(rpy[2] - p.yaw_rad);
+            if (diag && ticks % every_tick == 0) {
+                slam::Health dh;
+                d.localizerHealth(dh);
+                std::fprintf(diag, "%.1f,%.3f,%.3f,%.3f,%d,%.3f\n", static_cast<double>(ticks) / cfg.loop.rate_hz,
+                             pe.head<2>().norm(), yaw_err, wrapDeg(p.yaw_rad - last_yaw) * cfg.loop.rate_hz,
+                             dh.associations, d.pipeline().controller().slopeAgeS());
+            }
+            yaw2_sum += yaw_err * yaw_err;
+            yaw_sum += yaw_err;
+            if (std::abs(wrapDeg(p.yaw_rad - last_yaw)) * cfg.loop.rate_hz > 2.0) {
+                yaw2_turn += yaw_err * yaw_err;
+                ++turn_n;
+            }
+            const size_t q = std::min<size_t>(3, static_cast<size_t>(4 * ticks / std::max<uint64_t>(1, max_ticks)));
+            yaw2_quarter[q] += yaw_err * yaw_err;
+            ++quarter_n[q];
             const Eigen::Matrix3d c = est.covariance.topLeftCorner<3, 3>() + 1e-9 * Eigen::Matrix3d::Identity();
             if (pe.dot(c.ldlt().solve(pe)) < 7.815) ++inside95;  // chi-square 3 dof, 95 %
             ++err_n;
+        }
+        const double slope_age_s = d.pipeline().controller().slopeAgeS();
+        if (slope_age_s >= 0.0) {
+            slope_age_sum += slope_age_s;
+            ++slope_age_n;
         }
         slam::Health h;
         d.localizerHealth(h);
@@ -149,6 +188,7 @@ int benchMission(const Args& args) {
             assoc_sum += static_cast<uint64_t>(h.associations);
             frame_ess_sum += h.ess;
         }
+        last_yaw = p.yaw_rad;
         const double roll = std::abs(p.roll_rad) * 180.0 / M_PI;
         roll_sum += roll;
         roll_max = std::max(roll_max, roll);
@@ -161,12 +201,15 @@ int benchMission(const Args& args) {
     const double miss_m = (world.pose().position_enu.head<2>() - goal).norm();
     slam::Health h;
     d.localizerHealth(h);
+    const uint64_t slope_maps = d.pipeline().vision().slopeMaps();
+    if (diag) std::fclose(diag);
     d.finish();
     uint64_t rows = 0;
     double max_gap_s = 0.0;
     scienceStats(dir, rows, max_gap_s);
     // Over the ticks with an estimate (after the first fix).
-    const auto rms = [err_n](double sum2) { return err_n ? std::sqrt(sum2 / static_cast<double>(err_n)) : 0.0; };
+    const auto rmsOver = [](double sum2, uint64_t n) { return n ? std::sqrt(sum2 / static_cast<double>(n)) : 0.0; };
+    const auto rms = [&](double sum2) { return rmsOver(sum2, err_n); };
     // Wall time of the camera stages per simulated second (this machine, noisy: callgrind for
     // instruction counts, tests/bench/README.md).
     const double sim_s = static_cast<double>(ticks) / cfg.loop.rate_hz;
@@ -181,6 +224,8 @@ int benchMission(const Args& args) {
     JsonLine line("mission");
     line
         .add("scenario", scenario)
+        .add("seed", static_cast<double>(cfg.slam.seed))
+        .add("sim_seed", static_cast<double>(cfg.sim.seed))
         .add("reached", reached)
         .add("time_s", reached ? arrival_s : static_cast<double>(ticks) / cfg.loop.rate_hz)
         .add("distance_m", distance_m)
@@ -191,6 +236,14 @@ int benchMission(const Args& args) {
         .add("pitch_rms_deg", rms(pitch2_sum))
         .add("yaw_rms_deg", rms(yaw2_sum))
         .add("in95_frac", err_n ? static_cast<double>(inside95) / static_cast<double>(err_n) : 0.0)
+        .add("yaw_mean_deg", err_n ? yaw_sum / static_cast<double>(err_n) : 0.0)
+        .add("yaw_turning_rms_deg", rmsOver(yaw2_turn, turn_n))
+        .add("yaw_straight_rms_deg", rmsOver(yaw2_sum - yaw2_turn, err_n - turn_n))
+        .add("turning_frac", err_n ? static_cast<double>(turn_n) / static_cast<double>(err_n) : 0.0)
+        .add("yaw_rms_q1_deg", rmsOver(yaw2_quarter[0], quarter_n[0]))
+        .add("yaw_rms_q2_deg", rmsOver(yaw2_quarter[1], quarter_n[1]))
+        .add("yaw_rms_q3_deg", rmsOver(yaw2_quarter[2], quarter_n[2]))
+        .add("yaw_rms_q4_deg", rmsOver(yaw2_quarter[3], quarter_n[3]))
         .add("avg_roll_deg", ticks ? roll_sum / static_cast<double>(ticks) : 0.0)
         .add("max_roll_deg", roll_max)
         .add("samples", rows)
@@ -207,7 +260,11 @@ int benchMission(const Args& args) {
         .add("camera_rate_hz", cfg.camera.rate_hz)
         .add("pyramid_level", cfg.features.pyramid_level)
         .add("max_descriptor_distance", cfg.slam.max_descriptor_distance)
-        .add("frame_weight_reference_hz", cfg.slam.frame_weight_reference_hz);
+        .add("frame_weight_reference_hz", cfg.slam.frame_weight_reference_hz)
+        .add("slope_rate_hz", cfg.slope.rate_hz)
+        .add("slope_maps", slope_maps)
+        .add("slope_control_ticks", slope_age_n)
+        .add("mean_slope_age_s", slope_age_n ? slope_age_sum / static_cast<double>(slope_age_n) : 0.0);
     for (const auto& [key, ms] : stage_ms) line.add(key, ms);
     line.print();
     return 0;
