@@ -109,7 +109,6 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
     result_.ground_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
     result_.terrain_mask = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
     first_ground_.assign(static_cast<size_t>(size_.width), 0);
-    first_terrain_.assign(static_cast<size_t>(size_.width), 0);
 }
 
 HorizonDetector::~HorizonDetector() = default;
@@ -464,25 +463,23 @@ void HorizonDetector::fillRowsFromLine(const HorizonLine& line) {
 }
 
 void HorizonDetector::fillMask() {
-    // Ground = pixel centre strictly below the horizon row (and terrain below the terrain row).
-    auto firstBelow = [this](const std::vector<float>& rows, std::vector<int>& first) {
-        for (int x = 0; x < size_.width; ++x) {
-            const float r = rows[static_cast<size_t>(x)];
-            const float f = std::floor(std::clamp(r, -1.0F, static_cast<float>(size_.height)));
-            first[static_cast<size_t>(x)] = static_cast<int>(f) + 1;
-        }
-    };
-    firstBelow(result_.rows, first_ground_);
-    firstBelow(result_.terrain_rows, first_terrain_);
+    fillBelow(result_.rows, result_.ground_mask);
+    // The terrain's mask differs only where the climb moved the horizon.
+    if (result_.terrain_rows == result_.rows) result_.ground_mask.copyTo(result_.terrain_mask);
+    else fillBelow(result_.terrain_rows, result_.terrain_mask);
+}
+
+void HorizonDetector::fillBelow(const std::vector<float>& rows, cv::Mat& mask) {
+    // Ground = pixel centre strictly below the row.
+    for (int x = 0; x < size_.width; ++x) {
+        const float r = rows[static_cast<size_t>(x)];
+        const float f = std::floor(std::clamp(r, -1.0F, static_cast<float>(size_.height)));
+        first_ground_[static_cast<size_t>(x)] = static_cast<int>(f) + 1;
+    }
     const int* g = first_ground_.data();
-    const int* t = first_terrain_.data();
     for (int y = 0; y < size_.height; ++y) {
-        uint8_t* m = result_.ground_mask.ptr<uint8_t>(y);
-        uint8_t* n = result_.terrain_mask.ptr<uint8_t>(y);
-        for (int x = 0; x < size_.width; ++x) {
-            m[x] = y >= g[x] ? 255 : 0;
-            n[x] = y >= t[x] ? 255 : 0;
-        }
+        uint8_t* m = mask.ptr<uint8_t>(y);
+        for (int x = 0; x < size_.width; ++x) m[x] = y >= g[x] ? 255 : 0;
     }
 }
 

@@ -149,7 +149,7 @@ class HorizonDetector {
     // (predictHorizonFlatGround / predictHorizonFromUp); when no segment is credible
     // (result().fallback, e.g. a full whiteout) result().rows is exactly this line.
     // Returns false, leaving result() unchanged, on a wrong frame. No heap allocation after
-    // the constructor; about 16.5 million instructions per 640x480 frame (x86-64, GCC 12),
+    // the constructor; about 18.5 million instructions per 640x480 frame (x86-64, GCC 12),
     // all on the calling thread (no OpenCV worker threads).
     bool detect(const cv::Mat& gray, const HorizonLine& predicted);
     // The same on a sequence: `prior_shift_x_px` (frame pixels) is how far the scene moved to
@@ -192,6 +192,7 @@ class HorizonDetector {
     void fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows);
     void workTerrainRows(const std::vector<float>& rows);
     void fillMask();
+    void fillBelow(const std::vector<float>& rows, cv::Mat& mask);
     void movePrior(const HorizonLine& pred_work, double shift_work);
     int applyPrior(int best_flat);
     void updatePrior(bool accepted, int best_flat, const HorizonLine& pred_work);
@@ -233,7 +234,6 @@ class HorizonDetector {
     double prior_lambda_ = 0.0;  // lambda of the current frame (0 = no prior used)
     std::vector<uint8_t> used_;
     std::vector<int> first_ground_;
-    std::vector<int> first_terrain_;
     HorizonResult result_;
 };
 
