@@ -144,8 +144,10 @@ const CompassFix& SkylineCompass::update(const cv::Mat& gray, double roll, doubl
     }
     bool have_fix = false;
     double offset = 0.0;
-    fix_.reason = fix_.columns < need ? 1 : (overlap < need ? 2 : 0);
-    if (fix_.reason == 0) {
+    fix_.reason = fix_.columns < need ? CompassFix::kFewColumns
+                  : overlap < need    ? CompassFix::kNoOverlap
+                                      : CompassFix::kFix;
+    if (fix_.reason == CompassFix::kFix) {
         for (int k = -half; k <= half; ++k) {
             int inl = 0;
             const double c = cost(k * bin, inl);
@@ -166,8 +168,10 @@ const CompassFix& SkylineCompass::update(const cv::Mat& gray, double roll, doubl
         }
         const double eps = std::pow(p_.sigma_floor_deg * kDeg, 2);
         const bool edge = std::abs(best_k) == half;
-        fix_.reason = edge ? 3 : (second + eps > p_.ambiguity_ratio * (best + eps) ? 5 : 4);
-        if (fix_.reason == 5) {
+        const bool unique = second + eps > p_.ambiguity_ratio * (best + eps);
+        // Until the refinement below holds enough inliers, a unique minimum is kFewInliers.
+        fix_.reason = edge ? CompassFix::kWindowEdge : !unique ? CompassFix::kAmbiguous : CompassFix::kFewInliers;
+        if (!edge && unique) {
             // Gauss-Newton on the inliers' residuals over the profile's slope.
             offset = best_k * bin;
             const double lim = p_.inlier_deg * kDeg;
@@ -201,7 +205,7 @@ const CompassFix& SkylineCompass::update(const cv::Mat& gray, double roll, doubl
                 fix_.yaw_rad = std::remainder(prior_yaw_ + offset, 2.0 * kPi);
                 fix_.offset_deg = offset / kDeg;
                 fix_.valid = true;
-                fix_.reason = 0;
+                fix_.reason = CompassFix::kFix;
             }
         }
     }

@@ -459,7 +459,7 @@ int benchSlam(const Args& args) {
     skyline_params.tilt_down_rad = cfg.slam.camera_pitch_down_deg * kPi / 180.0;
     vision::SkylineCompass skyline(skyline_params);
     vision::CompassFix skyline_fix;
-    long skyline_frames = 0, skyline_fixes = 0, skyline_columns = 0, skyline_reasons[6] = {0, 0, 0, 0, 0, 0};
+    long skyline_frames = 0, skyline_fixes = 0, skyline_columns = 0, skyline_reasons[vision::CompassFix::kReasonCount] = {};
     double skyline_se = 0.0, skyline_chi2 = 0.0, skyline_prior_se = 0.0, skyline_sigma_sum = 0.0;
     long accel_updates = 0;
 
@@ -550,7 +550,7 @@ int benchSlam(const Args& args) {
                 slam_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
                 ++skyline_frames;
                 skyline_columns += fx.columns;
-                ++skyline_reasons[std::clamp(fx.reason, 0, 5)];
+                ++skyline_reasons[fx.reason];
                 if (!skyline_png.empty() && skyline_frames == 20) cv::imwrite(skyline_png, gray);
                 if (fx.valid) {
                     const double e_deg = wrapDeg(fx.yaw_rad - world->pose().yaw_rad);
@@ -827,11 +827,11 @@ int benchSlam(const Args& args) {
         .add("skyline_prior_yaw_rms_deg", skyline_fixes ? std::sqrt(skyline_prior_se / static_cast<double>(skyline_fixes)) : 0.0)
         .add("skyline_mean_sigma_deg", skyline_fixes ? skyline_sigma_sum / static_cast<double>(skyline_fixes) : 0.0)
         .add("skyline_chi2_per_fix", skyline_fixes ? skyline_chi2 / static_cast<double>(skyline_fixes) : 0.0)
-        .add("skyline_no_columns_frac", skyline_frames ? static_cast<double>(skyline_reasons[1]) / static_cast<double>(skyline_frames) : 0.0)
-        .add("skyline_no_overlap_frac", skyline_frames ? static_cast<double>(skyline_reasons[2]) / static_cast<double>(skyline_frames) : 0.0)
-        .add("skyline_edge_frac", skyline_frames ? static_cast<double>(skyline_reasons[3]) / static_cast<double>(skyline_frames) : 0.0)
-        .add("skyline_ambiguous_frac", skyline_frames ? static_cast<double>(skyline_reasons[4]) / static_cast<double>(skyline_frames) : 0.0)
-        .add("skyline_few_inliers_frac", skyline_frames ? static_cast<double>(skyline_reasons[5]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_no_columns_frac", skyline_frames ? static_cast<double>(skyline_reasons[vision::CompassFix::kFewColumns]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_no_overlap_frac", skyline_frames ? static_cast<double>(skyline_reasons[vision::CompassFix::kNoOverlap]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_edge_frac", skyline_frames ? static_cast<double>(skyline_reasons[vision::CompassFix::kWindowEdge]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_ambiguous_frac", skyline_frames ? static_cast<double>(skyline_reasons[vision::CompassFix::kAmbiguous]) / static_cast<double>(skyline_frames) : 0.0)
+        .add("skyline_few_inliers_frac", skyline_frames ? static_cast<double>(skyline_reasons[vision::CompassFix::kFewInliers]) / static_cast<double>(skyline_frames) : 0.0)
         .add("skyline_panorama_filled_frac", static_cast<double>(skyline.filledBins()) / skyline.panoramaBins())
         .add("diag_wrong_assoc_frac", static_cast<double>(diag_wrong[0] + diag_wrong[1]) /
                                           std::max<double>(1.0, static_cast<double>(diag_checked[0] + diag_checked[1])))

@@ -59,10 +59,17 @@ struct CompassFix {
     double rms_deg = 0.0;    // inliers' residual RMS
     double offset_deg = 0.0;  // the fix less the prior yaw
     int written = 0;         // panorama bins written this frame
-    // Why not valid: 0 a fix, 1 too few skyline columns, 2 too little panorama overlap (the
-    // frame starts a new stretch), 3 best offset on the window's edge, 4 ambiguous, 5 too few
-    // inliers.
-    int reason = 0;
+    // Why not valid (kFix when valid). kNoOverlap: the frame starts a new stretch of panorama.
+    enum Reason : int {
+        kFix = 0,
+        kFewColumns,   // too few skyline columns (whiteout)
+        kNoOverlap,    // too little overlap with the panorama
+        kWindowEdge,   // the best offset on the search window's edge
+        kAmbiguous,    // a second local minimum nearly as good
+        kFewInliers,   // too few inliers after the refinement
+        kReasonCount
+    };
+    Reason reason = kFix;
 };
 
 class SkylineCompass {
