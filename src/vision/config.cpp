@@ -52,6 +52,9 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.climb.brighter = h.mountain_brighter;
     p.climb.brighter_step_levels = h.mountain_brighter_step_levels;
     p.climb.median_halfwidth_px = static_cast<int>(h.mountain_median_halfwidth_px);
+    p.climb.sit_frac = h.mountain_sit_frac;
+    p.climb.min_run_px = static_cast<int>(h.mountain_min_run_px);
+    p.climb_max_above_predicted_frac = h.mountain_max_above_predicted_frac;
     p.min_confidence = h.min_confidence;
     p.prior_weight = h.prior_weight;
     p.prior_sigma_frac = h.prior_sigma_frac;

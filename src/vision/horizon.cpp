@@ -64,6 +64,7 @@ HorizonDetector::HorizonDetector(const HorizonParams& params, cv::Size frame_siz
         static_cast<int>(std::lround(params.sky_band_frac * work_size_.height));
     params_.climb.gap_px = params.cues.band_gap_px;
     params_.climb.band_px = params.cues.band_height_px;
+    params_.climb.max_above_predicted_px = params.climb_max_above_predicted_frac * work_size_.height;
     params_.cues.gray_prefix = params.climb.max_px > 0;
     params_.cues.sigma_below_px =
         params.below_sigma_frac > 0.0 ? std::max(1.0, params.below_sigma_frac * work_size_.height)
@@ -231,7 +232,7 @@ bool HorizonDetector::runFrame(const cv::Mat& gray, const HorizonLine& predicted
         // The near terrain's edge first; the mountain climb then moves the horizon (land's
         // edge) up over a distant range, which is land but not ground to drive or map on.
         fillRows(path_, result_.terrain_rows);
-        if (climb()) fillRows(path_, result_.rows);
+        if (climb(pred_work)) fillRows(path_, result_.rows);
         else result_.rows = result_.terrain_rows;
         if (terrain_rows != nullptr && params_.dem_band_frac > 0.0) {
             const auto band = static_cast<float>(params_.dem_band_frac * size_.height);
@@ -406,10 +407,10 @@ int HorizonDetector::rerank(int best) {
     return chosen;
 }
 
-bool HorizonDetector::climb() {
+bool HorizonDetector::climb(const HorizonLine& pred_work) {
     if (params_.climb.max_px <= 0) return false;
     pathRows(path_, trial_rows_);
-    if (climbToBandTop(trial_rows_, *scorer_, params_.climb, climb_scratch_) == 0) return false;
+    if (climbToBandTop(trial_rows_, *scorer_, params_.climb, climb_scratch_, &pred_work) == 0) return false;
     path_.clear();
     for (size_t x = 0; x < trial_rows_.size(); ++x)
         path_.emplace_back(static_cast<float>(x), trial_rows_[x]);

@@ -527,7 +527,7 @@ float SegmentScorer::weightRise(Segment& s) const {
 }
 
 int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const ClimbParams& p,
-                   std::vector<float>& scratch) {
+                   std::vector<float>& scratch, const HorizonLine* predicted) {
     // The thesis' HL cuts the traversable foreground from "the sky, clouds and mountains", so
     // eq. 13 favours the foot of a distant mountain (dark above, the seed's snow below); the
     // land masks the bench scores against (and Horizon-UAV's) count the mountain as land. A
@@ -550,6 +550,9 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
     for (int x = 0; x < w; ++x) {
         const int r = static_cast<int>(std::floor(rows[static_cast<size_t>(x)]));
         if (r < 0 || r >= h) continue;
+        if (predicted != nullptr && p.max_above_predicted_px > 0.0 &&
+            static_cast<double>(rows[static_cast<size_t>(x)]) < predicted->rowAt(x) - p.max_above_predicted_px)
+            continue;  // the line lies well above the far horizon: no ring to climb
         const Bands below = bandsAt(r, p.gap_px, p.band_px, h);
         if (below.b1 <= below.b0) continue;
         const double terrain = mean(g, below.b0, below.b1, x);
@@ -565,13 +568,21 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
             const int m1 = r - p.gap_px + 1;
             if (m1 <= m0) continue;
             const double band = mean(g, m0, m1, x);
-            double step = mean(g, sky_b.a0, sky_b.a1, x) - band;
+            const double sky = mean(g, sky_b.a0, sky_b.a1, x);
+            double step = sky - band;
             if (step >= p.step_levels && terrain - band >= p.step_levels) {
                 // A dark (fogged, rocky) mountain between the sky and the snow.
             } else if (p.brighter && -step >= bright_step) {
                 step = -step;  // a snow-covered peak over a darker sky, as white as the snow
             } else {
                 continue;
+            }
+            if (p.sit_frac > 0.0) {
+                // A mountain stands on the horizon: the band's lowest rows differ from the sky
+                // as the whole band does; a lit cloud or a sky gradient over a right line has
+                // sky-coloured rows (or less of the step) next to the line.
+                const double low = mean(g, std::max(m0, m1 - p.band_px), m1, x);
+                if ((sky - low) * (sky > band ? 1.0 : -1.0) < p.sit_frac * step) continue;
             }
             if (check_edges && static_cast<double>(columnSum(e, m0, m1, x)) >
                                    p.max_edge_density * (m1 - m0))
@@ -596,6 +607,17 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
         std::copy(climb + x0, climb + x1 + 1, window);
         std::nth_element(window, window + n / 2, window + n);
         filtered[x] = window[n / 2];
+    }
+    // A ring spans many columns; a narrower climbed run (a cloud's blob) is dropped.
+    for (int x = 0; x < w && p.min_run_px > 0;) {
+        if (filtered[x] <= 0.0F) {
+            ++x;
+            continue;
+        }
+        int x1 = x;
+        while (x1 + 1 < w && filtered[x1 + 1] > 0.0F) ++x1;
+        if (x1 - x + 1 < p.min_run_px) std::fill(filtered + x, filtered + x1 + 1, 0.0F);
+        x = x1 + 1;
     }
     for (int x = 0; x < w; ++x) {
         if (filtered[x] <= 0.0F) continue;

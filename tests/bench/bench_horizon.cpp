@@ -687,6 +687,112 @@ void writeDecomposition(std::FILE* out, const std::string& dataset, const std::s
                  hp.min_confidence);
 }
 
+// --climb FILE (branch climb14): where the mountain climb goes wrong. One CSV row per run of
+// consecutive working columns the climb moved ("run") and one per frame ("frame"). Working
+// rows throughout: r0 the line before the climb (terrain_rows), r1 after it, tl the true land
+// boundary. A run's `want` counts its columns whose truth lies at least 2 rows above r0 (a
+// climb was due), `gain` sums |r0 - tl| - |r1 - tl| over its columns (> 0: the climb helped);
+// its features: the mean climb, the band's signed step from the sky (band - sky, > 0 brighter),
+// `lower` / `upper` the step of the band's lowest / highest band_px rows over the step of the
+// whole band (near 1 where the band sits on the line, near 0 for a patch over sky), the top's
+// roughness (mean |top(x+1) - top(x)|), terrain - band, `ring` the columns where the
+// simulator's terrain mask lies >= 2 rows below the land's (the distant ring is in view), `off`
+// the mean r0 - tl and `pred_off` the mean r0 - the predicted horizon (< 0: the line above it).
+// A frame row: its error with and without the climb (% of the pixels), the columns whose truth
+// lies >= 3 rows above r0 and that did not climb (`miss`, their rows summed in `miss_rows`) and
+// those columns' mean step at the true top (band - sky, terrain - band; over the columns where
+// all three bands lie in the image and are not empty).
+double workTruthRow(const cv::Mat& truth, int xw, double sc) {
+    const int xf = std::clamp(static_cast<int>((xw + 0.5) / sc), 0, truth.cols - 1);
+    int yt = 0;
+    while (yt < truth.rows && truth.at<uint8_t>(yt, xf) == 0) ++yt;
+    return yt * sc;
+}
+
+double workRow(const std::vector<float>& frame_rows, int xw, double sc) {
+    const int xf = std::clamp(static_cast<int>((xw + 0.5) / sc), 0, static_cast<int>(frame_rows.size()) - 1);
+    return (static_cast<double>(frame_rows[static_cast<size_t>(xf)]) + 0.5) * sc - 0.5;
+}
+
+void writeClimbRuns(std::FILE* out, const std::string& dataset, const std::string& name,
+                    const Labelled& f, const vision::HorizonDetector& hl) {
+    const vision::HorizonResult& res = hl.result();
+    const double sc = hl.workScale();
+    const cv::Mat& g = hl.workImage();
+    const int w = g.cols, h = g.rows;
+    const int gap = hl.params().climb.gap_px, band = hl.params().climb.band_px;
+    auto mean = [&](int y0, int y1, int x) {
+        y0 = std::clamp(y0, 0, h);
+        y1 = std::clamp(y1, 0, h);
+        double s = 0.0;
+        for (int y = y0; y < y1; ++y) s += g.at<uint8_t>(y, x);
+        return y1 > y0 ? s / (y1 - y0) : -1.0;
+    };
+    std::vector<double> r0(static_cast<size_t>(w)), r1(r0), tl(r0);
+    for (int x = 0; x < w; ++x) {
+        r0[static_cast<size_t>(x)] = workRow(res.terrain_rows, x, sc);
+        r1[static_cast<size_t>(x)] = workRow(res.rows, x, sc);
+        tl[static_cast<size_t>(x)] = workTruthRow(f.truth, x, sc);
+    }
+    const double e_post = errorPct(res.ground_mask, f.truth);
+    const double e_pre = errorPct(res.terrain_mask, f.truth);
+    int miss = 0, miss_feat = 0;
+    double miss_rows = 0.0, miss_step = 0.0, miss_terr = 0.0;
+    for (int x = 0; x < w;) {
+        const auto ux = static_cast<size_t>(x);
+        if (r0[ux] - r1[ux] <= 0.5) {
+            if (!res.fallback && r0[ux] - tl[ux] >= 3.0) {
+                ++miss;
+                miss_rows += r0[ux] - tl[ux];
+                const int y = static_cast<int>(tl[ux]), r = static_cast<int>(r0[ux]);
+                const double bm = mean(y + gap, r - gap + 1, x);
+                const double sky = mean(y - gap - band, y - gap, x);
+                const double terrain = mean(r + gap + 1, r + gap + 1 + band, x);
+                if (bm >= 0.0 && sky >= 0.0 && terrain >= 0.0) {  // every band in the image
+                    ++miss_feat;
+                    miss_step += bm - sky;
+                    miss_terr += terrain - bm;
+                }
+            }
+            ++x;
+            continue;
+        }
+        int x1 = x;
+        while (x1 + 1 < w && r0[static_cast<size_t>(x1 + 1)] - r1[static_cast<size_t>(x1 + 1)] > 0.5) ++x1;
+        int want = 0;
+        double gain = 0.0, climb = 0.0, step = 0.0, lower = 0.0, upper = 0.0, rough = 0.0, terr = 0.0, ring = 0.0,
+               off = 0.0, pred_off = 0.0;
+        for (int c = x; c <= x1; ++c) {
+            const auto uc = static_cast<size_t>(c);
+            want += r0[uc] - tl[uc] >= 2.0 ? 1 : 0;
+            gain += std::abs(r0[uc] - tl[uc]) - std::abs(r1[uc] - tl[uc]);
+            climb += r0[uc] - r1[uc];
+            off += r0[uc] - tl[uc];
+            pred_off += r0[uc] - (f.predicted.row0_px * sc + f.predicted.slope * c);
+            const int y = static_cast<int>(std::lround(r1[uc])), r = static_cast<int>(r0[uc]);
+            const double sky = mean(y - gap - band, y - gap, c);
+            const double bm = mean(y + gap, r - gap + 1, c);
+            const double low = mean(std::max(y + gap, r - gap + 1 - band), r - gap + 1, c);
+            step += bm - sky;
+            const double up = mean(y + gap, std::min(r - gap + 1, y + gap + band), c);
+            lower += std::abs(bm - sky) > 1e-6 ? (low - sky) / (bm - sky) : 0.0;
+            upper += std::abs(bm - sky) > 1e-6 ? (up - sky) / (bm - sky) : 0.0;
+            terr += mean(r + gap + 1, r + gap + 1 + band, c) - bm;
+            if (c > x) rough += std::abs(r1[uc] - r1[uc - 1]);
+            if (!f.terrain_truth.empty()) ring += workTruthRow(f.terrain_truth, c, sc) - tl[uc] >= 2.0 ? 1 : 0;
+        }
+        const double n = x1 - x + 1;
+        std::fprintf(out, "%s,%s,run,%d,%d,%.0f,%d,%.2f,%.2f,%.2f,%.3f,%.3f,%.3f,%.2f,%.0f,%.2f,%.2f,,,,,,\n",
+                     dataset.c_str(), name.c_str(), x, x1, n, want, gain, climb / n, step / n,
+                     lower / n, upper / n, n > 1 ? rough / (n - 1) : 0.0, terr / n, ring,
+                     off / n, pred_off / n);
+        x = x1 + 1;
+    }
+    std::fprintf(out, "%s,%s,frame,,,,,,,,,,,,,,,%.4f,%.4f,%d,%.1f,%.2f,%.2f\n", dataset.c_str(), name.c_str(),
+                 e_pre, e_post, miss, miss_rows, miss_feat > 0 ? miss_step / miss_feat : 0.0,
+                 miss_feat > 0 ? miss_terr / miss_feat : 0.0);
+}
+
 // --lines FILE: for each of the `lines_top` heaviest credible candidates of a frame, the greedy
 // extension from it as seed and features of that whole line, one CSV row each, to measure a
 // line-level choice of the seed offline (the oracle of --decompose: the least error over them).
@@ -925,7 +1031,7 @@ int openCsv(const std::vector<std::string>& args, const char* option, const char
 int runDataset(const std::string& dataset, FrameSource& source,
                const std::vector<std::string>& methods, const std::string& dump_dir,
                const core::Config& cfg, bool per_frame, std::FILE* cand_out, bool heading_known,
-               std::FILE* decomp_out, std::FILE* lines_out) {
+               std::FILE* decomp_out, std::FILE* lines_out, std::FILE* climb_out) {
     std::fprintf(stderr, "horizon: %s: %d frames\n", dataset.c_str(), source.count());
     const vision::HorizonParams hp = vision::horizonParamsFromConfig(cfg);
     const vision::BaselineParams bp = vision::baselineParamsFromConfig(cfg);
@@ -1043,6 +1149,7 @@ int runDataset(const std::string& dataset, FrameSource& source,
             if (cand_out && m == "HL")
                 writeCandidates(cand_out, dataset, f.name, s.errors.back(), f.truth, *seg.hl);
             if (decomp_out && m == "HL") writeDecomposition(decomp_out, dataset, f.name, *pred, f, *seg.hl);
+            if (climb_out && m == "HL") writeClimbRuns(climb_out, dataset, f.name, f, *seg.hl);
             if (lines_out && m == "HL") writeLineFeatures(lines_out, dataset, f.name, f, *seg.hl, 20);
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
@@ -1152,6 +1259,7 @@ int benchHorizon(const Args& args) {
     std::FILE* cand_out = nullptr;
     std::FILE* decomp_out = nullptr;
     std::FILE* lines_out = nullptr;
+    std::FILE* climb_out = nullptr;
     int rc_csv = openCsv(args, "--candidates",
                          "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
                          "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above,"
@@ -1168,6 +1276,11 @@ int benchHorizon(const Args& args) {
                          "dataset,frame,rank,weight,err,tex,step,astep,cover,above,below,rise,"
                          "rho_a,rho_b,mean_row,joined,joined_w,n,seed_len\n",
                          lines_out);
+    if (rc_csv == 0)
+        rc_csv = openCsv(args, "--climb",
+                         "dataset,frame,kind,x0,x1,n,want,gain,climb,step,lower,upper,rough,terr,ring,off,pred_off,"
+                         "err_pre,err_post,miss,miss_rows,miss_step,miss_terr\n",
+                         climb_out);
     if (rc_csv != 0) return rc_csv;
     std::string sim_truth;
     if (!optionString(args, "--sim-truth", "land", sim_truth) ||
@@ -1212,7 +1325,7 @@ int benchHorizon(const Args& args) {
                 rc = 1;
                 continue;
             }
-            rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
+            rc |= runDataset("sim-" + sc + "-seq", *seq, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out, climb_out);
             continue;
         }
         std::unique_ptr<SimSource> src =
@@ -1222,7 +1335,7 @@ int benchHorizon(const Args& args) {
             rc = 1;
             continue;
         }
-        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
+        rc |= runDataset("sim-" + sc, *src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out, climb_out);
     }
     for (const Dataset& ds : datasets) {
         int missing = 0;
@@ -1239,11 +1352,12 @@ int benchHorizon(const Args& args) {
         if (limit > 0 && static_cast<double>(frames.size()) > limit)
             frames.resize(static_cast<size_t>(limit));
         FolderSource src(std::move(frames), force);
-        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out);
+        rc |= runDataset(ds.name, src, methods, dump_dir, cfg, per_frame, cand_out, heading_known, decomp_out, lines_out, climb_out);
     }
     if (cand_out) std::fclose(cand_out);
     if (decomp_out) std::fclose(decomp_out);
     if (lines_out) std::fclose(lines_out);
+    if (climb_out) std::fclose(climb_out);
     return rc;
 }
 

@@ -65,7 +65,9 @@ struct HorizonParams {
     // Distant mountains as land: after the extension, the horizon climbs to the top of a
     // smooth dark band above it (climbToBandTop; climb.max_px 0 = off). Its gap and band
     // heights follow cues.band_gap_px and cues.band_height_px.
-    ClimbParams climb;
+    ClimbParams climb;  // climb.max_above_predicted_px is set from climb_max_above_predicted_frac
+    // The climb's gate on the predicted horizon, a share of the height (branch climb14); 0 = off.
+    double climb_max_above_predicted_frac = 0.0;
     // Below this seed weight no segment is credible (whiteout): fall back to the prediction.
     double min_confidence = 0.0004;
     // Temporal prior (not in the thesis; eq. 16 allows "the current terrain map"): on a
@@ -187,7 +189,7 @@ class HorizonDetector {
     void fillRows(const std::vector<cv::Point2f>& path_work, std::vector<float>& out);
     bool extend(int seed);
     int rerank(int best);
-    bool climb();  // true when it moved the path
+    bool climb(const HorizonLine& pred_work);  // true when it moved the path
     void fillRowsFromLine(const HorizonLine& line);
     void fillFallback(const HorizonLine& line, const std::vector<float>* terrain_rows);
     void workTerrainRows(const std::vector<float>& rows);

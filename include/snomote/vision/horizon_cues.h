@@ -255,6 +255,18 @@ struct ClimbParams {
     double brighter_step_levels = 0.0;
     // Half width of the median filter over the columns' climbs, working pixels.
     int median_halfwidth_px = 8;
+    // The band must stand on the horizon (branch climb14): the mean of its lowest band_px rows
+    // must differ from the sky in the band's direction by at least sit_frac x the band's step
+    // (a lit cloud or a sky gradient over a right line fails); 0 = off.
+    double sit_frac = 0.0;
+    // Least width of a run of climbed columns after the median, working pixels (a ring spans
+    // many columns, a cloud's blob few); 0 = off.
+    int min_run_px = 0;
+    // A distant ring stands on the far horizon, near the horizon predicted from the camera
+    // pose: a column whose line lies more than this many working pixels above the predicted
+    // row (a nearer hill or a cloud edge hides the ring there) does not climb; 0 = off. Needs
+    // the predicted line (climbToBandTop's `predicted`).
+    double max_above_predicted_px = 0.0;
     int gap_px = 2;   // rows skipped next to a boundary (band_gap_px)
     int band_px = 6;  // height of the sky and terrain bands (band_height_px)
 };
@@ -271,7 +283,7 @@ struct ClimbParams {
 // column sums (hasGrayPrefix); else rows stay unchanged. `scratch` needs capacity 2 x
 // rows.size() + 2 median_halfwidth_px + 1. Returns the number of columns moved. Hot path, no allocation.
 int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const ClimbParams& p,
-                   std::vector<float>& scratch);
+                   std::vector<float>& scratch, const HorizonLine* predicted = nullptr);
 
 struct PathParams {
     // Cost per row of vertical step between neighbouring columns (total variation of y(x)),

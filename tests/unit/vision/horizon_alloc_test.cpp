@@ -41,6 +41,10 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
         params.rerank_count = mode == 2 ? 5 : 0;
         params.cues.rise_levels = mode == 3 ? 16.0 : 0.0;
         params.climb.max_px = mode == 4 ? 30 : 0;
+        // The climb's gates of branch climb14 (no buffer of their own).
+        params.climb_max_above_predicted_frac = mode == 4 ? 0.08 : 0.0;
+        params.climb.sit_frac = mode == 4 ? 0.5 : 0.0;
+        params.climb.min_run_px = mode == 4 ? 16 : 0;
         params.prior_weight = mode == 5 ? 0.5 : 0.0;  // the temporal prior, frame to frame
         HorizonDetector det(params, size);
         const HorizonLine pred{0.5 * size.height, 0.0};

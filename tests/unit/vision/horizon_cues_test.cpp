@@ -451,6 +451,81 @@ TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
     EXPECT_FLOAT_EQ(rows[160], 79.5F);
 }
 
+TEST_F(WeightsTest, ClimbTellsAMountainStandingOnTheHorizonFromALitCloudAboveIt) {
+    // Branch climb14. Sky and snow 200 (a whiteout), the snow from row 80; HL found the right
+    // line, row 79.5, everywhere. Columns 20..139: a snow-covered peak 250 in rows 60..79 (on
+    // the line). Columns 180..299: a lit cloud 250 in rows 50..64, sky rows 65..79 under it (the
+    // sky above a right line).
+    cv::Mat img(size_, CV_8UC1, cv::Scalar(200));
+    img(cv::Rect(20, 60, 120, 20)).setTo(250);
+    img(cv::Rect(180, 50, 120, 15)).setTo(250);
+    CueParams p = params_;
+    p.gray_prefix = true;
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    ClimbParams c{.max_px = 30, .step_levels = 6.0, .max_edge_density = 0.05, .brighter = true,
+                  .brighter_step_levels = 14.0, .median_halfwidth_px = 8, .gap_px = 2, .band_px = 6};
+    std::vector<float> rows(320, 79.5F), scratch;
+    scratch.reserve(2 * 320 + 17);
+    // Without the new tests both climb: the peak to its top (59.5, as in the test above), the
+    // cloud's columns into the cloud, to y = 49 (the band between, rows 51..77, 14 rows of
+    // cloud and 13 of sky, 225.9, over the sky band 200: 25.9 > 14; the most of any row).
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 240);
+    EXPECT_FLOAT_EQ(rows[80], 59.5F);
+    EXPECT_FLOAT_EQ(rows[240], 49.0F);
+    // sit_frac 0.5: the band's lowest 6 rows (72..77) must be brighter than the sky by half the
+    // band's step. The peak's are 250 (the whole step); under the cloud they are sky (none).
+    c.sit_frac = 0.5;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[80], 59.5F);
+    EXPECT_FLOAT_EQ(rows[240], 79.5F);
+    EXPECT_FLOAT_EQ(rows[19], 79.5F);
+    EXPECT_FLOAT_EQ(rows[140], 79.5F);
+    // A dark ring (150) standing on the line over brighter snow (220) passes too.
+    cv::Mat dark(size_, CV_8UC1, cv::Scalar(200));
+    dark.rowRange(80, 240).setTo(220);
+    dark(cv::Rect(20, 60, 120, 20)).setTo(150);
+    ASSERT_TRUE(scorer_.setFrame(dark, seed_, p));
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[80], 59.5F);
+    // max_above_predicted_px: the ring stands on the far horizon. With the predicted horizon at
+    // row 85 (the line 5.5 rows above it) the ring is climbed; at row 100 (20.5 above, a nearer
+    // hill's crest hides the ring) not, with the limit at 10; without the predicted line or
+    // with the limit 0 the gate is off.
+    c.max_above_predicted_px = 10.0;
+    const HorizonLine near{85.0, 0.0}, far{100.0, 0.0};
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch, &near), 120);
+    EXPECT_FLOAT_EQ(rows[80], 59.5F);
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch, &far), 0);
+    EXPECT_FLOAT_EQ(rows[80], 79.5F);
+    // A tilted prediction gates per column: 84.75 + 0.1 x, so the line 79.5 lies more than 10
+    // rows above it from x = 48 on; the ring climbs in columns 20..47 only (the median window
+    // keeps x = 47, where 9 of the 17 columns 39..55 climb, not x = 48).
+    const HorizonLine tilted{84.75, 0.1};
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch, &tilted), 28);
+    EXPECT_FLOAT_EQ(rows[47], 59.5F);
+    EXPECT_FLOAT_EQ(rows[48], 79.5F);
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    c.max_above_predicted_px = 0.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch, &far), 120);
+    // min_run_px: a climbed run narrower than it is dropped (a blob), a wider one kept. Both
+    // runs of the first image are 120 columns wide.
+    ASSERT_TRUE(scorer_.setFrame(img, seed_, p));
+    c.sit_frac = 0.0;
+    c.min_run_px = 121;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    c.min_run_px = 120;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 240);
+}
+
 TEST_F(WeightsTest, ScoreIsTheProduct) {
     Segment s = seg(40, 99.5F, 200, 99.5F);
     scorer_.score(s, HorizonLine{99.5, 0.0});
