@@ -281,7 +281,10 @@ struct ClimbParams {
 // density stays under max_edge_density (the middle of the rows that tie); the climbs (rows[x] - y, 0 where none qualifies) are
 // then median filtered over 2 median_halfwidth_px + 1 columns. `scorer` must hold the gray
 // column sums (hasGrayPrefix); else rows stay unchanged. `scratch` needs capacity 2 x
-// rows.size() + 2 median_halfwidth_px + 1. Returns the number of columns moved. Hot path, no allocation.
+// rows.size() + 2 median_halfwidth_px + 1. `predicted`: the horizon predicted from the camera
+// pose over flat ground (working pixels; HL passes its eq. 16 line, also over a terrain map) for
+// the gate max_above_predicted_px; null = no gate. Returns the number of columns moved. Hot
+// path, no allocation.
 int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const ClimbParams& p,
                    std::vector<float>& scratch, const HorizonLine* predicted = nullptr);
 
