@@ -45,6 +45,7 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.rerank_window_px = static_cast<int>(h.rerank_window_px);
     p.extend.jump_penalty = h.jump_penalty;
     p.extend.support_gain = h.support_gain;
+    p.extend.chord_slope = h.extend_chord_slope;
     p.extend.max_slope = h.max_segment_slope;
     p.climb.max_px = static_cast<int>(h.mountain_climb_px);
     p.climb.step_levels = h.mountain_step_levels;

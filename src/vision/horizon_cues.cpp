@@ -623,7 +623,8 @@ namespace {
 // One direction of the greedy search. dir = +1 walks right from the segment's b, -1 walks
 // left from its a. Appends the path points it adds (in walking order) to `path`.
 int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const ExtendParams& p,
-                 int dir, std::vector<cv::Point2f>& path, std::vector<uint8_t>& used) {
+                 int dir, cv::Point2f anchor, std::vector<cv::Point2f>& path,
+                 std::vector<uint8_t>& used) {
     const float w_seed = std::max(cands[static_cast<size_t>(seed)].weight, 1e-12F);
     const auto inv_w = 1.0F / static_cast<float>(width);
     const float edge_x = dir > 0 ? static_cast<float>(width - 1) : 0.0F;
@@ -679,6 +680,8 @@ int extendOneWay(const std::vector<Segment>& cands, int seed, int width, const E
             }
         }
         if (best < 0) {
+            if (p.chord_slope && guide == nullptr && std::abs(pos.x - anchor.x) >= 1.0F)
+                slope = std::clamp((pos.y - anchor.y) / (pos.x - anchor.x), -max_slope, max_slope);
             if (guide != nullptr) {
                 // Along the prediction's course, every 4 columns, to the image edge.
                 constexpr float kStepPx = 4.0F;
@@ -714,11 +717,11 @@ int extendHorizon(const std::vector<Segment>& candidates, int seed, int width,
     used[static_cast<size_t>(seed)] = 1;
     const Segment& s = candidates[static_cast<size_t>(seed)];
     // Left part first (walking left), then reversed in place, then the seed and the right part.
-    int joined = extendOneWay(candidates, seed, width, params, -1, path, used);
+    int joined = extendOneWay(candidates, seed, width, params, -1, s.b, path, used);
     std::reverse(path.begin(), path.end());
     path.push_back(s.a);
     path.push_back(s.b);
-    joined += extendOneWay(candidates, seed, width, params, +1, path, used);
+    joined += extendOneWay(candidates, seed, width, params, +1, path.front(), path, used);
     return joined;
 }
 

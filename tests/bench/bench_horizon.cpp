@@ -690,6 +690,10 @@ void writeDecomposition(std::FILE* out, const std::string& dataset, const std::s
 // --lines FILE: for each of the `lines_top` heaviest credible candidates of a frame, the greedy
 // extension from it as seed and features of that whole line, one CSV row each, to measure a
 // line-level choice of the seed offline (the oracle of --decompose: the least error over them).
+// --lines-top N (default 20): how many of a frame's heaviest credible candidates --lines
+// extends (branch line14: a large N gives every credible candidate's line, the oracle's set).
+int g_lines_top = 20;
+
 void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::string& name,
                 const Labelled& f, const vision::HorizonDetector& hl, int lines_top) {
     if (hl.result().fallback) return;
@@ -697,6 +701,7 @@ void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::st
     const std::vector<vision::Segment>& cands = hl.candidates();
     const vision::HorizonParams& hp = hl.params();
     const cv::Mat& w = hl.workImage();
+    const cv::Mat& raw = sc < 1.0 ? hl.reducedImage() : w;
     // The edge map of the working image (Canny at HL's thresholds, OpenCV's; HL's own map is
     // cleared by the tracing) and its column prefix sums, as SegmentScorer::edgePrefix.
     cv::Mat edges;
@@ -739,6 +744,12 @@ void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::st
                                                        hp.cues.texture_band_px, hp.cues.texture_eps, 16);
         double step = 0.0, astep = 0.0, cover = 0.0, above = 0.0, below = 0.0, rise = 0.0,
                rho_a = 0.0, rho_b = 0.0, mean_row = 0.0;
+        // Branch line14: the step sharpness over the line (the largest one-row step within 2
+        // rows of it on the unblurred reduced image, and the far step |rows 4..8 below - rows
+        // 4..8 above|) and the fog cue (band 2..7 above minus band 8..19 above; negative where
+        // the line lies under a darker band with brighter above it, a crest or a cloud base).
+        double sh_n1 = 0.0, sh_far = 0.0, fog = 0.0, fog_pen = 0.0;
+        int n_sh = 0;
         int n = 0, n_rise = 0;
         for (int x = 0; x < w.cols; ++x) {
             const int y = static_cast<int>(std::lround(rows[static_cast<size_t>(x)]));
@@ -758,7 +769,23 @@ void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::st
                 rise += col - a;
                 ++n_rise;
             }
+            if (y - 19 < 0) continue;
+            int m1 = 0;
+            for (int yy = y - 2; yy <= y + 2; ++yy)
+                m1 = std::max(m1, std::abs(int(raw.at<uint8_t>(yy + 1, x)) - int(raw.at<uint8_t>(yy, x))));
+            double fb = 0.0, fa = 0.0;
+            for (int d = 4; d <= 8; ++d) {
+                fb += raw.at<uint8_t>(y + d, x);
+                fa += raw.at<uint8_t>(y - d, x);
+            }
+            sh_n1 += m1;
+            sh_far += std::abs(fb - fa) / 5.0;
+            const double f_x = a - colMean(x, y - 19, y - 7);
+            fog += f_x;
+            fog_pen += std::max(0.0, -f_x);
+            ++n_sh;
         }
+        const double dsh = std::max(1, n_sh);
         double joined_w = 0.0;
         int joined = 0;
         for (size_t j = 0; j < cands.size() && j < used.size(); ++j)
@@ -767,11 +794,13 @@ void writeLineFeatures(std::FILE* out, const std::string& dataset, const std::st
                 ++joined;
             }
         const double dn = std::max(1, n);
-        std::fprintf(out, "%s,%s,%zu,%.6f,%.4f,%.4f,%.3f,%.3f,%.4f,%.2f,%.2f,%.3f,%.4f,%.4f,%.2f,%d,%.4f,%d,%.1f\n",
+        std::fprintf(out, "%s,%s,%zu,%.6f,%.4f,%.4f,%.3f,%.3f,%.4f,%.2f,%.2f,%.3f,%.4f,%.4f,%.2f,%d,%.4f,%d,%.1f,"
+                     "%.3f,%.3f,%.3f,%.3f,%d\n",
                      dataset.c_str(), name.c_str(), k, static_cast<double>(cands[static_cast<size_t>(i)].weight),
                      err, tex, step / dn, astep / dn, cover / dn, above / dn, below / dn,
                      n_rise ? rise / n_rise : 0.0, rho_a / dn, rho_b / dn, mean_row / w.cols, joined,
-                     joined_w / w.cols, n, static_cast<double>(cands[static_cast<size_t>(i)].b.x - cands[static_cast<size_t>(i)].a.x));
+                     joined_w / w.cols, n, static_cast<double>(cands[static_cast<size_t>(i)].b.x - cands[static_cast<size_t>(i)].a.x),
+                     sh_n1 / dsh, sh_far / dsh, fog / dsh, fog_pen / dsh, n_sh);
     }
 }
 
@@ -863,9 +892,47 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
             ratio = se / ne / (mean_abs + 1.0);
         }
     };
+    // Step sharpness across the candidate (branch line14), on image `img`: per column the
+    // largest one-row step |g(y+1) - g(y)| and two-row step |g(y+1) - g(y-1)| within 2 rows of
+    // the candidate's row, and the far step, the mean of rows 4..8 below minus rows 4..8 above
+    // (signed, summed over the columns, so its mean is the line's step); a sharp land/sky step
+    // has its whole far step within 1-2 rows, a diffuse cloud base spreads it over 6-8.
+    const cv::Mat& raw = sc < 1.0 ? hl.reducedImage() : w;
+    auto sharpness = [&](const cv::Mat& img, const vision::Segment& c, double& n1, double& n2,
+                         double& far) {
+        n1 = n2 = far = 0.0;
+        int n = 0;
+        for (int x = std::max(0, static_cast<int>(std::ceil(c.a.x)));
+             x <= std::min(img.cols - 1, static_cast<int>(c.b.x)); ++x) {
+            const int yc = static_cast<int>(std::lround(c.rowAt(static_cast<float>(x))));
+            if (yc - 8 < 0 || yc + 8 >= img.rows) continue;
+            int m1 = 0, m2 = 0;
+            for (int y = yc - 2; y <= yc + 2; ++y) {
+                m1 = std::max(m1, std::abs(int(img.at<uint8_t>(y + 1, x)) - int(img.at<uint8_t>(y, x))));
+                m2 = std::max(m2, std::abs(int(img.at<uint8_t>(y + 1, x)) - int(img.at<uint8_t>(y - 1, x))));
+            }
+            double fb = 0.0, fa = 0.0;
+            for (int d = 4; d <= 8; ++d) {
+                fb += img.at<uint8_t>(yc + d, x);
+                fa += img.at<uint8_t>(yc - d, x);
+            }
+            n1 += m1;
+            n2 += m2;
+            far += (fb - fa) / 5.0;
+            ++n;
+        }
+        if (n > 0) {
+            n1 /= n;
+            n2 /= n;
+            far /= n;
+        }
+    };
     const auto& cands = hl.candidates();
     for (size_t i = 0; i < cands.size(); ++i) {
         const vision::Segment& c = cands[i];
+        double s_n1 = 0.0, s_n2 = 0.0, s_far = 0.0, r_n1 = 0.0, r_n2 = 0.0, r_far = 0.0;
+        sharpness(w, c, s_n1, s_n2, s_far);
+        sharpness(raw, c, r_n1, r_n2, r_far);
         double dev = 0.0, dev_signed = 0.0;
         int n = 0;
         for (int xw = static_cast<int>(std::ceil(c.a.x)); xw <= static_cast<int>(c.b.x); ++xw) {
@@ -883,7 +950,8 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
         colAbove(c, vdiff, mabove);
         std::fprintf(out,
                      "%s,%s,%.3f,%zu,%d,%.1f,%.1f,%.1f,%.1f,%.6g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,%.4g,"
-                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.3f,%.2f,%.4g,%.4g,%.2f,%.3f,%.3f,%.3f,%.3f\n",
+                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.2f,%.3f,%.2f,%.4g,%.4g,%.2f,%.3f,%.3f,%.3f,%.3f,"
+                     "%.2f,%.2f,%.2f,%.2f,%.2f,%.2f\n",
                      dataset.c_str(), name.c_str(), err_pct, i, is_true ? 1 : 0, double(c.a.x),
                      double(c.a.y), double(c.b.x), double(c.b.y), double(c.weight), double(c.w_len),
                      double(c.w_below), double(c.w_above), double(c.w_column), double(c.w_dist),
@@ -891,7 +959,7 @@ void writeCandidates(std::FILE* out, const std::string& dataset, const std::stri
                      band(c, -7, -1), band(c, -19, -7), band(c, -40, -19), band(c, 2, 8),
                      band(c, -2, -1), band(c, 2, 3), band(c, -4, -3), band(c, 4, 5), vdiff, mabove,
                      double(c.w_rise), double(c.rise), n > 0 ? dev_signed / n : 0.0, share16,
-                     ratio16, share48, ratio48);
+                     ratio16, share48, ratio48, s_n1, s_n2, s_far, r_n1, r_n2, r_far);
     }
 }
 
@@ -1043,7 +1111,7 @@ int runDataset(const std::string& dataset, FrameSource& source,
             if (cand_out && m == "HL")
                 writeCandidates(cand_out, dataset, f.name, s.errors.back(), f.truth, *seg.hl);
             if (decomp_out && m == "HL") writeDecomposition(decomp_out, dataset, f.name, *pred, f, *seg.hl);
-            if (lines_out && m == "HL") writeLineFeatures(lines_out, dataset, f.name, f, *seg.hl, 20);
+            if (lines_out && m == "HL") writeLineFeatures(lines_out, dataset, f.name, f, *seg.hl, g_lines_top);
             if (!dump_dir.empty() && m == "HL") {
                 writeOverlay(fs::path(dump_dir) / dataset, f.name, f.gray, *pred, f.truth);
                 writeLines(fs::path(dump_dir) / dataset, f.name, f.gray, f.truth, *seg.hl,
@@ -1104,6 +1172,9 @@ int benchHorizon(const Args& args) {
     if (!optionString(args, "--scenarios", "", scenario_list) ||
         !optionDouble(args, "--sim-frames", 100.0, sim_frames))
         return 2;
+    double lines_top = 20.0;
+    if (!optionDouble(args, "--lines-top", 20.0, lines_top) || lines_top < 1.0) return 2;
+    g_lines_top = static_cast<int>(lines_top);
     if (sim_frames < 1.0) {
         std::fprintf(stderr, "horizon: --sim-frames must be >= 1\n");
         return 2;
@@ -1155,7 +1226,8 @@ int benchHorizon(const Args& args) {
     int rc_csv = openCsv(args, "--candidates",
                          "dataset,frame,err,idx,true,ax,ay,bx,by,weight,len,below,above,column,dist,"
                          "texture,rho_a,rho_b,mA,mA2,mA3,mB,g_m1,g_p1,g_m3,g_p3,vdiff_above,mean_above,"
-                         "rise_w,rise,dev,ext16_share,ext16_ratio,ext48_share,ext48_ratio\n",
+                         "rise_w,rise,dev,ext16_share,ext16_ratio,ext48_share,ext48_ratio,"
+                         "b_n1,b_n2,b_far,r_n1,r_n2,r_far\n",
                          cand_out);
     if (rc_csv == 0)
         rc_csv = openCsv(args, "--decompose",
@@ -1166,7 +1238,7 @@ int benchHorizon(const Args& args) {
     if (rc_csv == 0)
         rc_csv = openCsv(args, "--lines",
                          "dataset,frame,rank,weight,err,tex,step,astep,cover,above,below,rise,"
-                         "rho_a,rho_b,mean_row,joined,joined_w,n,seed_len\n",
+                         "rho_a,rho_b,mean_row,joined,joined_w,n,seed_len,sh_n1,sh_far,fog,fog_pen,n_sh\n",
                          lines_out);
     if (rc_csv != 0) return rc_csv;
     std::string sim_truth;

@@ -178,6 +178,9 @@ class HorizonDetector {
     double workScale() const { return scale_; }  // working pixels per frame pixel
     // The blurred working-resolution image the weights of the last frame read (CV_8UC1).
     const cv::Mat& workImage() const { return blurred_; }
+    // The same before the blur: the frame's area reduction, filled only when the frame is
+    // wider than the working width (workScale() < 1).
+    const cv::Mat& reducedImage() const { return small_; }
     const HorizonParams& params() const { return params_; }
 
   private:

@@ -210,6 +210,12 @@ struct ExtendParams {
     // the straight continuation of the last segment; the path then needs capacity for
     // width / 4 more points per side.
     const float* guide_rows = nullptr;
+    // Not in the thesis (branch line14): when no candidate beats extension, the trajectory to
+    // the image edge takes the slope of the chord from the line's other end (as found so far:
+    // the seed's far end on the first, left, walk; the line's left end on the right walk) to
+    // the current end point, instead of the last segment's slope, which a short segment gets
+    // wrong by much. Without guide_rows only.
+    bool chord_slope = false;
 };
 
 // The greedy search of 3.1.4: starting from the end points of candidates[seed], repeatedly

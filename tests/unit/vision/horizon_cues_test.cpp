@@ -547,6 +547,37 @@ TEST(Extend, AWeakAdjacentCandidateBendingAwayCannotRedirect) {
     EXPECT_GT(path.back().y, 100.0F);
 }
 
+TEST(Extend, TheChordSlopeCarriesTheLineFoundSoFarToTheEdges) {
+    // A level seed with a short strong segment at each end that bends by 6 rows over 20
+    // columns (slope 0.3). Both are joined (connect = (2 + 2 * 6 + 0.1 * hypot(20, 6)) / 320 -
+    // 0.9 < 0 < extend = 22 / 320); then nothing is left and the line goes on unsupported.
+    const std::vector<Segment> c = {weighted(100, 50, 200, 50, 1.0F),
+                                    weighted(202, 50, 222, 56, 0.9F),
+                                    weighted(78, 44, 98, 50, 0.9F)};
+    std::vector<cv::Point2f> path;
+    std::vector<uint8_t> used;
+    // The thesis: along the last segment's slope 0.3 to both edges.
+    EXPECT_EQ(extendHorizon(c, 0, 320, ExtendParams{}, path, used), 2);
+    EXPECT_NEAR(path.front().y, 44.0F - 0.3F * 78.0F, 1e-3);    // 20.6
+    EXPECT_NEAR(path.back().y, 56.0F + 0.3F * 97.0F, 1e-3);     // 85.1
+    // The chord: on the left walk (first) from the seed's right end (200, 50) through (78, 44),
+    // slope 6 / 122; on the right walk from the line's left end (0, 40.164) through (222, 56).
+    ExtendParams p;
+    p.chord_slope = true;
+    EXPECT_EQ(extendHorizon(c, 0, 320, p, path, used), 2);
+    const float left = 44.0F - 78.0F * 6.0F / 122.0F;  // 40.164
+    EXPECT_FLOAT_EQ(path.front().x, 0.0F);
+    EXPECT_NEAR(path.front().y, left, 1e-3);
+    EXPECT_FLOAT_EQ(path.back().x, 319.0F);
+    EXPECT_NEAR(path.back().y, 56.0F + 97.0F * (56.0F - left) / 222.0F, 1e-3);  // 62.919
+    for (size_t i = 1; i < path.size(); ++i) EXPECT_GE(path[i].x, path[i - 1].x);
+    // A seed alone: its chord is its own slope, so the line is the thesis' straight one.
+    const std::vector<Segment> alone = {weighted(100, 50, 200, 60, 1.0F)};
+    EXPECT_EQ(extendHorizon(alone, 0, 320, p, path, used), 0);
+    EXPECT_NEAR(path.front().y, 40.0F, 1e-3);
+    EXPECT_NEAR(path.back().y, 60.0F + 0.1F * 119.0F, 1e-3);
+}
+
 // The shortest-path extension on constructed candidate sets. Without a texture table the
 // texture term is constant, so only support and smoothness decide.
 class PathTest : public ::testing::Test {
