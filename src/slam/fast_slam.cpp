@@ -207,6 +207,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     // Corners found on pyramid level L (features.pyramid_level) come back in frame pixels with
     // 2^L times the error they have in the level's own pixels.
     p.pixel_sigma_px = s.pixel_sigma_px * static_cast<double>(int64_t{1} << cfg.features.pyramid_level);
+    p.vo.pixel_sigma_px = p.pixel_sigma_px;
     p.gate_sigma = s.gate_sigma;
     p.max_descriptor_distance = static_cast<int>(s.max_descriptor_distance);
     p.descriptor_ratio = s.descriptor_ratio;
@@ -232,6 +233,14 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.associate_oldest_first = s.associate_oldest_first;
     p.map_yaw_turn_sigma_rad_per_sqrt_rad = s.map_yaw_turn_sigma_deg_per_sqrt_rad * kDegToRad;
     p.yaw_rate_sigma_rps = s.yaw_rate_sigma_dps * kDegToRad;
+    p.visual_odometry = s.visual_odometry;
+    p.vo_sigma_scale = s.vo_sigma_scale;
+    p.vo_yaw_only = s.vo_yaw_only;
+    p.vo.capacity = p.max_observations;
+    p.vo.max_range_m = s.vo_max_range_m;
+    p.vo.tilt_sigma_rad = s.vo_tilt_sigma_deg * kDegToRad;
+    p.vo.max_descriptor_distance = p.max_descriptor_distance;
+    p.vo.seed = p.seed * 0x9E3779B97F4A7C15ull + 1;
     p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;
     p.z_sigma_m_per_sqrt_s = s.z_sigma_m_per_sqrt_s;
     p.tilt_sigma_rad_per_sqrt_s = s.tilt_sigma_deg_per_sqrt_s * kDegToRad;
@@ -302,6 +311,11 @@ FastSlam::FastSlam(const FastSlamParams& params)
         enu_anchored_ = true;
     }
     last_ess_ = static_cast<double>(n);
+    if (params_.visual_odometry) {
+        VisualOdometryParams vp = params_.vo;
+        vp.capacity = std::max(vp.capacity, params_.max_observations);
+        vo_ = std::make_unique<VisualOdometry>(vp, params_.camera);
+    }
 }
 
 FastSlam::~FastSlam() = default;
@@ -338,6 +352,7 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         if (n == 0) rv.setZero();
         p.pose.orientation = (pose.orientation * smallRotation(rv)).normalized();
         p.pending.setZero();
+        p.frame_pose = p.pose;
         p.frame.setZero();
         p.frame_cov.setZero();
         p.z_offset.setZero();
@@ -358,7 +373,10 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
     }
     last_ess_ = params_.particles;
     frame_odometry_m_ = 0.0;
+    frame_yaw_rad_ = 0.0;
     frame_interval_s_ = 0.0;
+    if (vo_) vo_->reset();
+    vo_last_ = OdometryIncrement{};
     clearTwins();
     initialised_ = true;
 }
@@ -379,6 +397,7 @@ bool FastSlam::predict(const Control& u, double dt) {
     const double sv = std::max(params_.speed_sigma_frac * std::abs(u.speed_mps),
                                params_.speed_sigma_min_mps);
     frame_odometry_m_ += u.speed_mps * dt;
+    frame_yaw_rad_ += u.yaw_rate_rps * dt;
     frame_interval_s_ += dt;
     if (params_.optimal_proposal) {
         // FastSLAM 2.0: the mean motion now, its noise as the pose covariance the next
@@ -533,6 +552,22 @@ bool FastSlam::observe(std::span<const Observation> features) {
     }
     count = valid;
     last_observations_ = count;
+    if (vo_) {
+        // Visual odometry on the frame's features, the commanded motion as the gate's prior;
+        // a fix moves and weights every particle's pending pose before the landmarks do.
+        vo_last_ = vo_->update(std::span<const Observation>(obs_.data(), static_cast<size_t>(count)),
+                               frame_odometry_m_, frame_yaw_rad_);
+        if (vo_last_.valid) {
+            OdometryIncrement scaled = vo_last_;
+            scaled.cov *= params_.vo_sigma_scale * params_.vo_sigma_scale;
+            if (params_.vo_yaw_only) {
+                const double yaw_var = scaled.cov(2, 2);
+                scaled.cov = Eigen::Vector3d(1e6, 1e6, yaw_var).asDiagonal();
+            }
+            observeOdometry(scaled);
+        }
+        frame_yaw_rad_ = 0.0;
+    }
     buildGrid(count);
     if (params_.associate_by_track) {
         std::fill(track_key_.begin(), track_key_.end(), 0u);
@@ -550,6 +585,7 @@ bool FastSlam::observe(std::span<const Observation> features) {
     diag_ranges_set_ = false;
     diag_points_set_ = false;
     frame_odometry_m_ = 0.0;
+    for (int n = 0; n < params_.particles; ++n) particles_[cur_][n].frame_pose = particles_[cur_][n].pose;
     // Every particle drew its own pose sample.
     clearTwins();
     // Tempering: the frame's ~50 associations share the pose and map errors, so their joint
@@ -1455,6 +1491,49 @@ bool FastSlam::observeHeading(double yaw, double sigma) {
     return true;
 }
 
+bool FastSlam::observeOdometry(const OdometryIncrement& inc) {
+    if (!initialised_ || !inc.valid || !std::isfinite(inc.dx_m) || !std::isfinite(inc.dy_m) ||
+        !std::isfinite(inc.dyaw_rad) || !inc.cov.allFinite())
+        return false;
+    const Eigen::Matrix3d r_cov = 0.5 * (inc.cov + inc.cov.transpose());
+    if (Eigen::LLT<Eigen::Matrix3d>(r_cov).info() != Eigen::Success) return false;
+    for (int n = 0; n < params_.particles; ++n) {
+        Particle& p = particles_[cur_][n];
+        const Eigen::Matrix3d r1t = p.frame_pose.orientation.toRotationMatrix().transpose();
+        const Eigen::Vector3d rel = r1t * (p.pose.position_m - p.frame_pose.position_m);
+        const Eigen::Vector3d rpy = rollPitchYaw(p.frame_pose.orientation.conjugate() * p.pose.orientation);
+        const Eigen::Vector3d nu(inc.dx_m - rel.x(), inc.dy_m - rel.y(),
+                                 std::remainder(inc.dyaw_rad - rpy[2], 2.0 * std::numbers::pi));
+        // H: the position rows in the last frame's body axes (dp world), the relative yaw's
+        // ZYX rate from the current body's angular error.
+        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]);
+        const double cp = std::max(std::cos(std::clamp(rpy[1], -1.5, 1.5)), 1e-3);
+        Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
+        h.block<2, 3>(0, 0) = r1t.topRows<2>();
+        h.block<1, 3>(2, 3) << 0.0, sr / cp, cr / cp;
+        if (!params_.optimal_proposal) {
+            increments_[n] = -0.5 * nu.dot(r_cov.ldlt().solve(nu));
+            continue;
+        }
+        const Mat6& pc = p.pending;
+        const Eigen::Matrix<double, 6, 3> pht = pc * h.transpose();
+        const Eigen::Matrix3d s = h * pht + r_cov;
+        const Eigen::Matrix3d s_inv = s.inverse();
+        const Eigen::Matrix<double, 6, 3> k = pht * s_inv;
+        const Vec6 d = k * nu;
+        if (d.allFinite()) {
+            p.pose.position_m += d.head<3>();
+            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            const Mat6 post = pc - k * pht.transpose();
+            p.pending = 0.5 * (post + post.transpose());
+        }
+        increments_[n] = -0.5 * nu.dot(s_inv * nu) - 0.5 * std::log(s.determinant());
+    }
+    ++counters_.odometry_updates;
+    finishUpdate(params_.max_log_weight_drop);
+    return true;
+}
+
 int FastSlam::bestParticle() const {
     int best = 0;
     for (int n = 1; n < params_.particles; ++n)
@@ -1557,6 +1636,7 @@ size_t FastSlam::exportConverged(std::span<ExportedLandmark> out) const {
 void FastSlam::setParticle(int n, const Pose& pose, double log_weight) {
     clearTwins();
     particles_[cur_][n].pose = pose;
+    particles_[cur_][n].frame_pose = pose;
     particles_[cur_][n].pending.setZero();
     particles_[cur_][n].frame.setZero();
     particles_[cur_][n].frame_cov.setZero();

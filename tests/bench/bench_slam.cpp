@@ -33,6 +33,10 @@
 // landmark the features that count as right (FastSlam::setDiagnosticOracleAssociation), chosen
 // among them by descriptor as usual: the filter with correct associations (an upper bound for
 // association work, never a result of record; src/slam/README.md, branch oracle12).
+// --diag-vo [--diag-vo-true-points] [--diag-vo-csv FILE] [--vo-max-range-m R] [--vo-min-range-m R] [--vo-tilt-sigma-deg T]:
+// slam::VisualOdometry on each frame pair of the features the filter gets, its increments and
+// the commanded ones against the truth (vo_*, cmd_*; src/slam/README.md, branch vo14). --scenario
+// NAME other than rolling-hills: that scenario's world, a zigzag from base camp to its goal.
 // --diag-compass-sigma-deg S [--diag-compass-hz R (1)]: the true yaw plus Gaussian noise of
 // S deg fed to FastSlam::observeHeading at R Hz, right after a frame (an oracle compass: what a heading reference of
 // that quality is worth; never a result of record; src/slam/README.md, branch compass13).
@@ -68,7 +72,9 @@
 #include "snomote/features/level_corners.h"
 #include "snomote/msg/gps_fix.h"
 #include "snomote/sim/world.h"
+#include "snomote/sim/scenario.h"
 #include "snomote/slam/fast_slam.h"
+#include "snomote/slam/visual_odometry.h"
 #include "snomote/vision/enhance.h"
 #include "snomote/vision/horizon.h"
 #include "snomote/vision/skyline_compass.h"
@@ -225,6 +231,33 @@ void scoreRepeat(const std::vector<RepeatCorner>& prev, const sim::CameraIntrins
 
 }  // namespace
 
+// --diag-vo: per frame pair, an increment's error against the truth (bias and spread).
+struct IncrementStats {
+    long n = 0;
+    double sd = 0, sd2 = 0, sy = 0, sy2 = 0, sl = 0, sl2 = 0, true_d = 0, chi2 = 0;
+    void add(double ed, double ey_deg, double el, double td) {
+        ++n;
+        sd += ed;
+        sd2 += ed * ed;
+        sy += ey_deg;
+        sy2 += ey_deg * ey_deg;
+        sl += el;
+        sl2 += el * el;
+        true_d += td;
+    }
+    static double sdev(double s, double s2, long k) {
+        return k > 1 ? std::sqrt(std::max(0.0, (s2 - s * s / static_cast<double>(k)) / static_cast<double>(k - 1))) : 0.0;
+    }
+    void print(JsonLine& line, const std::string& key) const {
+        const double k = std::max(1.0, static_cast<double>(n));
+        line.add(key + "_pairs", static_cast<double>(n))
+            .add(key + "_dist_bias_m", sd / k).add(key + "_dist_sd_m", sdev(sd, sd2, n))
+            .add(key + "_dist_bias_frac", true_d > 0 ? sd / true_d : 0.0)
+            .add(key + "_yaw_bias_deg", sy / k).add(key + "_yaw_sd_deg", sdev(sy, sy2, n))
+            .add(key + "_lat_bias_m", sl / k).add(key + "_lat_sd_m", sdev(sl, sl2, n));
+    }
+};
+
 int benchSlam(const Args& args) {
     std::string scenario = "rolling-hills", gps_model = "thesis";
     int particles = 100, width = 0;  // 0: the daemon's camera (config/sim.toml slam.camera_width_px)
@@ -260,6 +293,13 @@ int benchSlam(const Args& args) {
     // features::FeatureExtractor (OpenCV; the earlier rows of src/slam/README.md used "harris").
     std::string detector_name = "harris-brief";
     std::string diag_path;   // --diag FILE: one CSV row per frame (error time series)
+    // --diag-vo: slam::VisualOdometry on every frame pair of the filter's features, its
+    // increments and the commanded ones against the truth (vo_*, cmd_*); --vo-* its knobs;
+    // --diag-vo-csv FILE: one row per pair.
+    bool diag_vo = false;
+    bool vo_true_points = false;  // --diag-vo-true-points: the renderer's surface points, not the plane
+    double vo_max_range_m = -1.0, vo_min_range_m = -1.0, vo_tilt_sigma_deg = -1.0;  // -1: the config's
+    std::string vo_csv_path;
     // --mask terrain: the renderer's terrain mask (ground truth) limits the corners; --mask
     // horizon: HL's ground mask as the daemon's VisionStage computes it (the [horizon] keys, the
     // raw frame, the flat-ground horizon predicted from the accelerometer's held roll/pitch).
@@ -296,6 +336,12 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--seed" && has) seed = std::atol(args[++i].c_str());
         else if (args[i] == "--detector" && has) detector_name = args[++i];
         else if (args[i] == "--diag" && has) diag_path = args[++i];
+        else if (args[i] == "--diag-vo") diag_vo = true;
+        else if (args[i] == "--diag-vo-true-points") diag_vo = vo_true_points = true;
+        else if (args[i] == "--diag-vo-csv" && has) vo_csv_path = args[++i], diag_vo = true;
+        else if (args[i] == "--vo-max-range-m" && has) vo_max_range_m = std::atof(args[++i].c_str());
+        else if (args[i] == "--vo-min-range-m" && has) vo_min_range_m = std::atof(args[++i].c_str());
+        else if (args[i] == "--vo-tilt-sigma-deg" && has) vo_tilt_sigma_deg = std::atof(args[++i].c_str());
         else if (args[i] == "--mask" && has) mask_name = args[++i];
         else if (args[i] == "--set" && has) ++i;  // applySetOptions below
         else {
@@ -312,16 +358,20 @@ int benchSlam(const Args& args) {
         std::fprintf(stderr, "slam: --mask takes terrain or horizon, not '%s'\n", mask_name.c_str());
         return 2;
     }
-    if (scenario != "rolling-hills") {
-        std::fprintf(stderr, "slam: unknown scenario '%s' (have: rolling-hills)\n", scenario.c_str());
-        return 2;
-    }
     core::Config cfg;
     core::ConfigError cerr;
     const std::string path = std::string(SNOMOTE_SOURCE_DIR) + "/config/sim.toml";
     if (!core::loadConfig(path, cfg, cerr)) {
         std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
         return 1;
+    }
+    // rolling-hills: config/sim.toml's own world and the switchbacks below (the figures of
+    // record). Another scenario (its config/scenarios/NAME.toml world over it): a zigzag
+    // from base camp to its goal, for diagnostics such as --diag-vo.
+    if (scenario != "rolling-hills" &&
+        !sim::loadScenario(std::string(SNOMOTE_SOURCE_DIR) + "/config/scenarios/" + scenario + ".toml", cfg, cerr)) {
+        std::fprintf(stderr, "slam: %s\n", cerr.message.c_str());
+        return 2;
     }
     // --set section.key=value over config/sim.toml, e.g. --set slam.pixel_sigma_px=3
     if (!applySetOptions(args, "slam", cfg)) return 2;
@@ -472,7 +522,39 @@ int benchSlam(const Args& args) {
         filter.reset(p0, (Eigen::Matrix<double, 6, 1>() << 0.2, 0.2, 0.1, 0.01, 0.01, 0.02).finished());
     }
     // Switchbacks up the valley (about 550 m).
-    const Eigen::Vector2d waypoints[] = {{80, 60}, {-40, 120}, {80, 180}, {-40, 240}, {0, 270}};
+    Eigen::Vector2d waypoints[] = {{80, 60}, {-40, 120}, {80, 180}, {-40, 240}, {0, 270}};
+    if (scenario != "rolling-hills") {
+        // Four legs zigzagging 25 m either side of the line from the start to the goal.
+        const Eigen::Vector2d s0 = world->pose().position_enu.head<2>();
+        const Eigen::Vector2d g(cfg.sim.goal_east_m, cfg.sim.goal_north_m);
+        const Eigen::Vector2d along = g - s0, side = Eigen::Vector2d(-along.y(), along.x()).normalized() * 25.0;
+        for (int k = 0; k < 4; ++k) waypoints[k] = s0 + along * (0.2 * (k + 1)) + (k % 2 ? -side : side);
+        waypoints[4] = g;
+    }
+    // --diag-vo: the pairs' increments (commanded, visual, true).
+    // The filter's own visual odometry parameters ([slam] vo_*), the bench's --vo-* over them.
+    slam::VisualOdometryParams vo_params = slam_params.vo;
+    if (vo_max_range_m > 0.0) vo_params.max_range_m = vo_max_range_m;
+    if (vo_min_range_m >= 0.0) vo_params.min_range_m = vo_min_range_m;
+    if (vo_tilt_sigma_deg >= 0.0) vo_params.tilt_sigma_rad = vo_tilt_sigma_deg * kPi / 180.0;
+    vo_params.capacity = static_cast<int>(obs.size());
+    slam::VisualOdometry vo(vo_params, slam_params.camera);
+    std::vector<Eigen::Vector3f> vo_body_point(obs.size());
+    IncrementStats vo_stats, cmd_stats, vo_cmd_on_fix;
+    long vo_pairs = 0, vo_fixes = 0, vo_inliers = 0, vo_matches = 0;
+    double vo_chi2 = 0.0, cmd_d = 0.0, cmd_yaw = 0.0;
+    bool vo_have_prev = false;
+    sim::Pose vo_prev_pose;
+    std::FILE* vo_csv = nullptr;
+    if (!vo_csv_path.empty()) {
+        vo_csv = std::fopen(vo_csv_path.c_str(), "w");
+        if (!vo_csv) {
+            std::fprintf(stderr, "slam: cannot write %s\n", vo_csv_path.c_str());
+            return 1;
+        }
+        std::fprintf(vo_csv, "t_s,valid,pairs,inliers,true_dx,true_dy,true_dyaw_deg,vo_dx,vo_dy,vo_dyaw_deg,sd_dx,sd_dy,sd_dyaw_deg,"
+                             "cmd_d,cmd_dyaw_deg,true_dpitch_deg,true_pitch_deg\n");
+    }
     size_t wp = 0;
     const double dt = 0.1, max_speed = cfg.sim.max_speed_mps, wheelbase = cfg.sim.wheelbase_m;
     cv::Mat gray, enhanced;
@@ -511,6 +593,8 @@ int benchSlam(const Args& args) {
                             : slam::Control{v_cmd, v_cmd * std::tan(steer_deg * kPi / 180.0) / wheelbase};
         auto t0 = std::chrono::steady_clock::now();
         filter.predict(u, dt);
+        cmd_d += u.speed_mps * dt;
+        cmd_yaw += u.yaw_rate_rps * dt;
         const double now_s = steps * dt;
         if ((slam_params.attitude_sigma_rad > 0.0 || horizon) && now_s >= next_accel_s) {
             // The daemon's sense(): ADC volts -> g -> roll/pitch (driving accelerations and
@@ -622,6 +706,54 @@ int benchSlam(const Args& args) {
                     scoreRepeat(repeat_prev, intrinsics, cam2, truth.range_m,
                                 std::span<const slam::Observation>(obs2.data(), n2), max_hamming, same_pose_stats);
                 }
+            }
+            if (diag_vo) {
+                const sim::Pose& fp = world->framePose();
+                if (vo_true_points) {
+                    // The renderer's surface point under each corner, in the true body frame.
+                    const Eigen::Matrix3d rbw = fp.orientation.conjugate().toRotationMatrix();
+                    for (size_t k = 0; k < n; ++k) {
+                        const int col = std::clamp(static_cast<int>(std::lround(obs[k].u_px)), 0, truth.world_enu.cols - 1);
+                        const int row = std::clamp(static_cast<int>(std::lround(obs[k].v_px)), 0, truth.world_enu.rows - 1);
+                        const cv::Vec3f w = truth.world_enu.at<cv::Vec3f>(row, col);
+                        const Eigen::Vector3d pw(w[0], w[1], w[2]);
+                        vo_body_point[k] = (rbw * (pw - fp.position_enu)).cast<float>();
+                    }
+                }
+                const slam::OdometryIncrement& inc =
+                    vo_true_points ? vo.updateWithTruePoints(std::span<const slam::Observation>(obs.data(), n),
+                                                             std::span<const Eigen::Vector3f>(vo_body_point.data(), n),
+                                                             cmd_d, cmd_yaw)
+                                   : vo.update(std::span<const slam::Observation>(obs.data(), n), cmd_d, cmd_yaw);
+                if (vo_have_prev) {
+                    // The truth in the previous frame's body axes (its ground plane).
+                    const Eigen::Vector3d dt3 = vo_prev_pose.orientation.conjugate() * (fp.position_enu - vo_prev_pose.position_enu);
+                    const Eigen::Matrix3d rr = (vo_prev_pose.orientation.conjugate() * fp.orientation).toRotationMatrix();
+                    const double true_dyaw = std::atan2(rr(1, 0), rr(0, 0));
+                    ++vo_pairs;
+                    // The command as an increment: the chord of the commanded arc.
+                    const double cmd_dx = cmd_d * std::cos(0.5 * cmd_yaw), cmd_dy = cmd_d * std::sin(0.5 * cmd_yaw);
+                    cmd_stats.add(cmd_dx - dt3.x(), wrapDeg(cmd_yaw - true_dyaw), cmd_dy - dt3.y(), dt3.x());
+                    if (inc.valid) {
+                        ++vo_fixes;
+                        vo_inliers += inc.inliers;
+                        vo_matches += inc.pairs;
+                        vo_stats.add(inc.dx_m - dt3.x(), wrapDeg(inc.dyaw_rad - true_dyaw), inc.dy_m - dt3.y(), dt3.x());
+                        vo_cmd_on_fix.add(cmd_dx - dt3.x(), wrapDeg(cmd_yaw - true_dyaw), cmd_dy - dt3.y(), dt3.x());
+                        const Eigen::Vector3d e(inc.dx_m - dt3.x(), inc.dy_m - dt3.y(), std::remainder(inc.dyaw_rad - true_dyaw, 2 * kPi));
+                        vo_chi2 += e.dot(inc.cov.ldlt().solve(e));
+                    }
+                    if (vo_csv)
+                        std::fprintf(vo_csv, "%.1f,%d,%d,%d,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.3f,%.3f,%.3f\n", now_s,
+                                     inc.valid ? 1 : 0, inc.pairs, inc.inliers, dt3.x(), dt3.y(), true_dyaw * 180.0 / kPi,
+                                     inc.dx_m, inc.dy_m, inc.dyaw_rad * 180.0 / kPi, std::sqrt(inc.cov(0, 0)),
+                                     std::sqrt(inc.cov(1, 1)), std::sqrt(inc.cov(2, 2)) * 180.0 / kPi, cmd_d,
+                                     cmd_yaw * 180.0 / kPi, wrapDeg(fp.pitch_rad - vo_prev_pose.pitch_rad),
+                                     fp.pitch_rad * 180.0 / kPi);
+                }
+                vo_prev_pose = fp;
+                vo_have_prev = true;
+                cmd_d = cmd_yaw = 0.0;
             }
             t0 = std::chrono::steady_clock::now();
             if (oracle) {
@@ -765,6 +897,7 @@ int benchSlam(const Args& args) {
     }
     std::fprintf(stderr, "\n");
     if (diag) std::fclose(diag);
+    if (vo_csv) std::fclose(vo_csv);
     const slam::Health h = filter.health();
     JsonLine line("slam");
     line.add("scenario", scenario).add("gps_model", gps_model)
@@ -867,6 +1000,9 @@ int benchSlam(const Args& args) {
         .add("pixel_sigma_frame_px", slam_params.pixel_sigma_px)
         .add("frame_speed_scale_sigma", slam_params.frame_speed_scale_sigma)
         .add("frame_speed_scale_sigma_per_sqrt_s", slam_params.frame_speed_scale_sigma_per_sqrt_s)
+        .add("visual_odometry", slam_params.visual_odometry)
+        .add("vo_sigma_scale", slam_params.vo_sigma_scale)
+        .add("odometry_fix_frac", updates ? static_cast<double>(h.odometry_updates) / static_cast<double>(updates) : 0.0)
         .add("seed", static_cast<double>(cfg.slam.seed))
         .add("legs", legs)
         .add("detector", detector_name)
@@ -880,6 +1016,18 @@ int benchSlam(const Args& args) {
             .add("corners_off_terrain_frac",
                  feat_sum ? static_cast<double>(corners_off_terrain) / static_cast<double>(feat_sum) : 0.0);
     if (diag_repeat) repeat_stats.print(line, "diag_repeat");
+    if (diag_vo) {
+        line.add("vo_fix_frac", vo_pairs ? static_cast<double>(vo_fixes) / static_cast<double>(vo_pairs) : 0.0)
+            .add("vo_pairs_per_fix", vo_fixes ? static_cast<double>(vo_matches) / static_cast<double>(vo_fixes) : 0.0)
+            .add("vo_inliers_per_fix", vo_fixes ? static_cast<double>(vo_inliers) / static_cast<double>(vo_fixes) : 0.0)
+            .add("vo_chi2_per_fix", vo_fixes ? vo_chi2 / static_cast<double>(vo_fixes) : 0.0)
+            .add("vo_max_range_m", vo_params.max_range_m).add("vo_min_range_m", vo_params.min_range_m)
+            .add("vo_tilt_sigma_deg", vo_params.tilt_sigma_rad * 180.0 / kPi)
+            .add("vo_true_points", vo_true_points);
+        vo_stats.print(line, "vo");
+        vo_cmd_on_fix.print(line, "cmd_on_fix");
+        cmd_stats.print(line, "cmd");
+    }
     if (diag_repeat_same_pose) same_pose_stats.print(line, diag_repeat_shift_px != 0.0 ? "diag_shift" : "diag_same_pose");
     line.print();
     return 0;

@@ -42,6 +42,8 @@ target_include_directories(edge_front_test PRIVATE ${PROJECT_SOURCE_DIR}/src/vis
 snomote_add_test(camera_model_test SOURCES slam/camera_model_test.cpp DEPS snomote::slam LABELS core)
 snomote_add_test(inverse_depth_test SOURCES slam/inverse_depth_test.cpp DEPS snomote::slam LABELS core)
 snomote_add_test(resample_test SOURCES slam/resample_test.cpp DEPS snomote::slam LABELS core)
+snomote_add_test(visual_odometry_test SOURCES slam/visual_odometry_test.cpp
+                 DEPS snomote::slam snomote_test_support LABELS core)
 
 snomote_add_test(landmark_pool_test SOURCES slam/landmark_pool_test.cpp DEPS snomote::slam LABELS core)
 # Not labelled core: under qemu-aarch64 LandmarkEkfConvergesFromKnownStraightPath created a

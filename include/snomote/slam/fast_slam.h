@@ -25,6 +25,7 @@
 #include "snomote/slam/camera_model.h"
 #include "snomote/slam/landmark_pool.h"
 #include "snomote/slam/types.h"
+#include "snomote/slam/visual_odometry.h"
 
 namespace snomote::core {
 struct Config;
@@ -207,6 +208,17 @@ struct FastSlamParams {
     // clamp (src/slam/README.md, branch slam7), so both shipped configs keep it off.
     double frame_speed_scale_sigma = 0.0, frame_speed_scale_sigma_per_sqrt_s = 0.0;
     double yaw_rate_sigma_rps = 0.035;
+    // Frame-to-frame visual odometry (slam::VisualOdometry; src/slam/README.md, branch vo14):
+    // observe() first runs it on the frame's features with the commanded motion since the
+    // last frame as its gate's prior, and a fix is a measurement of each particle's motion
+    // since its pose at the last frame (observeOdometry), before the landmark update. Its
+    // covariance times vo_sigma_scale^2. Off: untouched (bit-identical).
+    bool visual_odometry = false;
+    double vo_sigma_scale = 1.0;
+    // Only the increment's turn is a measurement (its distance and side step get a variance
+    // that leaves them to the command): the ground-plane distance follows the terrain's shape.
+    bool vo_yaw_only = false;
+    VisualOdometryParams vo;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
     double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
     CameraModel camera;
@@ -274,6 +286,17 @@ public:
     // copies. Returns false when not initialised or the inputs are not finite / sigma_rad is
     // not positive.
     bool observeHeading(double yaw_rad, double sigma_rad);
+    // The body's motion since the last observe() call (or reset), measured in the body axes
+    // of that frame (visual odometry: forward, left, yaw; inc.cov its covariance). A Kalman-
+    // type proposal on each particle's pending pose covariance like observeAttitude's: the
+    // particle's own increment since its pose at the last frame is compared with it, the pose
+    // moves by K nu, the pending covariance becomes the posterior, the particle is weighted by
+    // N(nu; 0, S). Without the proposal it only weights. Deterministic. Returns false (nothing
+    // changed) when not initialised, inc is not valid, or its values or covariance are not
+    // finite / positive definite. observe() calls it itself with visual_odometry on.
+    bool observeOdometry(const OdometryIncrement& inc);
+    // The last frame's visual odometry (visual_odometry on; invalid otherwise).
+    const OdometryIncrement& lastOdometry() const { return vo_last_; }
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);
@@ -345,6 +368,7 @@ public:
 private:
     struct Particle {
         Pose pose;
+        Pose frame_pose;  // the pose at the last frame (observeOdometry's reference)
         // Motion noise since the last measurement (optimal_proposal): the proposal's prior.
         Eigen::Matrix<double, 6, 6> pending = Eigen::Matrix<double, 6, 6>::Zero();
         double speed_scale = 1.0;  // executed / commanded speed (speed_scale_sigma)
@@ -499,6 +523,9 @@ private:
     double last_ess_ = 0.0;
     Control last_control_;  // the last predict's command (observeAttitude's turn compensation)
     double frame_odometry_m_ = 0.0;  // commanded distance since the last frame
+    double frame_yaw_rad_ = 0.0;     // commanded turn since the last frame (visual_odometry)
+    std::unique_ptr<VisualOdometry> vo_;
+    OdometryIncrement vo_last_;
     double frame_interval_s_ = 0.0;  // predict() time since the last frame (or the reset)
     int last_observations_ = 0;
     Health counters_;

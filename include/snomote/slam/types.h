@@ -61,6 +61,7 @@ struct Health {
     uint64_t gps_rejected = 0;        // fixes without a usable position
     uint64_t attitude_updates = 0;    // accelerometer roll/pitch measurements
     uint64_t heading_updates = 0;     // absolute heading measurements (observeHeading)
+    uint64_t odometry_updates = 0;    // visual-odometry increments (observeOdometry)
     uint64_t resamples = 0;
     uint64_t frame_resamples = 0;     // resamples caused by a camera frame
     uint64_t shared_particle_updates = 0;  // particle frame updates that reused a twin's association

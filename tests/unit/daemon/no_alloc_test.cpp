@@ -61,7 +61,8 @@ TEST(NoAllocTest, SteadyStateTicksDoNotAllocate) {
     d.finish();
 }
 
-TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
+// With slam.visual_odometry on (branch vo14) the localizer's frame also runs the visual odometry.
+void checkCameraTicks(bool visual_odometry) {
     core::Config cfg = simConfig();
     ASSERT_EQ(cfg.camera.source, "sim");
     cfg.sim.camera_width_px = cfg.slam.camera_width_px = 320;  // quicker renders, same code
@@ -71,6 +72,7 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     cfg.slam.camera_cy_px = 119.5;
     cfg.sim.camera_cx_px = cfg.sim.camera_cy_px = -1.0;
     cfg.features.enabled = true;  // the corners and the localizer's landmark updates as well
+    cfg.slam.visual_odometry = visual_odometry;
     daemon::SignalFlags flags;
     daemon::Daemon d(cfg, daemon::Options{}, flags);
     ASSERT_EQ(d.start(), daemon::kExitOk);
@@ -108,8 +110,14 @@ TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) {
     EXPECT_GT(health.frames, 20u);
     EXPECT_GT(health.observations, 20);
     EXPECT_GT(health.active_landmarks, 20);
+    if (visual_odometry) EXPECT_GT(health.odometry_updates, 10u);
+    else EXPECT_EQ(health.odometry_updates, 0u);
     d.finish();
 }
+
+TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) { checkCameraTicks(false); }
+
+TEST(NoAllocTest, CameraTicksWithVisualOdometryAllocateOnlyInsideOpenCv) { checkCameraTicks(true); }
 
 // slope.rate_hz = 2 under the 5 Hz camera, corners off: a frame without a slope map due needs
 // neither CLAHE nor the slope stage, so its tick allocates nothing at all; the map's frames

@@ -1427,6 +1427,60 @@ TEST(FastSlam, FramesEstimateTheSpeedRatioAndScaleTheTurn) {
     EXPECT_NEAR(rollPitchYaw(g.particlePose(0).orientation)[2], 0.05 * g.particleSpeedScale(0), 1e-12);
 }
 
+// Visual odometry (branch vo14) on the synthetic straight and turn with 5 % slip: the frames'
+// ground points give the metric step from the camera height, so less of the commanded speed's
+// bias carries into the map.
+TEST(FastSlam, VisualOdometryCorrectsTheSlippingCommand) {
+    FastSlamParams p = smallParams(10);
+    p.position_sigma_m_per_sqrt_s = 0.02;
+    p.speed_sigma_frac = 0.05;
+    const SlipRun plain = driveWithSlip(p);
+    p.visual_odometry = true;
+    p.vo.pixel_sigma_px = 1.0;
+    p.vo.tilt_sigma_rad = 0.002;  // the synthetic ground is the plane
+    const SlipRun vo = driveWithSlip(p);
+    std::printf("visual odometry: error %.3f m / %.2f deg (plain %.3f m / %.2f deg)\n", vo.final_error_m,
+                vo.final_yaw_deg, plain.final_error_m, plain.final_yaw_deg);
+    // Measured: 1.12 m / -1.0 deg against 1.63 m / -1.3 deg (the map's landmarks, anchored on
+    // the slipping poses before the first fix of the scale, keep part of the slip).
+    EXPECT_LT(vo.final_error_m, 0.8 * plain.final_error_m);
+    EXPECT_LT(std::abs(vo.final_yaw_deg), std::abs(plain.final_yaw_deg) + 0.2);
+}
+
+// observeOdometry alone on a straight without landmarks: the command says 0.5 m a frame, the
+// measurement 0.45 m with 1 cm; the particles follow the measurement. Bad input is refused.
+TEST(FastSlam, OdometryIncrementReplacesTheCommandedStep) {
+    FastSlamParams p = proposalParams(4, true);
+    p.resample_ess_frac = 0.0;
+    FastSlam f(p);
+    OdometryIncrement inc;
+    inc.valid = true;
+    inc.dx_m = 0.45;
+    inc.cov = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+    EXPECT_FALSE(f.observeOdometry(inc));  // not initialised
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    for (int k = 0; k < 20; ++k) {
+        ASSERT_TRUE(f.predict(Control{1.0, 0.0}, 0.5));
+        ASSERT_TRUE(f.observeOdometry(inc));
+        ASSERT_TRUE(f.observe({}));
+    }
+    for (int n = 0; n < 4; ++n) {
+        EXPECT_NEAR(f.particlePose(n).position_m.x(), 9.0, 0.1) << n;
+        EXPECT_NEAR(f.particlePose(n).position_m.y(), 0.0, 0.1) << n;
+    }
+    EXPECT_EQ(f.health().odometry_updates, 20u);
+    OdometryIncrement bad = inc;
+    bad.valid = false;
+    EXPECT_FALSE(f.observeOdometry(bad));
+    bad = inc;
+    bad.dyaw_rad = std::nan("");
+    EXPECT_FALSE(f.observeOdometry(bad));
+    bad = inc;
+    bad.cov(2, 2) = -1e-6;  // not a covariance
+    EXPECT_FALSE(f.observeOdometry(bad));
+    EXPECT_EQ(f.health().odometry_updates, 20u);
+}
+
 // The vertical offset's rate walk on its own: -1 follows the horizontal one exactly; a smaller
 // one grows the vertical variance slower and leaves the horizontal alone.
 TEST(FastSlam, VerticalOffsetRateHasItsOwnRandomWalk) {
