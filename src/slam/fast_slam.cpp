@@ -173,6 +173,12 @@ Pose posePlus(const Pose& start, const Eigen::Matrix<double, 6, 1>& delta) {
     return at;
 }
 
+// The row of the ZYX yaw's rate in the body's angular rates: d yaw = e dtheta_body.
+Eigen::RowVector3d yawRateRow(const Eigen::Vector3d& rpy) {
+    const double cp = std::max(std::cos(std::clamp(rpy[1], -1.5, 1.5)), 1e-3);
+    return Eigen::RowVector3d(0.0, std::sin(rpy[0]) / cp, std::cos(rpy[0]) / cp);
+}
+
 }  // namespace
 
 Eigen::Vector3d rollPitchYaw(const Eigen::Quaterniond& q) {
@@ -1348,8 +1354,7 @@ bool FastSlam::observeGpsEnu(const Eigen::Vector3d& z, const Eigen::Vector3d& si
             const Vec6 pxi = post_ldlt.transpositionsP().transpose() * lxi;
             d += pxi;
             if (d.allFinite()) {
-                p.pose.position_m += d.head<3>();
-                p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+                p.pose = posePlus(p.pose, d);
             }
             p.pending.setZero();
             double log_det = 0.0;
@@ -1425,8 +1430,7 @@ bool FastSlam::observeAttitude(double roll, double pitch, double sigma) {
         k.bottomRows<3>() -= up * (up.transpose() * k.bottomRows<3>());
         const Vec6 d = k * nu;
         if (d.allFinite()) {
-            p.pose.position_m += d.head<3>();
-            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            p.pose = posePlus(p.pose, d);
             const Mat6 khp = k * pht.transpose();
             Mat6 post = pc - khp - khp.transpose() + k * s * k.transpose();
             p.pending = 0.5 * (post + post.transpose());
@@ -1445,10 +1449,7 @@ bool FastSlam::observeHeading(double yaw, double sigma) {
     for (int n = 0; n < params_.particles; ++n) {
         Particle& p = particles_[cur_][n];
         const Eigen::Vector3d rpy = rollPitchYaw(p.pose.orientation);
-        // The ZYX yaw rate from body angular rates: d yaw = e dtheta_body.
-        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]);
-        const double cp = std::max(std::cos(std::clamp(rpy[1], -1.5, 1.5)), 1e-3);
-        const Eigen::RowVector3d e(0.0, sr / cp, cr / cp);
+        const Eigen::RowVector3d e = yawRateRow(rpy);
         const Mat6& pc = p.pending;
         const double pose_var = params_.optimal_proposal ? (e * pc.bottomRightCorner<3, 3>() * e.transpose())(0, 0) : 0.0;
         if (in_frame) {
@@ -1479,8 +1480,7 @@ bool FastSlam::observeHeading(double yaw, double sigma) {
         const Vec6 k = pht / s;
         const Vec6 d = k * nu;
         if (d.allFinite()) {
-            p.pose.position_m += d.head<3>();
-            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            p.pose = posePlus(p.pose, d);
             const Mat6 post = pc - k * pht.transpose();
             p.pending = 0.5 * (post + post.transpose());
         }
@@ -1506,11 +1506,9 @@ bool FastSlam::observeOdometry(const OdometryIncrement& inc) {
                                  std::remainder(inc.dyaw_rad - rpy[2], 2.0 * std::numbers::pi));
         // H: the position rows in the last frame's body axes (dp world), the relative yaw's
         // ZYX rate from the current body's angular error.
-        const double sr = std::sin(rpy[0]), cr = std::cos(rpy[0]);
-        const double cp = std::max(std::cos(std::clamp(rpy[1], -1.5, 1.5)), 1e-3);
         Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
         h.block<2, 3>(0, 0) = r1t.topRows<2>();
-        h.block<1, 3>(2, 3) << 0.0, sr / cp, cr / cp;
+        h.block<1, 3>(2, 3) = yawRateRow(rpy);
         if (!params_.optimal_proposal) {
             increments_[n] = -0.5 * nu.dot(r_cov.ldlt().solve(nu));
             continue;
@@ -1522,8 +1520,7 @@ bool FastSlam::observeOdometry(const OdometryIncrement& inc) {
         const Eigen::Matrix<double, 6, 3> k = pht * s_inv;
         const Vec6 d = k * nu;
         if (d.allFinite()) {
-            p.pose.position_m += d.head<3>();
-            p.pose.orientation = (p.pose.orientation * smallRotation(d.tail<3>())).normalized();
+            p.pose = posePlus(p.pose, d);
             const Mat6 post = pc - k * pht.transpose();
             p.pending = 0.5 * (post + post.transpose());
         }
