@@ -382,7 +382,6 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
     frame_yaw_rad_ = 0.0;
     frame_interval_s_ = 0.0;
     if (vo_) vo_->reset();
-    vo_last_ = OdometryIncrement{};
     clearTwins();
     initialised_ = true;
 }
@@ -561,10 +560,11 @@ bool FastSlam::observe(std::span<const Observation> features) {
     if (vo_) {
         // Visual odometry on the frame's features, the commanded motion as the gate's prior;
         // a fix moves and weights every particle's pending pose before the landmarks do.
-        vo_last_ = vo_->update(std::span<const Observation>(obs_.data(), static_cast<size_t>(count)),
-                               frame_odometry_m_, frame_yaw_rad_);
-        if (vo_last_.valid) {
-            OdometryIncrement scaled = vo_last_;
+        const OdometryIncrement& inc =
+            vo_->update(std::span<const Observation>(obs_.data(), static_cast<size_t>(count)),
+                        frame_odometry_m_, frame_yaw_rad_);
+        if (inc.valid) {
+            OdometryIncrement scaled = inc;
             scaled.cov *= params_.vo_sigma_scale * params_.vo_sigma_scale;
             if (params_.vo_yaw_only) {
                 const double yaw_var = scaled.cov(2, 2);

@@ -295,8 +295,6 @@ public:
     // changed) when not initialised, inc is not valid, or its values or covariance are not
     // finite / positive definite. observe() calls it itself with visual_odometry on.
     bool observeOdometry(const OdometryIncrement& inc);
-    // The last frame's visual odometry (visual_odometry on; invalid otherwise).
-    const OdometryIncrement& lastOdometry() const { return vo_last_; }
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);
@@ -525,7 +523,6 @@ private:
     double frame_odometry_m_ = 0.0;  // commanded distance since the last frame
     double frame_yaw_rad_ = 0.0;     // commanded turn since the last frame (visual_odometry)
     std::unique_ptr<VisualOdometry> vo_;
-    OdometryIncrement vo_last_;
     double frame_interval_s_ = 0.0;  // predict() time since the last frame (or the reset)
     int last_observations_ = 0;
     Health counters_;
