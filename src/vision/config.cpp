@@ -54,6 +54,9 @@ HorizonParams horizonParamsFromConfig(const core::Config& cfg) {
     p.climb.brighter_step_levels = h.mountain_brighter_step_levels;
     p.climb.median_halfwidth_px = static_cast<int>(h.mountain_median_halfwidth_px);
     p.climb.sit_frac = h.mountain_sit_frac;
+    p.climb.far_px = h.mountain_far_climb_px;
+    p.climb.far_step_levels = h.mountain_far_step_levels;
+    p.climb.far_top_frac = h.mountain_far_top_frac;
     p.climb.min_run_px = static_cast<int>(h.mountain_min_run_px);
     p.climb_max_above_predicted_frac = h.mountain_max_above_predicted_frac;
     p.min_confidence = h.min_confidence;

@@ -560,7 +560,9 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
         // band's top (the bands skip gap_px rows either side): its middle is the top.
         double best = -1.0;
         int best_hi = -1, best_lo = -1;
-        for (int y = r - 2 * p.gap_px - 1; y >= std::max(0, r - p.max_px); --y) {
+        const int top = std::max(0, r - std::max(p.max_px, p.far_px));
+        for (int y = r - 2 * p.gap_px - 1; y >= top; --y) {
+            const bool far = y < r - p.max_px;  // above the near search: a strong step only
             const Bands sky_b = bandsAt(y, p.gap_px, p.band_px, h);
             if (sky_b.a1 - sky_b.a0 < p.band_px) break;  // no full sky band above
             // The band between: rows [y + gap, r - gap] (the horizon's own edge blur left out).
@@ -570,6 +572,7 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
             const double band = mean(g, m0, m1, x);
             const double sky = mean(g, sky_b.a0, sky_b.a1, x);
             double step = sky - band;
+            if (far && std::abs(step) < p.far_step_levels) continue;
             if (step >= p.step_levels && terrain - band >= p.step_levels) {
                 // A dark (fogged, rocky) mountain between the sky and the snow.
             } else if (p.brighter && -step >= bright_step) {
@@ -583,6 +586,11 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
                 // sky-coloured rows (or less of the step) next to the line.
                 const double low = mean(g, std::max(m0, m1 - p.band_px), m1, x);
                 if ((sky - low) * (sky > band ? 1.0 : -1.0) < p.sit_frac * step) continue;
+            }
+            if (far && p.far_top_frac > 0.0) {
+                // A far top is the top of a uniform band, not a point on a gradient.
+                const double high = mean(g, m0, std::min(m1, m0 + p.band_px), x);
+                if ((sky - high) * (sky > band ? 1.0 : -1.0) < p.far_top_frac * step) continue;
             }
             if (check_edges && static_cast<double>(columnSum(e, m0, m1, x)) >
                                    p.max_edge_density * (m1 - m0))

@@ -273,6 +273,17 @@ struct ClimbParams {
     // row (a nearer hill or a cloud edge hides the ring there) does not climb; 0 = off. Needs
     // the predicted line (climbToBandTop's `predicted`).
     double max_above_predicted_px = 0.0;
+    // The far climb (branch climb15): rows above max_px, up to far_px above the horizon, are
+    // tried too, but a top there needs a step of far_step_levels (dark or brighter band): a
+    // distant peak rises up to ~60 working rows above the line with a step of 10-70 levels,
+    // while a long search at the near steps climbs the faint sky gradients (whiteout) of a few
+    // levels. far_px <= max_px = off.
+    int far_px = 0;
+    double far_step_levels = 0.0;
+    // A far top must be a top: the band's highest band_px rows must differ from the sky by at
+    // least far_top_frac x the band's step (a peak's band is uniform up to its top, a sky
+    // gradient's upper rows are sky-coloured: the real frames' far losses); 0 = off.
+    double far_top_frac = 0.0;
     int gap_px = 2;   // rows skipped next to a boundary (band_gap_px)
     int band_px = 6;  // height of the sky and terrain bands (band_height_px)
 };

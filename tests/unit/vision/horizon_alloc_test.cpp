@@ -45,6 +45,9 @@ TEST_F(AllocTest, HorizonDetectorAllocatesNothingPerFrame) {
         params.climb_max_above_predicted_frac = mode == 4 ? 0.08 : 0.0;
         params.climb.sit_frac = mode == 4 ? 0.5 : 0.0;
         params.climb.min_run_px = mode == 4 ? 16 : 0;
+        params.climb.far_px = mode == 4 ? 60 : 0;
+        params.climb.far_step_levels = 10.0;
+        params.climb.far_top_frac = 0.8;
         params.prior_weight = mode == 5 ? 0.5 : 0.0;  // the temporal prior, frame to frame
         HorizonDetector det(params, size);
         const HorizonLine pred{0.5 * size.height, 0.0};

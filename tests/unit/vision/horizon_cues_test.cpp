@@ -364,6 +364,15 @@ TEST_F(WeightsTest, RiseIsHowMuchBrighterTheColumnAboveIsThanBandA) {
     EXPECT_FLOAT_EQ(crest.rise, 0.0F);
 }
 
+// A line at row 79.5 climbed to `top` in columns 100..219 exactly.
+void expectClimbedColumns100To219(const std::vector<float>& rows, float top) {
+    EXPECT_FLOAT_EQ(rows[99], 79.5F);
+    EXPECT_FLOAT_EQ(rows[100], top);
+    EXPECT_FLOAT_EQ(rows[160], top);
+    EXPECT_FLOAT_EQ(rows[219], top);
+    EXPECT_FLOAT_EQ(rows[220], 79.5F);
+}
+
 TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
     // Sky 200 in rows 0..59, terrain 220 from row 80; in columns 100..219 a distant mountain
     // 150 in rows 60..79, elsewhere sky down to row 79. HL found the terrain's edge, row 79.5.
@@ -384,11 +393,7 @@ TEST_F(WeightsTest, ClimbGoesToTheTopOfADarkSmoothBandAboveTheHorizon) {
     // band between is sky (no step). The median over 17 columns keeps exactly columns 100..219
     // (at x = 100 nine of the 17 climb, at x = 99 eight).
     EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
-    EXPECT_FLOAT_EQ(rows[99], 79.5F);
-    EXPECT_FLOAT_EQ(rows[100], 59.5F);
-    EXPECT_FLOAT_EQ(rows[160], 59.5F);
-    EXPECT_FLOAT_EQ(rows[219], 59.5F);
-    EXPECT_FLOAT_EQ(rows[220], 79.5F);
+    expectClimbedColumns100To219(rows, 59.5F);
     // max_px 0 is off.
     c.max_px = 0;
     std::fill(rows.begin(), rows.end(), 79.5F);
@@ -524,6 +529,82 @@ TEST_F(WeightsTest, ClimbTellsAMountainStandingOnTheHorizonFromALitCloudAboveIt)
     c.min_run_px = 120;
     std::fill(rows.begin(), rows.end(), 79.5F);
     EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 240);
+}
+
+TEST_F(WeightsTest, TheFarClimbReachesAPeakAboveTheNearSearchButNotTheSkyUnderALitCloud) {
+    // Branch climb15. A snow-covered peak 250 in rows 30..79 of columns 100..219 (50 rows above
+    // HL's line, 79.5), over a sky of 200, as white as the snow (250) in front.
+    cv::Mat peak(size_, CV_8UC1, cv::Scalar(200));
+    peak.rowRange(80, 240).setTo(250);
+    peak(cv::Rect(100, 30, 120, 50)).setTo(250);
+    CueParams p = params_;
+    p.gray_prefix = true;
+    ASSERT_TRUE(scorer_.setFrame(peak, seed_, p));
+    ClimbParams c{.max_px = 30, .step_levels = 3.0, .max_edge_density = 0.05, .brighter = true,
+                  .brighter_step_levels = 14.0, .median_halfwidth_px = 8, .gap_px = 2, .band_px = 6};
+    std::vector<float> rows(320, 79.5F), scratch;
+    scratch.reserve(2 * 320 + 17);
+    // The near search (rows 49..74) sees peak above and below every row: no step, no climb.
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    // The far climb to 60 rows (rows 19..74): the sky band (rows y-7..y-2) is sky and the band
+    // between (rows y+2..77) peak for y = 28..31, step 50 >= far_step_levels 10 and >= 14: the
+    // plateau's middle, 29.5, is the top; the other columns have no step.
+    c.far_px = 60;
+    c.far_step_levels = 10.0;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    expectClimbedColumns100To219(rows, 29.5F);
+    // A far step above the peak's 50: no row up there qualifies.
+    c.far_step_levels = 60.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    // far_px not above max_px is off.
+    c.far_step_levels = 10.0;
+    c.far_px = 30;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    // The sky under a lit cloud's base (whiteout's losses at a 60-row search): the cloud 206 in
+    // rows 0..29, the sky 200 below it down to the line over brighter snow (220), columns
+    // 100..219. For y = 28..31 the "band" (sky, 200) is darker than the "sky" (cloud, 206) by 6
+    // and than the snow by 20, which passes the dark band's near step 3: with far_step_levels 0
+    // it is climbed to 29.5, at 10 (6 < 10) not.
+    cv::Mat lit(size_, CV_8UC1, cv::Scalar(200));
+    lit.rowRange(80, 240).setTo(220);
+    lit(cv::Rect(100, 0, 120, 30)).setTo(206);
+    ASSERT_TRUE(scorer_.setFrame(lit, seed_, p));
+    c.far_px = 60;
+    c.far_step_levels = 0.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 29.5F);
+    c.far_step_levels = 10.0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    EXPECT_FLOAT_EQ(rows[160], 79.5F);
+    // The peak's band is uniform up to its top: its highest 6 rows (30..35) differ from the sky
+    // by the whole step, so far_top_frac 0.8 keeps it.
+    c.far_top_frac = 0.8;
+    ASSERT_TRUE(scorer_.setFrame(peak, seed_, p));
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_FLOAT_EQ(rows[160], 29.5F);
+    // A sky brightening toward the line (the real frames' far losses): 150 + y / 2 in rows
+    // 0..79 of columns 100..219 over snow 250. The step from the sky band to the band between
+    // grows as the top rises, about (79 - y) / 4 + 2.25 levels: under the brighter band's 14 in
+    // the near search (9.75 at y = 49), 17.25 at the far search's top, y = 19, where it
+    // qualifies. The band's highest rows differ from the sky by about 4.5 levels only (a
+    // gradient has no top): far_top_frac 0.8 refuses it, 0 climbs it.
+    cv::Mat grad(size_, CV_8UC1, cv::Scalar(200));
+    grad.rowRange(80, 240).setTo(250);
+    for (int y = 0; y < 80; ++y) grad(cv::Rect(100, y, 120, 1)).setTo(150 + y / 2);
+    ASSERT_TRUE(scorer_.setFrame(grad, seed_, p));
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
+    EXPECT_FLOAT_EQ(rows[160], 79.5F);
+    c.far_top_frac = 0.0;
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 120);
+    EXPECT_NEAR(rows[160], 19.0F, 1.0F);
+    c.far_px = 0;
+    std::fill(rows.begin(), rows.end(), 79.5F);
+    EXPECT_EQ(climbToBandTop(rows, scorer_, c, scratch), 0);
 }
 
 TEST_F(WeightsTest, ScoreIsTheProduct) {
