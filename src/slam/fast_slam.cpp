@@ -245,6 +245,7 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.vo.capacity = p.max_observations;
     p.vo.max_range_m = s.vo_max_range_m;
     p.vo.tilt_sigma_rad = s.vo_tilt_sigma_deg * kDegToRad;
+    p.vo.ground_dof = static_cast<int>(s.vo_ground_dof);
     p.vo.max_descriptor_distance = p.max_descriptor_distance;
     p.vo.seed = p.seed * 0x9E3779B97F4A7C15ull + 1;
     p.position_sigma_m_per_sqrt_s = s.position_sigma_m_per_sqrt_s;

@@ -58,6 +58,8 @@ bool groundPoint(const CameraModel& camera, const VisualOdometryParams& p, doubl
     const double sig_r2 = drho_dalpha * drho_dalpha * sig_alpha2;
     out.rel_sigma = drho_dalpha * p.tilt_sigma_rad / rho;
     out.origin = camera.t_body_m.head<2>();
+    out.height = h;
+    out.ray = d.normalized();
     const double sig_l = std::sqrt(rho * rho + h * h) * p.pixel_sigma_px / camera.fx_px;
     out.p = camera.t_body_m.head<2>() + horiz;
     out.cov = sig_r2 * e * e.transpose() + sig_l * sig_l * n * n.transpose();
@@ -88,7 +90,7 @@ struct ArcModel {
     }
 };
 
-ArcResidual arcResidual(const GroundPoint& a, const GroundPoint& b, const ArcModel& m) {
+ArcResidual arcResidual(const GroundPoint& a, const GroundPoint& b, const ArcModel& m, double rel_scale = 1.0) {
     // A common relative range error k of the pair (the terrain under it is not the plane)
     // moves both positions about the camera centre c: the residual then is (k - 1) v with
     // v = d u - (I - R) c, the camera's own displacement.
@@ -97,7 +99,7 @@ ArcResidual arcResidual(const GroundPoint& a, const GroundPoint& b, const ArcMod
     out.j.col(0) = -m.u;
     out.j.col(1) = -m.dr * b.p - m.d * m.du;
     const Eigen::Vector2d v = m.d * m.u - (a.origin - m.r * b.origin);
-    const double rel = std::max(a.rel_sigma, b.rel_sigma);
+    const double rel = rel_scale * std::max(a.rel_sigma, b.rel_sigma);
     out.w = (a.cov + m.r * b.cov * m.r.transpose() + (rel * rel) * v * v.transpose()).inverse();
     return out;
 }
@@ -119,6 +121,147 @@ bool arcFromPair(const GroundPoint& a, const GroundPoint& b, double yaw0, double
     const Eigen::Vector2d v = a.p - rotation2d(yaw) * b.p;
     d = std::cos(0.5 * yaw) * v.x() + std::sin(0.5 * yaw) * v.y();
     return std::isfinite(d) && std::isfinite(yaw) && std::abs(yaw) < 0.6;
+}
+
+// The ground model's unknowns: x = (d, yaw, body pitch change, body roll change, terrain
+// pitch tilt, terrain roll tilt, terrain curvature along x). Body 2 in body 1:
+// R = Rz(yaw) Ry(pitch) Rx(roll), at the chord of the arc in yaw and pitch; the terrain is the plane n . X = 0, n = (-a, -b, 1)
+// (z = a x + b y, through the previous body's origin), bent by c x^2 (kGroundCurve).
+constexpr int kGroundUnknowns = 7;
+using VectorG = Eigen::Matrix<double, kGroundUnknowns, 1>;
+using MatrixG = Eigen::Matrix<double, kGroundUnknowns, kGroundUnknowns>;
+
+struct GroundModel {
+    Eigen::Matrix3d r;
+    Eigen::Vector3d t, n;
+    double c = 0.0;
+    // tie: the curvature is the one the body's pitch change implies (kCurveFromPitch).
+    GroundModel(const VectorG& x, bool tie) {
+        const double cy = std::cos(x(1)), sy = std::sin(x(1)), cp = std::cos(x(2)), sp = std::sin(x(2));
+        const double cr = std::cos(x(3)), sr = std::sin(x(3));
+        r << cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+             sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+             -sp, cp * sr, cp * cr;
+        const double ch = std::cos(0.5 * x(2));
+        t << x(0) * std::cos(0.5 * x(1)) * ch, x(0) * std::sin(0.5 * x(1)) * ch, -x(0) * std::sin(0.5 * x(2));
+        n << -x(4), -x(5), 1.0;
+        // Over a crest the nose goes down (pitch change > 0 about y) and the ground falls away:
+        // a surface of constant curvature whose tangent turns by the pitch change over d.
+        c = tie ? -x(2) / (2.0 * std::max(x(0), 0.05)) : x(6);
+    }
+};
+
+// The ray (c, u) on the surface n . X = curve x^2 (a plane when curve = 0); false when it
+// does not descend to it in front.
+bool onPlane(const Eigen::Vector3d& c, const Eigen::Vector3d& u, const Eigen::Vector3d& n, double curve,
+             Eigen::Vector2d& out) {
+    const double nu = n.dot(u);
+    if (!(nu < -1e-6)) return false;
+    double s = -n.dot(c) / nu;
+    if (!(s > 0.0)) return false;
+    for (int it = 0; it < 3 && curve != 0.0; ++it) {  // Newton along the ray from the plane's point
+        const double x = c.x() + s * u.x();
+        const double f = n.dot(c + s * u) - curve * x * x, df = nu - 2.0 * curve * x * u.x();
+        if (!(df < -1e-6)) return false;
+        s -= f / df;
+    }
+    if (!(s > 0.0) || !std::isfinite(s)) return false;
+    out = (c + s * u).head<2>();
+    return true;
+}
+
+// Previous frame's point minus the current one's, both on the model's terrain plane, in the
+// previous body's (x, y): the arc residual's counterpart.
+bool groundResidual(const GroundPoint& a, const GroundPoint& b, const GroundModel& m, Eigen::Vector2d& r) {
+    Eigen::Vector2d xa, xb;
+    const Eigen::Vector3d ca(a.origin.x(), a.origin.y(), a.height), cb(b.origin.x(), b.origin.y(), b.height);
+    if (!onPlane(ca, a.ray, m.n, m.c, xa) || !onPlane(m.r * cb + m.t, m.r * b.ray, m.n, m.c, xb)) return false;
+    // Brought back to the z = 0 plane's ranges, for which the covariances were made: in the
+    // surface's own metres the solve favours a surface that shrinks the scene (every residual
+    // shrinks with it; measured: -28 % distance). A range error grows as the range squared
+    // along the ray and as the range across it: divided by k^2 and k, k = the surface's range
+    // over the plane's.
+    const Eigen::Vector2d ray = a.p - a.origin;
+    const double rho0 = ray.norm(), rho = (xa - ca.head<2>()).norm();
+    if (!(rho > 1e-6) || !(rho0 > 1e-6)) return false;
+    const double k = rho / rho0;
+    const Eigen::Vector2d e = ray / rho0, n(-e.y(), e.x()), d = xa - xb;
+    r = (e.dot(d) / (k * k)) * e + (n.dot(d) / k) * n;
+    return true;
+}
+
+// Gauss-Newton on the ground model's unknowns (those ground_dof frees; d and yaw always), from
+// (d, yaw) and zero for the rest, inliers re-selected at each step. Forward-difference
+// Jacobian: one model per free unknown and step, shared by all pairs. Returns the inliers used (0: failed).
+int solveGround(std::span<const GroundPoint> a, std::span<const GroundPoint> b, const VisualOdometryParams& p,
+                VectorG& x, MatrixG& h_out, double& chi2_out, std::span<uint8_t> inlier) {
+    const int n = static_cast<int>(std::min(a.size(), b.size()));
+    const double gate2 = p.inlier_sigma * p.inlier_sigma;
+    const bool free[kGroundUnknowns] = {true, true, (p.ground_dof & kBodyPitch) != 0, (p.ground_dof & kBodyRoll) != 0,
+                                        (p.ground_dof & kGroundPitch) != 0, (p.ground_dof & kGroundRoll) != 0,
+                                        (p.ground_dof & kGroundCurve) != 0 && (p.ground_dof & kCurveFromPitch) == 0};
+    VectorG prior_w = VectorG::Zero();
+    const double tw = 1.0 / std::max(1e-6, p.body_turn_sigma_rad * p.body_turn_sigma_rad);
+    const double gw = 1.0 / std::max(1e-6, p.ground_tilt_sigma_rad * p.ground_tilt_sigma_rad);
+    const double cw = 1.0 / std::max(1e-9, p.ground_curve_sigma_per_m * p.ground_curve_sigma_per_m);
+    prior_w << 0.0, 0.0, tw, tw, gw, gw, cw;
+    constexpr double kStep = 1e-6;
+    int used = 0;
+    for (int iter = 0; iter <= p.ground_iterations; ++iter) {
+        MatrixG h = MatrixG::Zero();
+        VectorG g = VectorG::Zero();
+        for (int j = 2; j < kGroundUnknowns; ++j) {
+            h(j, j) = free[j] ? prior_w(j) : 1.0;
+            g(j) = free[j] ? prior_w(j) * x(j) : 0.0;
+        }
+        const bool tie = (p.ground_dof & kCurveFromPitch) != 0;
+        const GroundModel m0(x, tie);
+        // The perturbed models; fixed unknowns get none.
+        GroundModel mj[kGroundUnknowns] = {m0, m0, m0, m0, m0, m0, m0};
+        for (int j = 0; j < kGroundUnknowns; ++j)
+            if (free[j]) {
+                VectorG xp = x;
+                xp(j) += kStep;
+                mj[j] = GroundModel(xp, tie);
+            }
+        const ArcModel arc(x(0), x(1));
+        used = 0;
+        double chi2 = 0.0;
+        for (int k = 0; k < n; ++k) {
+            const GroundPoint& pa = a[static_cast<size_t>(k)];
+            const GroundPoint& pb = b[static_cast<size_t>(k)];
+            Eigen::Vector2d r;
+            bool in = groundResidual(pa, pb, m0, r);
+            Eigen::Matrix2d w = Eigen::Matrix2d::Zero();
+            double c2 = 0.0;
+            if (in) {
+                w = arcResidual(pa, pb, arc, p.ground_rel_scale).w;
+                c2 = r.dot(w * r);
+                in = c2 < gate2;
+            }
+            Eigen::Matrix<double, 2, kGroundUnknowns> jac = Eigen::Matrix<double, 2, kGroundUnknowns>::Zero();
+            for (int j = 0; j < kGroundUnknowns && in; ++j) {
+                if (!free[j]) continue;
+                Eigen::Vector2d rp;
+                if (!groundResidual(pa, pb, mj[j], rp)) in = false;
+                else jac.col(j) = (rp - r) / kStep;
+            }
+            if (!inlier.empty() && static_cast<size_t>(k) < inlier.size()) inlier[static_cast<size_t>(k)] = in ? 1 : 0;
+            if (!in) continue;
+            h += jac.transpose() * w * jac;
+            g += jac.transpose() * w * r;
+            chi2 += c2;
+            ++used;
+        }
+        if (used < p.min_inliers) return 0;
+        h_out = h;
+        chi2_out = chi2;
+        if (iter == p.ground_iterations) break;
+        const VectorG step = h.ldlt().solve(g);
+        if (!step.allFinite()) return 0;
+        x -= step;
+    }
+    return used;
 }
 
 }  // namespace
@@ -190,6 +333,29 @@ OdometryIncrement estimateIncrement(std::span<const GroundPoint> a, std::span<co
         x -= h.ldlt().solve(g);
     }
     Eigen::Matrix2d cov = h.inverse();
+    // The ground model: the same pairs re-intersected with a tilted terrain plane, the body's
+    // pitch / roll change free (ground_dof); only when the points carry their rays (a pair
+    // whose rays do not descend to the plane, or are not finite, is no inlier).
+    auto has_ray = [](const GroundPoint& g) { return !g.ray.isZero(); };
+    const bool rays = std::any_of(a.begin(), a.begin() + n, has_ray) || std::any_of(b.begin(), b.begin() + n, has_ray);
+    if (p.ground_dof != 0 && rays && cov.allFinite()) {
+        VectorG xg = VectorG::Zero();
+        xg.head<2>() = x;
+        MatrixG hg;
+        double chi2g = 0.0;
+        const int ug = solveGround(a, b, p, xg, hg, chi2g, inlier);
+        if (ug == 0 || !xg.allFinite()) return out;
+        const MatrixG covg = hg.inverse();
+        x = xg.head<2>();
+        cov = covg.topLeftCorner<2, 2>();
+        used = ug;
+        chi2 = chi2g;
+        out.dpitch_rad = xg(2);
+        out.droll_rad = xg(3);
+        out.ground_pitch = xg(4);
+        out.ground_roll = xg(5);
+        out.ground_curve = xg(6);
+    }
     if (!cov.allFinite() || !x.allFinite() || !plausible(x.x(), x.y())) return out;
     // The pairs' errors are not all the assumed Gaussian (the terrain is not the plane): a
     // chi-square above its count widens the covariance.
@@ -240,6 +406,7 @@ const OdometryIncrement& VisualOdometry::updateWithTruePoints(std::span<const Ob
         if (!body_points.empty()) {
             if (i >= body_points.size() || !body_points[i].allFinite()) continue;
             it.g.p = body_points[i].head<2>().cast<double>();
+            it.g.ray.setZero();  // a point known in 3-D: no ground model
         }
         it.d = o.descriptor;
         it.track = o.track_id;

@@ -299,6 +299,10 @@ int benchSlam(const Args& args) {
     bool diag_vo = false;
     bool vo_true_points = false;  // --diag-vo-true-points: the renderer's surface points, not the plane
     double vo_max_range_m = -1.0, vo_min_range_m = -1.0, vo_tilt_sigma_deg = -1.0;  // -1: the config's
+    // --vo-ground MASK (VisualOdometryParams::ground_dof), --vo-ground-tilt-deg, --vo-body-turn-deg,
+    // --vo-ground-rel: the ground model's knobs (branch voground15); -1: the config's.
+    int vo_ground_dof = -1;
+    double vo_ground_tilt_deg = -1.0, vo_body_turn_deg = -1.0, vo_ground_rel = -1.0;
     std::string vo_csv_path;
     // --mask terrain: the renderer's terrain mask (ground truth) limits the corners; --mask
     // horizon: HL's ground mask as the daemon's VisionStage computes it (the [horizon] keys, the
@@ -342,6 +346,10 @@ int benchSlam(const Args& args) {
         else if (args[i] == "--vo-max-range-m" && has) vo_max_range_m = std::atof(args[++i].c_str());
         else if (args[i] == "--vo-min-range-m" && has) vo_min_range_m = std::atof(args[++i].c_str());
         else if (args[i] == "--vo-tilt-sigma-deg" && has) vo_tilt_sigma_deg = std::atof(args[++i].c_str());
+        else if (args[i] == "--vo-ground" && has) vo_ground_dof = std::atoi(args[++i].c_str());
+        else if (args[i] == "--vo-ground-tilt-deg" && has) vo_ground_tilt_deg = std::atof(args[++i].c_str());
+        else if (args[i] == "--vo-body-turn-deg" && has) vo_body_turn_deg = std::atof(args[++i].c_str());
+        else if (args[i] == "--vo-ground-rel" && has) vo_ground_rel = std::atof(args[++i].c_str());
         else if (args[i] == "--mask" && has) mask_name = args[++i];
         else if (args[i] == "--set" && has) ++i;  // applySetOptions below
         else {
@@ -537,6 +545,10 @@ int benchSlam(const Args& args) {
     if (vo_max_range_m > 0.0) vo_params.max_range_m = vo_max_range_m;
     if (vo_min_range_m >= 0.0) vo_params.min_range_m = vo_min_range_m;
     if (vo_tilt_sigma_deg >= 0.0) vo_params.tilt_sigma_rad = vo_tilt_sigma_deg * kPi / 180.0;
+    if (vo_ground_dof >= 0) vo_params.ground_dof = vo_ground_dof;
+    if (vo_ground_tilt_deg >= 0.0) vo_params.ground_tilt_sigma_rad = vo_ground_tilt_deg * kPi / 180.0;
+    if (vo_body_turn_deg >= 0.0) vo_params.body_turn_sigma_rad = vo_body_turn_deg * kPi / 180.0;
+    if (vo_ground_rel >= 0.0) vo_params.ground_rel_scale = vo_ground_rel;
     vo_params.capacity = static_cast<int>(obs.size());
     slam::VisualOdometry vo(vo_params, slam_params.camera);
     std::vector<Eigen::Vector3f> vo_body_point(obs.size());
@@ -553,7 +565,8 @@ int benchSlam(const Args& args) {
             return 1;
         }
         std::fprintf(vo_csv, "t_s,valid,pairs,inliers,true_dx,true_dy,true_dyaw_deg,vo_dx,vo_dy,vo_dyaw_deg,sd_dx,sd_dy,sd_dyaw_deg,"
-                             "cmd_d,cmd_dyaw_deg,true_dpitch_deg,true_pitch_deg\n");
+                             "cmd_d,cmd_dyaw_deg,true_dpitch_deg,true_pitch_deg,vo_dpitch_deg,vo_droll_deg,vo_ground_pitch_deg,"
+                             "vo_ground_roll_deg,true_droll_deg\n");
     }
     size_t wp = 0;
     const double dt = 0.1, max_speed = cfg.sim.max_speed_mps, wheelbase = cfg.sim.wheelbase_m;
@@ -744,12 +757,14 @@ int benchSlam(const Args& args) {
                         vo_chi2 += e.dot(inc.cov.ldlt().solve(e));
                     }
                     if (vo_csv)
-                        std::fprintf(vo_csv, "%.1f,%d,%d,%d,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.3f,%.3f,%.3f\n", now_s,
+                        std::fprintf(vo_csv, "%.1f,%d,%d,%d,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.4f,%.3f,%.4f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", now_s,
                                      inc.valid ? 1 : 0, inc.pairs, inc.inliers, dt3.x(), dt3.y(), true_dyaw * 180.0 / kPi,
                                      inc.dx_m, inc.dy_m, inc.dyaw_rad * 180.0 / kPi, std::sqrt(inc.cov(0, 0)),
                                      std::sqrt(inc.cov(1, 1)), std::sqrt(inc.cov(2, 2)) * 180.0 / kPi, cmd_d,
                                      cmd_yaw * 180.0 / kPi, wrapDeg(fp.pitch_rad - vo_prev_pose.pitch_rad),
-                                     fp.pitch_rad * 180.0 / kPi);
+                                     fp.pitch_rad * 180.0 / kPi, inc.dpitch_rad * 180.0 / kPi, inc.droll_rad * 180.0 / kPi,
+                                     std::atan(inc.ground_pitch) * 180.0 / kPi, std::atan(inc.ground_roll) * 180.0 / kPi,
+                                     wrapDeg(fp.roll_rad - vo_prev_pose.roll_rad));
                 }
                 vo_prev_pose = fp;
                 vo_have_prev = true;
@@ -1023,6 +1038,10 @@ int benchSlam(const Args& args) {
             .add("vo_chi2_per_fix", vo_fixes ? vo_chi2 / static_cast<double>(vo_fixes) : 0.0)
             .add("vo_max_range_m", vo_params.max_range_m).add("vo_min_range_m", vo_params.min_range_m)
             .add("vo_tilt_sigma_deg", vo_params.tilt_sigma_rad * 180.0 / kPi)
+            .add("vo_ground_dof", vo_params.ground_dof)
+            .add("vo_ground_tilt_deg", vo_params.ground_tilt_sigma_rad * 180.0 / kPi)
+            .add("vo_body_turn_deg", vo_params.body_turn_sigma_rad * 180.0 / kPi)
+            .add("vo_ground_rel", vo_params.ground_rel_scale)
             .add("vo_true_points", vo_true_points);
         vo_stats.print(line, "vo");
         vo_cmd_on_fix.print(line, "cmd_on_fix");

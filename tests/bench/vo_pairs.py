@@ -4,8 +4,9 @@
 # against the command's, on straights and in turns (|true turn| > 1 deg a pair), the lag-1
 # correlation of the errors (independence) and the drift they add up to: the RMS of the summed
 # heading (deg) and along-track (m) errors over consecutive windows of 10 / 30 / 60 s. Pairs without a fix use the command.
-# Usage: python3 tests/bench/vo_pairs.py pairs.csv [more.csv ...]
-import csv, math, sys
+# With the ground model's columns (branch voground15): its pitch change against the true one.
+# Usage: python3 tests/bench/vo_pairs.py [--json] pairs.csv [more.csv ...] (--json: one line per file)
+import csv, json, math, sys
 
 def stats(xs):
     n = len(xs)
@@ -20,6 +21,13 @@ def lag1(xs):
     den = sum((a - m) ** 2 for a in xs) + 1e-12
     return num / den
 
+def corr(xs, ys):
+    mx, sx = stats(xs)
+    my, sy = stats(ys)
+    if sx <= 0 or sy <= 0:
+        return 0.0
+    return sum((a - mx) * (b - my) for a, b in zip(xs, ys)) / ((len(xs) - 1) * sx * sy)
+
 def window_rms(errs, dt, window_s):
     k = max(1, int(round(window_s / dt)))
     sums = [sum(errs[i:i + k]) for i in range(0, len(errs) - k + 1, k)]
@@ -27,7 +35,7 @@ def window_rms(errs, dt, window_s):
         return 0.0
     return math.sqrt(sum(s * s for s in sums) / len(sums))
 
-def main(path):
+def main(path, as_json=False):
     rows = list(csv.DictReader(open(path)))
     if len(rows) < 3:
         print(path, 'too few pairs')
@@ -71,12 +79,27 @@ def main(path):
         out[f'cmd_yaw_drift_{w}s_deg'] = round(window_rms(cy_all, dt, w), 3)
         out[f'vo_dist_drift_{w}s_m'] = round(window_rms(vr_all, dt, w), 3)
         out[f'cmd_dist_drift_{w}s_m'] = round(window_rms(cr_all, dt, w), 3)
+    # The ground model's body pitch change against the truth (branch voground15), and how much
+    # of the distance error the true pitch change explains (correlation over the fixes).
+    if fix and 'vo_dpitch_deg' in fix[0]:
+        tp = [float(r['true_dpitch_deg']) for r in fix]
+        vp = [float(r['vo_dpitch_deg']) for r in fix]
+        de = [float(r['vo_dx']) - float(r['true_dx']) for r in fix]
+        out['true_dpitch_sd_deg'] = round(stats(tp)[1], 4)
+        out['vo_dpitch_err_sd_deg'] = round(stats([a - b for a, b in zip(vp, tp)])[1], 4)
+        out['vo_dpitch_corr'] = round(corr(vp, tp), 3)
+        out['vo_dist_err_corr_true_dpitch'] = round(corr(de, tp), 3)
     out['vo_yaw_lag1'] = round(lag1(vy_all), 3)
     out['vo_dist_lag1'] = round(lag1(vr_all), 3)
+    if as_json:
+        print(json.dumps(out))
+        return
     for k, v in out.items():
         print(f'{k}: {v}')
     print()
 
 if __name__ == '__main__':
+    as_json = '--json' in sys.argv[1:]
     for p in sys.argv[1:]:
-        main(p)
+        if p != '--json':
+            main(p, as_json)

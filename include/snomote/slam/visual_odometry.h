@@ -59,7 +59,29 @@ struct VisualOdometryParams {
     // prior_gate_frac * prior + prior_gate_m, turn within prior_gate_frac * prior + the angle.
     double prior_gate_frac = 0.3, prior_gate_m = 0.05, prior_gate_yaw_rad = 0.035;
     uint64_t seed = 1;              // RANSAC's own generator (the filter's draws are untouched)
+    // The ground model (src/slam/README.md, branch voground15). 0 = every point on its own
+    // frame's body z = 0 plane, the two planes one (vo14). Otherwise the arc's solve is refined
+    // with more unknowns (bit mask): kGroundPitch / kGroundRoll, the terrain under the points a
+    // plane hinged at the previous body's origin and tilted against its z = 0 plane (a tilt
+    // scales the far points' ranges more than the near ones'); kBodyPitch / kBodyRoll, the
+    // body's pitch and roll change between the frames (the arc's chord dips by half the pitch
+    // change; far points see it in their depression angles); kGroundCurve, that terrain bent
+    // along x (z += curve x^2, no slope added at the origin); kCurveFromPitch (with kBodyPitch),
+    // that curvature not free but the one the body's pitch change implies (-dpitch / 2 d: the
+    // rover on ground of constant curvature). Each ray is re-intersected with
+    // that plane in both frames; the new unknowns have zero-mean priors (ground_tilt_sigma_rad,
+    // body_turn_sigma_rad) and the pair covariance's common term is scaled by ground_rel_scale.
+    int ground_dof = 0;
+    double ground_tilt_sigma_rad = 0.03;
+    double body_turn_sigma_rad = 0.01;
+    double ground_curve_sigma_per_m = 0.01;  // kGroundCurve's prior: z += curve x^2
+    double ground_rel_scale = 1.0;
+    int ground_iterations = 4;
 };
+
+// VisualOdometryParams::ground_dof bits.
+inline constexpr int kGroundPitch = 1, kGroundRoll = 2, kBodyPitch = 4, kBodyRoll = 8, kGroundCurve = 16,
+                     kCurveFromPitch = 32;
 
 // A 2-D point on the ground plane in the body frame with its 2x2 covariance.
 struct GroundPoint {
@@ -67,6 +89,10 @@ struct GroundPoint {
     Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();  // independent per frame
     double rel_sigma = 0.0;  // relative range error common to the pair's two frames
     Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // the camera (the ray's origin)
+    double height = 0.0;                               // the camera's height over z = 0
+    // The unit ray through the pixel in the body frame (the ground model re-intersects it with
+    // a tilted plane); zero = a point known in 3-D (no ground model).
+    Eigen::Vector3d ray = Eigen::Vector3d::Zero();
 };
 
 // The body's motion from the previous frame to this one, in the previous frame's body axes:
@@ -77,6 +103,10 @@ struct OdometryIncrement {
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();  // (dx, dy, dyaw)
     int pairs = 0;    // paired ground points offered to RANSAC
     int inliers = 0;  // pairs the estimate explains
+    // The ground model's other unknowns (zero when ground_dof leaves them out): the terrain's
+    // tilt against the previous body's plane (z = ground_pitch x + ground_roll y) and the
+    // body's pitch and roll change between the frames.
+    double ground_pitch = 0.0, ground_roll = 0.0, dpitch_rad = 0.0, droll_rad = 0.0, ground_curve = 0.0;
 };
 
 // Back-projects pixel (u, v) onto the body's z = 0 plane through `camera`; false when the ray
