@@ -37,6 +37,8 @@
 // slam::VisualOdometry on each frame pair of the features the filter gets, its increments and
 // the commanded ones against the truth (vo_*, cmd_*; src/slam/README.md, branch vo14). --scenario
 // NAME other than rolling-hills: that scenario's world, a zigzag from base camp to its goal.
+// [--vo-ground MASK] [--vo-ground-tilt-deg T] [--vo-body-turn-deg T] [--vo-ground-rel K]: the
+// estimator's ground model (VisualOdometryParams::ground_dof and its priors; branch voground15).
 // --diag-compass-sigma-deg S [--diag-compass-hz R (1)]: the true yaw plus Gaussian noise of
 // S deg fed to FastSlam::observeHeading at R Hz, right after a frame (an oracle compass: what a heading reference of
 // that quality is worth; never a result of record; src/slam/README.md, branch compass13).

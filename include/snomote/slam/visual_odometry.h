@@ -27,6 +27,11 @@
 // pairs (yaw sd 10 deg, src/slam/README.md, branch vo14); the arc model removes that freedom,
 // its minimal set is one pair and every hypothesis costs one pass over the pairs.
 //
+// The ground model (ground_dof, branch voground15): the rover's plane is not the ground
+// under the points where the ground bends, and the error follows the body's pitch change
+// between the frames; with kBodyPitch | kCurveFromPitch that change is solved with the motion
+// and the ground ahead bent by the curvature it implies (measured, off: src/slam/README.md).
+//
 // Memory: every buffer is sized by the constructor; update() allocates nothing.
 
 #include <cstdint>
