@@ -242,6 +242,9 @@ FastSlamParams FastSlamParams::fromConfig(const core::Config& cfg) {
     p.visual_odometry = s.visual_odometry;
     p.vo_sigma_scale = s.vo_sigma_scale;
     p.vo_yaw_only = s.vo_yaw_only;
+    p.vo_scale_sigma = s.vo_scale_sigma;
+    p.vo_yaw_bias_sigma_rad_per_m = s.vo_yaw_bias_sigma_deg_per_m * kDegToRad;
+    p.vo_bias_length_m = s.vo_bias_length_m;
     p.vo.capacity = p.max_observations;
     p.vo.max_range_m = s.vo_max_range_m;
     p.vo.tilt_sigma_rad = s.vo_tilt_sigma_deg * kDegToRad;
@@ -374,6 +377,11 @@ void FastSlam::reset(const Pose& pose, const Eigen::Matrix<double, 6, 1>& sigma)
         if (frameSpeedScaleOn()) {
             p.speed_scale = 1.0;
             p.speed_scale_var = params_.frame_speed_scale_sigma * params_.frame_speed_scale_sigma;
+        }
+        p.vo_bias.setZero();
+        if (voBiasOn()) {
+            p.vo_bias[0] = params_.vo_scale_sigma * normal_(rng_);
+            p.vo_bias[1] = params_.vo_yaw_bias_sigma_rad_per_m * normal_(rng_);
         }
         log_w_[n] = 0.0;
     }
@@ -557,6 +565,8 @@ bool FastSlam::observe(std::span<const Observation> features) {
     }
     count = valid;
     last_observations_ = count;
+    // The visual odometry's bias states walk over the distance of this frame interval.
+    if (voBiasOn()) propagateVoBias(std::abs(frame_odometry_m_));
     if (vo_) {
         // Visual odometry on the frame's features, the commanded motion as the gate's prior;
         // a fix moves and weights every particle's pending pose before the landmarks do.
@@ -1491,23 +1501,44 @@ bool FastSlam::observeHeading(double yaw, double sigma) {
     return true;
 }
 
+void FastSlam::propagateVoBias(double distance_m) {
+    // First-order Gauss-Markov over the distance: b' = a b + sqrt(1 - a^2) sigma N(0, 1).
+    const double a = std::exp(-distance_m / std::max(1e-6, params_.vo_bias_length_m));
+    const double w = std::sqrt(std::max(0.0, 1.0 - a * a));
+    for (int n = 0; n < params_.particles; ++n) {
+        Eigen::Vector2d& b = particles_[cur_][n].vo_bias;
+        b[0] = std::clamp(a * b[0] + w * params_.vo_scale_sigma * normal_(rng_), -0.5, 0.5);
+        b[1] = a * b[1] + w * params_.vo_yaw_bias_sigma_rad_per_m * normal_(rng_);
+    }
+    clearTwins();  // each particle drew its own
+}
+
 bool FastSlam::observeOdometry(const OdometryIncrement& inc) {
     if (!initialised_ || !inc.valid || !std::isfinite(inc.dx_m) || !std::isfinite(inc.dy_m) ||
         !std::isfinite(inc.dyaw_rad) || !inc.cov.allFinite())
         return false;
     const Eigen::Matrix3d r_cov = 0.5 * (inc.cov + inc.cov.transpose());
     if (Eigen::LLT<Eigen::Matrix3d>(r_cov).info() != Eigen::Success) return false;
+    const bool bias_on = voBiasOn();
     for (int n = 0; n < params_.particles; ++n) {
         Particle& p = particles_[cur_][n];
         const Eigen::Matrix3d r1t = p.frame_pose.orientation.toRotationMatrix().transpose();
         const Eigen::Vector3d rel = r1t * (p.pose.position_m - p.frame_pose.position_m);
         const Eigen::Vector3d rpy = rollPitchYaw(p.frame_pose.orientation.conjugate() * p.pose.orientation);
-        const Eigen::Vector3d nu(inc.dx_m - rel.x(), inc.dy_m - rel.y(),
-                                 std::remainder(inc.dyaw_rad - rpy[2], 2.0 * std::numbers::pi));
+        Eigen::Vector3d nu(inc.dx_m - rel.x(), inc.dy_m - rel.y(),
+                           std::remainder(inc.dyaw_rad - rpy[2], 2.0 * std::numbers::pi));
         // H: the position rows in the last frame's body axes (dp world), the relative yaw's
         // ZYX rate from the current body's angular error.
         Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
         h.block<2, 3>(0, 0) = r1t.topRows<2>();
+        if (bias_on) {
+            // The pair measures ((1 + s) rel_xy, rel_yaw + b |rel_xy|) with this particle's (s, b).
+            const double scale = 1.0 + p.vo_bias[0];
+            nu = Eigen::Vector3d(inc.dx_m - scale * rel.x(), inc.dy_m - scale * rel.y(),
+                                 std::remainder(inc.dyaw_rad - rpy[2] - p.vo_bias[1] * std::hypot(rel.x(), rel.y()),
+                                                2.0 * std::numbers::pi));
+            h.topRows<2>() *= scale;
+        }
         h.block<1, 3>(2, 3) = yawRateRow(rpy);
         if (!params_.optimal_proposal) {
             increments_[n] = -0.5 * nu.dot(r_cov.ldlt().solve(nu));

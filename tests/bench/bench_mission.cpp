@@ -19,7 +19,11 @@
 // control stage steered by (over its driving ticks with a fresh map). Where the yaw error lies:
 // its mean (a bias), its RMS on the ticks the true rover turns faster than 2 deg/s and on the
 // others, and per quarter of --max-s. --diag FILE: that time series as CSV, once a simulated
-// second (position error, yaw error, the true yaw rate, the localizer's associations). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
+// second (position error, yaw error, the true yaw rate, the localizer's associations, and the
+// horizontal error along / across the true heading with the estimate's sigmas in those
+// directions and in yaw). in95_along_frac / in95_cross_frac / in95_yaw_frac: the ticks whose
+// error in that direction (or yaw) lies inside the estimate's 1-D 95 % interval (1.96 sigma),
+// which says which part of the ellipse is overconfident (branch vofuse15). The filter's draws: --set slam.seed=N (the slam bench's --seed; the
 // terrain and GPS errors stay the scenario's sim.seed), printed as "seed".
 #include <dirent.h>
 #include <unistd.h>
@@ -129,6 +133,9 @@ int benchMission(const Args& args) {
     const auto max_ticks = static_cast<uint64_t>(max_s * cfg.loop.rate_hz);
     double distance_m = 0.0, roll_sum = 0.0, roll_max = 0.0;
     uint64_t ticks = 0, err_n = 0, inside95 = 0;
+    // The horizontal error split along / across the true heading against the estimate's own
+    // sigma in that direction (|e| < 1.96 sigma: inside its 1-D 95 % interval), and the yaw.
+    uint64_t inside95_along = 0, inside95_cross = 0, inside95_yaw = 0;
     double err2_sum = 0.0, roll2_sum = 0.0, pitch2_sum = 0.0, yaw2_sum = 0.0, frame_ess_sum = 0.0;
     uint64_t frames_seen = 0, assoc_sum = 0;  // the localizer's camera frames and associations
     double slope_age_sum = 0.0;
@@ -136,7 +143,8 @@ int benchMission(const Args& args) {
     uint64_t turn_n = 0, quarter_n[4] = {0, 0, 0, 0};
     double last_yaw = world.pose().yaw_rad;
     std::FILE* diag = diag_path.empty() ? nullptr : std::fopen(diag_path.c_str(), "w");
-    if (diag) std::fprintf(diag, "t_s,err_m,yaw_err_deg,true_yaw_rate_dps,associations,slope_age_s\n");
+    if (diag) std::fprintf(diag, "t_s,err_m,yaw_err_deg,true_yaw_rate_dps,associations,slope_age_s,"
+                                 "along_m,cross_m,sigma_along_m,sigma_cross_m,sigma_yaw_deg\n");
     const auto every_tick = static_cast<uint64_t>(std::max(1.0, cfg.loop.rate_hz));
     uint64_t slope_age_n = 0;  // control ticks that steered by a slope map
     Eigen::Vector3d last = world.pose().position_enu;
@@ -156,12 +164,22 @@ int benchMission(const Args& args) {
             roll2_sum += std::pow(wrapDeg(rpy[0] - p.roll_rad), 2);
             pitch2_sum += std::pow(wrapDeg(rpy[1] - p.pitch_rad), 2);
             const double yaw_err = wrapDeg(rpy[2] - p.yaw_rad);
+            const Eigen::Vector2d t_dir(std::cos(p.yaw_rad), std::sin(p.yaw_rad)), c_dir(-t_dir.y(), t_dir.x());
+            const Eigen::Matrix2d ch = est.covariance.topLeftCorner<2, 2>();
+            const double along = pe.head<2>().dot(t_dir), cross = pe.head<2>().dot(c_dir);
+            const double s_along = std::sqrt(std::max(0.0, t_dir.dot(ch * t_dir)));
+            const double s_cross = std::sqrt(std::max(0.0, c_dir.dot(ch * c_dir)));
+            const double s_yaw_deg = std::sqrt(std::max(0.0, est.covariance(5, 5))) * 180.0 / M_PI;
+            if (std::abs(along) < 1.96 * s_along) ++inside95_along;
+            if (std::abs(cross) < 1.96 * s_cross) ++inside95_cross;
+            if (std::abs(yaw_err) < 1.96 * s_yaw_deg) ++inside95_yaw;
             if (diag && ticks % every_tick == 0) {
                 slam::Health dh;
                 d.localizerHealth(dh);
-                std::fprintf(diag, "%.1f,%.3f,%.3f,%.3f,%d,%.3f\n", static_cast<double>(ticks) / cfg.loop.rate_hz,
-                             pe.head<2>().norm(), yaw_err, wrapDeg(p.yaw_rad - last_yaw) * cfg.loop.rate_hz,
-                             dh.associations, d.pipeline().controller().slopeAgeS());
+                std::fprintf(diag, "%.1f,%.3f,%.3f,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+                             static_cast<double>(ticks) / cfg.loop.rate_hz, pe.head<2>().norm(), yaw_err,
+                             wrapDeg(p.yaw_rad - last_yaw) * cfg.loop.rate_hz, dh.associations,
+                             d.pipeline().controller().slopeAgeS(), along, cross, s_along, s_cross, s_yaw_deg);
             }
             yaw2_sum += yaw_err * yaw_err;
             yaw_sum += yaw_err;
@@ -236,6 +254,9 @@ int benchMission(const Args& args) {
         .add("pitch_rms_deg", rms(pitch2_sum))
         .add("yaw_rms_deg", rms(yaw2_sum))
         .add("in95_frac", err_n ? static_cast<double>(inside95) / static_cast<double>(err_n) : 0.0)
+        .add("in95_along_frac", err_n ? static_cast<double>(inside95_along) / static_cast<double>(err_n) : 0.0)
+        .add("in95_cross_frac", err_n ? static_cast<double>(inside95_cross) / static_cast<double>(err_n) : 0.0)
+        .add("in95_yaw_frac", err_n ? static_cast<double>(inside95_yaw) / static_cast<double>(err_n) : 0.0)
         .add("yaw_mean_deg", err_n ? yaw_sum / static_cast<double>(err_n) : 0.0)
         .add("yaw_turning_rms_deg", rmsOver(yaw2_turn, turn_n))
         .add("yaw_straight_rms_deg", rmsOver(yaw2_sum - yaw2_turn, err_n - turn_n))

@@ -218,6 +218,17 @@ struct FastSlamParams {
     // Only the increment's turn is a measurement (its distance and side step get a variance
     // that leaves them to the command): the ground-plane distance follows the terrain's shape.
     bool vo_yaw_only = false;
+    // The visual odometry's correlated error as two states of each particle, sampled like the
+    // speed ratio (src/slam/README.md, branch vofuse15): a distance scale error s (the pair
+    // measures (1 + s) times the particle's motion: the terrain under the ground points, the
+    // same for seconds) and a turn error b per metre (the pair's turn is the motion's plus b
+    // times its distance), each drawn at reset with these stationary sigmas and walking as a
+    // first-order Gauss-Markov process over the distance driven with the correlation length.
+    // The particles' spread in (s, b) spreads their poses as far as the pairs' common error
+    // moves them, and GPS and the landmarks select among them. Both 0 = off: each pair is
+    // fused as independent (bit-identical to before).
+    double vo_scale_sigma = 0.0, vo_yaw_bias_sigma_rad_per_m = 0.0;
+    double vo_bias_length_m = 5.0;
     VisualOdometryParams vo;
     double position_sigma_m_per_sqrt_s = 0.03, z_sigma_m_per_sqrt_s = 0.05;
     double tilt_sigma_rad_per_sqrt_s = 0.0052, yaw_sigma_rad_per_sqrt_s = 0.0052;
@@ -295,6 +306,9 @@ public:
     // changed) when not initialised, inc is not valid, or its values or covariance are not
     // finite / positive definite. observe() calls it itself with visual_odometry on.
     bool observeOdometry(const OdometryIncrement& inc);
+    // Particle n's visual-odometry scale error and turn error (rad per metre); 0 unless
+    // vo_scale_sigma or vo_yaw_bias_sigma_rad_per_m is set.
+    Eigen::Vector2d particleVoBias(int n) const { return particles_[cur_][n].vo_bias; }
     // WGS84 -> local ENU with the filter's origin (anchoring it on the first call when so
     // configured). Returns false for fixes without a position.
     bool fixToEnu(const msg::GpsFix& fix, Eigen::Vector3d& enu_m, Eigen::Vector3d& sigma_m);
@@ -371,6 +385,8 @@ private:
         Eigen::Matrix<double, 6, 6> pending = Eigen::Matrix<double, 6, 6>::Zero();
         double speed_scale = 1.0;  // executed / commanded speed (speed_scale_sigma)
         double speed_scale_var = 0.0;  // its variance when estimated from the frames
+        // The visual odometry's scale error and turn error per metre (vo_scale_sigma, ...).
+        Eigen::Vector2d vo_bias = Eigen::Vector2d::Zero();
         // Horizontal map frame against ENU (east, north offset, their rates, scale error s,
         // rotation psi: ENU displacement = ((1 + s) R(psi)) map displacement, linearised as
         // (I + s I + psi J)) and its covariance; the vertical offset and rate in z_offset.
@@ -450,6 +466,12 @@ private:
     }
     // Particle n's speed ratio measured by this frame's pose solution (frame_speed_scale_*).
     void updateSpeedScale(int n, const PoseSolution& sol);
+    bool voBiasOn() const {
+        return params_.vo_scale_sigma > 0.0 || params_.vo_yaw_bias_sigma_rad_per_m > 0.0;
+    }
+    // The Gauss-Markov step of every particle's visual-odometry bias over a distance driven
+    // (each particle its own draw).
+    void propagateVoBias(double distance_m);
     bool mapOffsetOn() const {
         return params_.optimal_proposal && (params_.map_offset_sigma_m_per_sqrt_s > 0.0 ||
                                             params_.map_offset_rate_sigma_mps_per_sqrt_s > 0.0 ||

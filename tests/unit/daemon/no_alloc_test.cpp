@@ -62,7 +62,7 @@ TEST(NoAllocTest, SteadyStateTicksDoNotAllocate) {
 }
 
 // With slam.visual_odometry on (branch vo14) the localizer's frame also runs the visual odometry.
-void checkCameraTicks(bool visual_odometry) {
+void checkCameraTicks(bool visual_odometry, bool vo_bias_states = false) {
     core::Config cfg = simConfig();
     ASSERT_EQ(cfg.camera.source, "sim");
     cfg.sim.camera_width_px = cfg.slam.camera_width_px = 320;  // quicker renders, same code
@@ -73,6 +73,10 @@ void checkCameraTicks(bool visual_odometry) {
     cfg.sim.camera_cx_px = cfg.sim.camera_cy_px = -1.0;
     cfg.features.enabled = true;  // the corners and the localizer's landmark updates as well
     cfg.slam.visual_odometry = visual_odometry;
+    if (vo_bias_states) {  // the odometry's scale and turn states of each particle (vofuse15)
+        cfg.slam.vo_scale_sigma = 0.1;
+        cfg.slam.vo_yaw_bias_sigma_deg_per_m = 0.05;
+    }
     daemon::SignalFlags flags;
     daemon::Daemon d(cfg, daemon::Options{}, flags);
     ASSERT_EQ(d.start(), daemon::kExitOk);
@@ -118,6 +122,8 @@ void checkCameraTicks(bool visual_odometry) {
 TEST(NoAllocTest, CameraTicksAllocateOnlyInsideOpenCvAndDoNotGrow) { checkCameraTicks(false); }
 
 TEST(NoAllocTest, CameraTicksWithVisualOdometryAllocateOnlyInsideOpenCv) { checkCameraTicks(true); }
+
+TEST(NoAllocTest, CameraTicksWithVisualOdometryBiasStatesAllocateOnlyInsideOpenCv) { checkCameraTicks(true, true); }
 
 // slope.rate_hz = 2 under the 5 Hz camera, corners off: a frame without a slope map due needs
 // neither CLAHE nor the slope stage, so its tick allocates nothing at all; the map's frames

@@ -1481,6 +1481,95 @@ TEST(FastSlam, OdometryIncrementReplacesTheCommandedStep) {
     EXPECT_EQ(f.health().odometry_updates, 20u);
 }
 
+// The visual odometry's correlated scale error (branch vofuse15): on a straight the command says
+// 0.5 m a frame and is right, the odometry says 0.55 m (a constant 10 % scale error, 1 cm
+// claimed per pair). Fused as independent the filter follows the odometry to 22 m with a
+// centimetre-sized ellipse (the truth far outside); with each particle's scale state the
+// pairs are explained by the scale, the distance follows the command and the ellipse holds
+// the truth.
+struct ScaledVoRun {
+    double x_m = 0.0, sigma_x_m = 0.0, mean_scale = 0.0;
+};
+ScaledVoRun driveWithScaledVo(double scale_sigma) {
+    FastSlamParams p = smallParams(100);
+    p.optimal_proposal = true;
+    p.position_sigma_m_per_sqrt_s = 0.02;
+    p.speed_sigma_frac = 0.05;
+    p.vo_scale_sigma = scale_sigma;
+    p.vo_bias_length_m = 50.0;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    OdometryIncrement inc;
+    inc.valid = true;
+    inc.dx_m = 0.55;
+    inc.cov = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+    for (int k = 0; k < 40; ++k) {
+        EXPECT_TRUE(f.predict(Control{1.0, 0.0}, 0.5));
+        EXPECT_TRUE(f.observeOdometry(inc));
+        EXPECT_TRUE(f.observe({}));
+    }
+    ScaledVoRun r;
+    const Estimate e = f.estimate();
+    r.x_m = e.mean.position_m.x();
+    r.sigma_x_m = std::sqrt(e.covariance(0, 0));
+    for (int n = 0; n < p.particles; ++n) r.mean_scale += f.particleVoBias(n)[0] / p.particles;
+    return r;
+}
+
+TEST(FastSlam, VoScaleStateKeepsAScaledOdometryHonest) {
+    const ScaledVoRun plain = driveWithScaledVo(0.0), model = driveWithScaledVo(0.15);
+    std::printf("scaled odometry: independent %.2f +- %.2f m, scale state %.2f +- %.2f m (scale %.3f)\n",
+                plain.x_m, plain.sigma_x_m, model.x_m, model.sigma_x_m, model.mean_scale);
+    // Truth and command: 20 m.
+    EXPECT_NEAR(plain.x_m, 22.0, 0.3);
+    EXPECT_GT(std::abs(plain.x_m - 20.0), 3.0 * plain.sigma_x_m);
+    EXPECT_NEAR(model.x_m, 20.0, 0.5);
+    EXPECT_LT(std::abs(model.x_m - 20.0), 2.0 * model.sigma_x_m);
+    EXPECT_NEAR(model.mean_scale, 0.10, 0.04);
+}
+
+// The scale and turn states walk as a Gauss-Markov process: drawn with their sigma at reset,
+// the same spread after many correlation lengths without a pair; bad pairs are still refused.
+TEST(FastSlam, VoBiasStatesKeepTheirStationarySpread) {
+    FastSlamParams p = smallParams(400);
+    p.optimal_proposal = true;
+    p.resample_ess_frac = 0.0;
+    p.vo_scale_sigma = 0.1;
+    p.vo_yaw_bias_sigma_rad_per_m = 0.01;
+    p.vo_bias_length_m = 2.0;
+    FastSlam f(p);
+    f.reset(poseAt(0, 0), Eigen::Matrix<double, 6, 1>::Zero());
+    auto spread = [&](int i) {
+        double m = 0.0, m2 = 0.0;
+        for (int n = 0; n < p.particles; ++n) {
+            const double b = f.particleVoBias(n)[i];
+            m += b / p.particles;
+            m2 += b * b / p.particles;
+        }
+        return std::sqrt(m2 - m * m);
+    };
+    EXPECT_NEAR(spread(0), 0.1, 0.015);
+    EXPECT_NEAR(spread(1), 0.01, 0.0015);
+    const Eigen::Vector2d first = f.particleVoBias(1);
+    for (int k = 0; k < 100; ++k) {  // 50 m: 25 correlation lengths
+        ASSERT_TRUE(f.predict(Control{1.0, 0.0}, 0.5));
+        ASSERT_TRUE(f.observe({}));
+    }
+    EXPECT_NEAR(spread(0), 0.1, 0.015);
+    EXPECT_NEAR(spread(1), 0.01, 0.0015);
+    EXPECT_NE(f.particleVoBias(1)[0], first[0]);
+    OdometryIncrement bad;
+    bad.valid = true;
+    bad.dx_m = std::nan("");
+    bad.cov = Eigen::Matrix3d::Identity();
+    EXPECT_FALSE(f.observeOdometry(bad));
+    bad.dx_m = 0.5;
+    bad.cov(0, 0) = 0.0;  // singular
+    bad.cov(1, 1) = -1.0;
+    EXPECT_FALSE(f.observeOdometry(bad));
+    EXPECT_EQ(f.health().odometry_updates, 0u);
+}
+
 // The vertical offset's rate walk on its own: -1 follows the horizontal one exactly; a smaller
 // one grows the vertical variance slower and leaves the horizontal alone.
 TEST(FastSlam, VerticalOffsetRateHasItsOwnRandomWalk) {
