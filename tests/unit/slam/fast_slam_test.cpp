@@ -1445,28 +1445,14 @@ TEST(FastSlam, VisualOdometryCorrectsTheSlippingCommand) {
     // the slipping poses before the first fix of the scale, keep part of the slip).
     EXPECT_LT(vo.final_error_m, 0.8 * plain.final_error_m);
     EXPECT_LT(std::abs(vo.final_yaw_deg), std::abs(plain.final_yaw_deg) + 0.2);
-}
-
-// slam.vo_yaw_only (config/sim.toml since session 15, branch vofuse15: the odometry's distance
-// is the overconfident part on the daemon's mission, its turn is not): on the same slipping
-// run only the odometry's turn is fused, so the distance keeps the command's slip (the
-// position error stays near the plain filter's, above the full odometry's) and the turn
-// follows the frames.
-TEST(FastSlam, VisualOdometryYawOnlyFusesTheTurnButNotTheDistance) {
-    FastSlamParams p = smallParams(10);
-    p.position_sigma_m_per_sqrt_s = 0.02;
-    p.speed_sigma_frac = 0.05;
-    const SlipRun plain = driveWithSlip(p);
-    p.visual_odometry = true;
-    p.vo.pixel_sigma_px = 1.0;
-    p.vo.tilt_sigma_rad = 0.002;
-    const SlipRun full = driveWithSlip(p);
+    // slam.vo_yaw_only (config/sim.toml since session 15, branch vofuse15: the odometry's
+    // distance is the overconfident part on the daemon's mission, its turn is not): only the
+    // turn is fused, so the distance keeps the command's slip (the error stays near the plain
+    // filter's, above the full odometry's; measured 1.80 m) and the turn follows the frames.
     p.vo_yaw_only = true;
     const SlipRun yaw = driveWithSlip(p);
-    std::printf("yaw only: error %.3f m / %.2f deg (full %.3f m / %.2f deg, plain %.3f m / %.2f deg)\n",
-                yaw.final_error_m, yaw.final_yaw_deg, full.final_error_m, full.final_yaw_deg, plain.final_error_m,
-                plain.final_yaw_deg);
-    EXPECT_GT(yaw.final_error_m, full.final_error_m + 0.2);
+    std::printf("yaw only: error %.3f m / %.2f deg\n", yaw.final_error_m, yaw.final_yaw_deg);
+    EXPECT_GT(yaw.final_error_m, vo.final_error_m + 0.2);
     EXPECT_GT(yaw.final_error_m, 0.8 * plain.final_error_m);
     EXPECT_LT(std::abs(yaw.final_yaw_deg), std::abs(plain.final_yaw_deg) + 0.2);
 }
