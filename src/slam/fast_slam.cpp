@@ -1520,26 +1520,23 @@ bool FastSlam::observeOdometry(const OdometryIncrement& inc) {
         return false;
     const Eigen::Matrix3d r_cov = 0.5 * (inc.cov + inc.cov.transpose());
     if (Eigen::LLT<Eigen::Matrix3d>(r_cov).info() != Eigen::Success) return false;
-    const bool bias_on = voBiasOn();
     for (int n = 0; n < params_.particles; ++n) {
         Particle& p = particles_[cur_][n];
         const Eigen::Matrix3d r1t = p.frame_pose.orientation.toRotationMatrix().transpose();
         const Eigen::Vector3d rel = r1t * (p.pose.position_m - p.frame_pose.position_m);
         const Eigen::Vector3d rpy = rollPitchYaw(p.frame_pose.orientation.conjugate() * p.pose.orientation);
-        Eigen::Vector3d nu(inc.dx_m - rel.x(), inc.dy_m - rel.y(),
-                           std::remainder(inc.dyaw_rad - rpy[2], 2.0 * std::numbers::pi));
+        // The pair measures ((1 + s) rel_xy, rel_yaw + b |rel_xy|) with this particle's
+        // visual-odometry bias (s, b); both are exactly 0 unless vo_scale_sigma or
+        // vo_yaw_bias_sigma_rad_per_m is set, which leaves the plain measurement to the bit.
+        const double scale = 1.0 + p.vo_bias[0];
+        const Eigen::Vector3d nu(
+            inc.dx_m - scale * rel.x(), inc.dy_m - scale * rel.y(),
+            std::remainder(inc.dyaw_rad - rpy[2] - p.vo_bias[1] * std::hypot(rel.x(), rel.y()),
+                           2.0 * std::numbers::pi));
         // H: the position rows in the last frame's body axes (dp world), the relative yaw's
         // ZYX rate from the current body's angular error.
         Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
-        h.block<2, 3>(0, 0) = r1t.topRows<2>();
-        if (bias_on) {
-            // The pair measures ((1 + s) rel_xy, rel_yaw + b |rel_xy|) with this particle's (s, b).
-            const double scale = 1.0 + p.vo_bias[0];
-            nu = Eigen::Vector3d(inc.dx_m - scale * rel.x(), inc.dy_m - scale * rel.y(),
-                                 std::remainder(inc.dyaw_rad - rpy[2] - p.vo_bias[1] * std::hypot(rel.x(), rel.y()),
-                                                2.0 * std::numbers::pi));
-            h.topRows<2>() *= scale;
-        }
+        h.block<2, 3>(0, 0) = scale * r1t.topRows<2>();
         h.block<1, 3>(2, 3) = yawRateRow(rpy);
         if (!params_.optimal_proposal) {
             increments_[n] = -0.5 * nu.dot(r_cov.ldlt().solve(nu));

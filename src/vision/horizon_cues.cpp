@@ -573,6 +573,10 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
             const double sky = mean(g, sky_b.a0, sky_b.a1, x);
             double step = sky - band;
             if (far && std::abs(step) < p.far_step_levels) continue;
+            // Rows [y0, y1) of the band differ from the sky by at least frac of the step.
+            const auto carries = [&](int y0, int y1, double frac) {
+                return (sky - mean(g, y0, y1, x)) * (sky > band ? 1.0 : -1.0) >= frac * step;
+            };
             if (step >= p.step_levels && terrain - band >= p.step_levels) {
                 // A dark (fogged, rocky) mountain between the sky and the snow.
             } else if (p.brighter && -step >= bright_step) {
@@ -584,14 +588,11 @@ int climbToBandTop(std::vector<float>& rows, const SegmentScorer& scorer, const 
                 // A mountain stands on the horizon: the band's lowest rows differ from the sky
                 // as the whole band does; a lit cloud or a sky gradient over a right line has
                 // sky-coloured rows (or less of the step) next to the line.
-                const double low = mean(g, std::max(m0, m1 - p.band_px), m1, x);
-                if ((sky - low) * (sky > band ? 1.0 : -1.0) < p.sit_frac * step) continue;
+                if (!carries(std::max(m0, m1 - p.band_px), m1, p.sit_frac)) continue;
             }
-            if (far && p.far_top_frac > 0.0) {
-                // A far top is the top of a uniform band, not a point on a gradient.
-                const double high = mean(g, m0, std::min(m1, m0 + p.band_px), x);
-                if ((sky - high) * (sky > band ? 1.0 : -1.0) < p.far_top_frac * step) continue;
-            }
+            // A far top is the top of a uniform band, not a point on a gradient.
+            if (far && p.far_top_frac > 0.0 && !carries(m0, std::min(m1, m0 + p.band_px), p.far_top_frac))
+                continue;
             if (check_edges && static_cast<double>(columnSum(e, m0, m1, x)) >
                                    p.max_edge_density * (m1 - m0))
                 continue;
